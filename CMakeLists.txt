@@ -1,0 +1,34 @@
+cmake_minimum_required(VERSION 3.20)
+project(cycles-filter VERSION 0.1.0 DESCRIPTION "Denoiser for Blender Cycles renders" LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_CXX_VISIBILITY_PRESET hidden)
+set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(LIBFILTER_BUILD_TESTS "Build the tests" ON)
+option(LIBFILTER_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
+
+include(GNUInstallDirs)
+# Debian 12 puts OpenColorIO's CMake config outside the search path; pkg-config finds it.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OCIO REQUIRED IMPORTED_TARGET OpenColorIO)
+# OpenImageIO's CMake config names /usr/include/opencv4 (libopencv-dev) as an include path;
+# pkg-config does not, so we need no OpenCV.
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_package(TBB CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+
+add_compile_options(-Wall -Wextra)
+
+add_subdirectory(libfilter)
+add_subdirectory(tools/cycles-filter)
+if(LIBFILTER_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

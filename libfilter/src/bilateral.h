@@ -1,0 +1,29 @@
+// Full cross-bilateral filter (Eisemann & Durand 2004; Tomasi & Manduchi 1998), as in
+// lecture 15, slides 22-24: a Gaussian spatial term times one Gaussian term per feature.
+#pragma once
+
+#include "guides.h"
+#include "image.h"
+
+namespace lf {
+
+struct BilateralParams {
+    int radius = 6;             // half width of the (2r+1)^2 window, in pixels
+    float sigma_spatial = 0.0f; // spatial standard deviation in pixels; <= 0 means radius / 2
+    FeatureSigmas sigmas;       // albedo, normal, depth and colour bandwidths
+};
+
+/// c_i = sum_j w(i,j) c_j / sum_j w(i,j) over the window, with
+/// w(i,j) = exp(-|p_i-p_j|^2 / 2 s_d^2 - sum_k |f_ki - f_kj|^2 / 2 s_k^2) (slide 24).
+/// The centre weight is 1, so the sum never vanishes. Rows run in parallel (oneTBB) and each
+/// pixel's sum has a fixed order: results do not depend on the thread count.
+void bilateral(const Image& color, const Guides& guides, const BilateralParams& params, Image& dst,
+               const ProgressSink& progress = {});
+Image bilateral(const Image& color, const Guides& guides, const BilateralParams& params,
+                const ProgressSink& progress = {});
+
+/// The same weights over precomputed feature planes (shared across the light layers).
+void bilateral(const Image& color, const FeatureStack& features, const BilateralParams& params,
+               Image& dst, const ProgressSink& progress = {});
+
+}  // namespace lf

@@ -1,0 +1,70 @@
+// The noise-free features that guide every filter (Denoising Albedo, Normal, Depth), turned
+// into planes scaled so that a squared difference is directly a Gaussian exponent.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "image.h"
+
+namespace lf {
+
+struct Guides {
+    Image albedo;  // 3 channels, or empty
+    Image normal;  // 3 channels, or empty; zero length where nothing was hit
+    Image depth;   // 1 channel, or empty; 0 (or >= 1e9) where nothing was hit
+};
+
+/// Replaces NaN/Inf by 0 and maps "no hit" depths (1e10 of the Depth pass) to 0.
+void sanitize_guides(Guides& g);
+
+/// Bandwidths of the feature terms of a cross-bilateral weight (lecture 15, slide 24):
+///   w(i,j) = exp(-|p_i-p_j|^2/2s_d^2) * prod_k exp(-|f_ki - f_kj|^2 / 2 s_k^2).
+/// A bandwidth <= 0 switches that feature off.
+struct FeatureSigmas {
+    float albedo = 0.1f;  // on albedo RGB differences
+    float normal = 0.3f;  // on |n_i - n_j| (0..2)
+    float depth = 0.05f;  // on the relative depth difference, |log d_i - log d_j|
+    float color = 0.8f;   // on the relative luminance difference of the prefiltered illumination
+};
+
+/// Feature planes f_k pre-divided by sqrt(2) s_k, so that exp(-sum_k (f_ki - f_kj)^2) is the
+/// product of the feature terms. Depth and luminance are taken as logs, which makes the terms
+/// relative: the weights do not change when the scene is scaled or the exposure changes.
+/// Planes are shared, so that the guide planes of a render are computed once and reused by
+/// every light layer, each adding its own colour plane.
+struct FeatureStack {
+    int width = 0, height = 0;
+    std::vector<std::shared_ptr<const std::vector<float>>> planes;
+};
+/// Albedo, normal and depth planes.
+FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height);
+/// `guide` plus the colour plane of this illumination.
+FeatureStack add_color_feature(FeatureStack guide, const Image& illumination, float sigma_color);
+/// Both of the above.
+FeatureStack make_features(const Guides& g, const Image& illumination, const FeatureSigmas& s);
+
+/// Mean of the luminance over finite pixels (a scale for relative terms).
+double mean_luminance(const Image& rgb);
+
+/// Fast exp(x) for x <= 0, exactly 0 below -80 (no denormals); plain arithmetic so that loops
+/// over it vectorise. Relative error below 2e-5.
+inline float fast_exp_neg(float x) {
+    x = x < -80.0f ? -80.0f : x;
+    const float t = x * 1.44269504f;  // log2(e)
+    int i = int(t);
+    i -= (t < float(i));  // floor
+    const float f = t - float(i);
+    float p = 1.5403530e-4f;
+    p = p * f + 1.3333558e-3f;
+    p = p * f + 9.6181291e-3f;
+    p = p * f + 5.5504109e-2f;
+    p = p * f + 2.4022651e-1f;
+    p = p * f + 6.9314718e-1f;
+    p = p * f + 1.0f;
+    union { int i; float f; } bits;
+    bits.i = (i + 127) << 23;
+    return x <= -80.0f ? 0.0f : p * bits.f;
+}
+
+}  // namespace lf

@@ -1,0 +1,55 @@
+// Planar float images: the one data type every filter takes and returns.
+#pragma once
+
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace lf {
+
+/// An error with a message meant for the user (names the file and the problem).
+struct Error : std::runtime_error {
+    enum class Kind { InvalidArgument, InvalidOperation, Io, Cancelled };
+    Kind kind;
+    Error(Kind k, const std::string& msg) : std::runtime_error(msg), kind(k) {}
+};
+
+/// A width x height image of `channels` planes, stored plane after plane (planar), so that
+/// loops over one channel of a row are contiguous and vectorise.
+struct Image {
+    int width = 0, height = 0, channels = 0;
+    std::vector<float> data;
+
+    Image() = default;
+    Image(int w, int h, int c, float fill = 0.0f)
+        : width(w), height(h), channels(c), data(size_t(w) * h * c, fill) {}
+
+    size_t pixels() const { return size_t(width) * height; }
+    bool empty() const { return data.empty(); }
+    float* plane(int c) { return data.data() + size_t(c) * pixels(); }
+    const float* plane(int c) const { return data.data() + size_t(c) * pixels(); }
+    float* row(int c, int y) { return plane(c) + size_t(y) * width; }
+    const float* row(int c, int y) const { return plane(c) + size_t(y) * width; }
+    float& at(int c, int x, int y) { return plane(c)[size_t(y) * width + x]; }
+    float at(int c, int x, int y) const { return plane(c)[size_t(y) * width + x]; }
+    bool same_size(const Image& o) const { return width == o.width && height == o.height; }
+};
+
+/// Called with the fraction done in [0,1]; returning false asks the work to stop.
+using Progress = bool (*)(void* user, double fraction);
+struct ProgressSink {
+    Progress fn = nullptr;
+    void* user = nullptr;
+    double begin = 0.0, end = 1.0;  // the share of the whole job this stage covers
+    /// Reports `f` of this stage; throws Error(Cancelled) if the callback says stop.
+    void report(double f) const {
+        if (fn && !fn(user, begin + (end - begin) * f))
+            throw Error(Error::Kind::Cancelled, "cancelled by the progress callback");
+    }
+    ProgressSink sub(double b, double e) const {
+        return {fn, user, begin + (end - begin) * b, begin + (end - begin) * e};
+    }
+};
+
+}  // namespace lf

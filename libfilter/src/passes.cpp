@@ -1,0 +1,273 @@
+#include "passes.h"
+
+#include <cmath>
+
+namespace lf {
+namespace {
+
+struct PassInfo {
+    Pass id;
+    const char* name;       // Blender 3.x
+    const char* long_name;  // Blender 4.x (nullptr where unchanged)
+    const char* channels;
+};
+
+// One table for every version: 2.79/2.8x-3.x short names and 4.x long names.
+constexpr PassInfo kPasses[] = {
+    {Pass::Combined, "Combined", nullptr, "RGBA"},
+    {Pass::NoisyImage, "Noisy Image", nullptr, "RGBA"},
+    {Pass::Depth, "Depth", nullptr, "Z"},
+    {Pass::Normal, "Normal", nullptr, "XYZ"},
+    {Pass::Vector, "Vector", nullptr, "XYZW"},
+    {Pass::DiffDir, "DiffDir", "Diffuse Direct", "RGB"},
+    {Pass::DiffInd, "DiffInd", "Diffuse Indirect", "RGB"},
+    {Pass::DiffCol, "DiffCol", "Diffuse Color", "RGB"},
+    {Pass::GlossDir, "GlossDir", "Glossy Direct", "RGB"},
+    {Pass::GlossInd, "GlossInd", "Glossy Indirect", "RGB"},
+    {Pass::GlossCol, "GlossCol", "Glossy Color", "RGB"},
+    {Pass::TransDir, "TransDir", "Transmission Direct", "RGB"},
+    {Pass::TransInd, "TransInd", "Transmission Indirect", "RGB"},
+    {Pass::TransCol, "TransCol", "Transmission Color", "RGB"},
+    {Pass::SubsurfaceDir, "SubsurfaceDir", "Subsurface Direct", "RGB"},
+    {Pass::SubsurfaceInd, "SubsurfaceInd", "Subsurface Indirect", "RGB"},
+    {Pass::SubsurfaceCol, "SubsurfaceCol", "Subsurface Color", "RGB"},
+    {Pass::VolumeDir, "VolumeDir", "Volume Direct", "RGB"},
+    {Pass::VolumeInd, "VolumeInd", "Volume Indirect", "RGB"},
+    {Pass::Emit, "Emit", "Emission", "RGB"},
+    {Pass::Env, "Env", "Environment", "RGB"},
+    {Pass::AO, "AO", "Ambient Occlusion", "RGB"},
+    {Pass::Shadow, "Shadow", nullptr, "RGB"},
+    {Pass::DenoisingAlbedo, "Denoising Albedo", nullptr, "RGB"},
+    {Pass::DenoisingNormal, "Denoising Normal", nullptr, "XYZ"},
+    {Pass::DenoisingDepth, "Denoising Depth", nullptr, "Z"},
+    {Pass::DenoisingShadowing, "Denoising Shadowing", nullptr, "X"},
+    {Pass::DenoisingVariance, "Denoising Variance", nullptr, "RGB"},
+    {Pass::DenoisingIntensity, "Denoising Intensity", nullptr, "X"},
+};
+
+const PassInfo* info(Pass p) {
+    for (const auto& i : kPasses)
+        if (i.id == p) return &i;
+    return nullptr;
+}
+
+std::vector<std::string_view> split_dots(std::string_view s) {
+    std::vector<std::string_view> out;
+    size_t start = 0;
+    for (size_t i = 0; i <= s.size(); ++i)
+        if (i == s.size() || s[i] == '.') {
+            out.push_back(s.substr(start, i - start));
+            start = i + 1;
+        }
+    return out;
+}
+
+std::string join(const std::vector<std::string_view>& t, size_t n) {
+    std::string s;
+    for (size_t i = 0; i < n; ++i) {
+        if (i) s += '.';
+        s += t[i];
+    }
+    return s;
+}
+
+}  // namespace
+
+const char* pass_name(Pass p) {
+    const PassInfo* i = info(p);
+    return i ? i->name : "";
+}
+
+Pass pass_from_name(std::string_view name) {
+    for (const auto& i : kPasses)
+        if (name == i.name || (i.long_name && name == i.long_name)) return i.id;
+    // Blender 2.79 wrote "<Pass> Variance" passes; 4.x writes "Denoising Albedo" unchanged.
+    return Pass::None;
+}
+
+const char* pass_channels(Pass p) {
+    const PassInfo* i = info(p);
+    return i ? i->channels : "";
+}
+
+ChannelName parse_channel(std::string_view full) {
+    ChannelName c;
+    auto t = split_dots(full);
+    const size_t n = t.size();
+    if (n == 1) {  // plain RGB(A) image
+        c.pass = "Combined";
+        c.id = Pass::Combined;
+        c.channel = std::string(t[0]);
+        return c;
+    }
+    c.channel = std::string(t[n - 1]);
+    if (Pass p = pass_from_name(t[n - 2]); p != Pass::None || n == 2) {
+        c.id = p;
+        c.pass = std::string(t[n - 2]);
+        c.layer = join(t, n - 2);
+    } else if (Pass q = pass_from_name(t[n - 3]); q != Pass::None) {  // multi-view
+        c.id = q;
+        c.pass = std::string(t[n - 3]);
+        c.view = std::string(t[n - 2]);
+        c.layer = join(t, n - 3);
+    } else {  // an AOV, Cryptomatte or other pass we pass through untouched
+        c.pass = std::string(t[n - 2]);
+        c.layer = join(t, n - 2);
+    }
+    return c;
+}
+
+std::string channel_full_name(const std::string& layer, const std::string& pass,
+                              const std::string& view, const std::string& channel) {
+    std::string s;
+    if (!layer.empty()) s += layer + ".";
+    s += pass + ".";
+    if (!view.empty()) s += view + ".";
+    return s + channel;
+}
+
+bool LayerPasses::has(Pass p) const {
+    auto it = passes.find(p);
+    if (it == passes.end()) return false;
+    // Colours need R, G and B; vectors X, Y, Z; depth its one channel.
+    const size_t need = std::string_view(pass_channels(p)) == "Z" ? 1 : 3;
+    for (size_t i = 0; i < need; ++i)
+        if (i >= it->second.size() || it->second[i] < 0) return false;
+    return true;
+}
+
+std::string LayerPasses::display_name() const {
+    return view.empty() ? layer : layer + " (" + view + ")";
+}
+
+const char* path_name(Path p) {
+    switch (p) {
+        case Path::LightPasses: return "light_passes";
+        case Path::Albedo: return "albedo_demodulation";
+        case Path::ColorOnly: return "color_only";
+    }
+    return "";
+}
+
+Plan fallback_plan(const LayerPasses& lp, std::string why) {
+    Plan plan;
+    plan.source = lp.has(Pass::NoisyImage) ? Pass::NoisyImage : Pass::Combined;
+    if (!why.empty()) plan.warnings.push_back(std::move(why));
+    if (lp.has(Pass::DenoisingAlbedo)) {
+        plan.path = Path::Albedo;
+        plan.terms.push_back({plan.source, Pass::DenoisingAlbedo, true, true});
+    } else {
+        plan.path = Path::ColorOnly;
+        plan.terms.push_back({plan.source, Pass::None, false, true});
+        plan.warnings.push_back(
+            "no Denoising Albedo pass: filtering Combined on colour alone, which blurs texture; "
+            "turn on View Layer > Passes > Data > Denoising Data");
+    }
+    return plan;
+}
+
+Plan plan_decomposition(const LayerPasses& lp) {
+    struct Group { Pass color, direct, indirect; bool required; };
+    const Group groups[] = {
+        {Pass::DiffCol, Pass::DiffDir, Pass::DiffInd, true},
+        {Pass::GlossCol, Pass::GlossDir, Pass::GlossInd, true},
+        {Pass::TransCol, Pass::TransDir, Pass::TransInd, true},
+        {Pass::SubsurfaceCol, Pass::SubsurfaceDir, Pass::SubsurfaceInd, false},
+    };
+    std::vector<std::string> missing;
+    Plan plan;
+    plan.path = Path::LightPasses;
+    plan.source = lp.has(Pass::NoisyImage) ? Pass::NoisyImage : Pass::Combined;
+    for (const Group& g : groups) {
+        const bool all = lp.has(g.color) && lp.has(g.direct) && lp.has(g.indirect);
+        if (!all) {
+            if (g.required)
+                for (Pass p : {g.color, g.direct, g.indirect})
+                    if (!lp.has(p)) missing.push_back(pass_name(p));
+            continue;
+        }
+        plan.terms.push_back({g.direct, g.color, false, true});
+        plan.terms.push_back({g.indirect, g.color, false, true});
+    }
+    for (Pass p : {Pass::VolumeDir, Pass::VolumeInd})
+        if (lp.has(p)) plan.terms.push_back({p, Pass::None, false, true});
+    for (Pass p : {Pass::Emit, Pass::Env}) {
+        if (lp.has(p)) plan.terms.push_back({p, Pass::None, false, false});
+        else missing.push_back(pass_name(p));
+    }
+    if (missing.empty()) return plan;
+    std::string why;
+    if (missing.size() < 11) {  // some light passes on, not all: say which are missing
+        why = "light passes incomplete (missing";
+        for (auto& m : missing) why += " " + m;
+        why += "): using albedo demodulation";
+    }
+    return fallback_plan(lp, why);
+}
+
+Image term_illumination(const Term& t, const PassImages& px) {
+    const Image& light = px.at(t.light);
+    Image out(light.width, light.height, 3);
+    for (int c = 0; c < 3; ++c) {
+        const float* l = light.plane(c);
+        float* o = out.plane(c);
+        if (t.demodulate) {
+            const float* a = px.at(t.color).plane(c);
+            for (size_t i = 0; i < out.pixels(); ++i)
+                o[i] = a[i] > kAlbedoEpsilon ? l[i] / a[i] : l[i];
+        } else {
+            for (size_t i = 0; i < out.pixels(); ++i) o[i] = l[i];
+        }
+    }
+    return out;
+}
+
+Image recombine(const std::vector<Term>& terms, const std::vector<Image>& illumination,
+                const PassImages& px) {
+    const Image& first = illumination.at(0);
+    Image out(first.width, first.height, 3);
+    for (size_t k = 0; k < terms.size(); ++k) {
+        const Term& t = terms[k];
+        for (int c = 0; c < 3; ++c) {
+            const float* l = illumination[k].plane(c);
+            float* o = out.plane(c);
+            if (t.color == Pass::None) {
+                for (size_t i = 0; i < out.pixels(); ++i) o[i] += l[i];
+            } else {
+                const float* a = px.at(t.color).plane(c);
+                if (t.demodulate)  // undo exactly what term_illumination divided
+                    for (size_t i = 0; i < out.pixels(); ++i)
+                        o[i] += a[i] > kAlbedoEpsilon ? l[i] * a[i] : l[i];
+                else
+                    for (size_t i = 0; i < out.pixels(); ++i) o[i] += l[i] * a[i];
+            }
+        }
+    }
+    return out;
+}
+
+double recombination_error(const std::vector<Term>& terms, const PassImages& px,
+                           const Image& reference) {
+    std::vector<Image> raw;
+    for (const Term& t : terms) raw.push_back(term_illumination(t, px));
+    Image sum = recombine(terms, raw, px);
+    double diff = 0.0, norm = 0.0;
+    for (int c = 0; c < 3; ++c)
+        for (size_t i = 0; i < sum.pixels(); ++i) {
+            const double r = reference.plane(c)[i];
+            if (!std::isfinite(r) || !std::isfinite(sum.plane(c)[i])) continue;
+            diff += std::abs(sum.plane(c)[i] - r);
+            norm += std::abs(r);
+        }
+    return norm > 0.0 ? diff / norm : diff;
+}
+
+bool carries_signal(const Image& im) {
+    const int nc = im.channels < 3 ? im.channels : 3;
+    for (int c = 0; c < nc; ++c)
+        for (size_t i = 0; i < im.pixels(); ++i)
+            if (im.plane(c)[i] != 0.0f) return true;
+    return false;
+}
+
+}  // namespace lf

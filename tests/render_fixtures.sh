@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Renders the small real Cycles EXRs the tests read, with Blender 3.4.1 headless, into $1.
+# Skips files already there, so reruns are quick.
+set -euo pipefail
+out=${1:?usage: render_fixtures.sh OUTDIR}
+here=$(cd "$(dirname "$0")" && pwd)
+render="$here/../samples/render.py"
+mkdir -p "$out"
+r() {  # r FILE ARGS...: render one file unless it exists
+  local file=$1; shift
+  [ -s "$out/$file" ] && return 0
+  blender -b --factory-startup --python "$render" -- "$@" --out "$out/$file" >"$out/$file.log" 2>&1 ||
+    { cat "$out/$file.log"; exit 1; }
+  [ -s "$out/$file" ] || { echo "blender wrote no $out/$file"; cat "$out/$file.log"; exit 1; }
+}
+r box_4spp.exr --scene box --res 96 --spp 4
+r box_16spp.exr --scene box --res 96 --spp 16
+r box_reference.exr --scene box --res 96 --spp 1024
+r box_half_albedo.exr --scene box --res 96 --spp 4 --half --no-light-passes
+r glass_4spp.exr --scene glossy_glass --res 64 --spp 4
+r two_layers.exr --scene box --res 64 --spp 4 --second-layer "Back Layer"
+r stereo.exr --scene box --res 64 --spp 4 --stereo
+echo "fixtures in $out"

@@ -1,0 +1,176 @@
+#!/usr/bin/env python3
+"""cycles-filter end to end on real Blender renders.
+
+usage: test_cli.py CYCLES_FILTER FIXTURES_DIR SCRATCH_DIR
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+import unittest
+
+EXE, FIX, OUT = sys.argv[1], sys.argv[2], sys.argv[3]
+
+
+def run(*args):
+    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=300)
+
+
+def fx(name):
+    return os.path.join(FIX, name)
+
+
+def out(name):
+    return os.path.join(OUT, name)
+
+
+def read_bytes(path):
+    with open(path, "rb") as f:
+        return f.read()
+
+
+def exr_channels(path):
+    r = subprocess.run(["iinfo", "-v", path], capture_output=True, text=True, check=True)
+    line = next(l for l in r.stdout.splitlines() if "channel list:" in l)
+    return [c.strip().split(" (")[0] for c in line.split("channel list:")[1].split(",")]
+
+
+class Cli(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        shutil.rmtree(OUT, ignore_errors=True)
+        os.makedirs(OUT)
+
+    def test_denoise_lowers_error_against_reference(self):
+        for spp in (4, 16):
+            r = run(fx(f"box_{spp}spp.exr"), "-o", out(f"box_{spp}.exr"), "--reference",
+                    fx("box_reference.exr"), "--json", "--png", out(f"box_{spp}.png"),
+                    "--png-noisy", out(f"box_{spp}_noisy.png"), "--view", "Filmic")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            rep = json.loads(r.stdout)
+            for key in ("filter", "params", "width", "height", "passes_used", "timings_ms", "input",
+                        "output"):
+                self.assertIn(key, rep)
+            for key in ("load", "filter", "write"):
+                self.assertGreaterEqual(rep["timings_ms"][key], 0)
+            for key in ("relmse", "relmse_trim", "psnr", "ssim"):
+                self.assertIn(key, rep["output"])
+            self.assertLess(rep["output"]["relmse"], rep["input"]["relmse"] / 2, rep)
+            self.assertGreater(rep["output"]["ssim"], rep["input"]["ssim"])
+            self.assertIn("DiffInd", rep["passes_used"])
+            self.assertEqual(rep["layers"][0]["path"], "light_passes")
+            self.assertTrue(os.path.getsize(out(f"box_{spp}.png")) > 0)
+            self.assertTrue(os.path.getsize(out(f"box_{spp}_noisy.png")) > 0)
+
+    def test_output_keeps_every_channel(self):
+        r = run(fx("box_4spp.exr"), "-o", out("keep.exr"), "--passes", "-q")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        cin, cout = exr_channels(fx("box_4spp.exr")), exr_channels(out("keep.exr"))
+        self.assertTrue(set(cin) <= set(cout), set(cin) - set(cout))
+        self.assertIn("ViewLayer.Noisy Image.R", cout)
+        self.assertIn("ViewLayer.Denoised DiffInd.R", cout)
+        self.assertNotIn("ViewLayer.Denoised TransDir.R", cout)  # no glass: empty, skipped
+        hdr = subprocess.run(["iinfo", "-v", out("keep.exr")], capture_output=True, text=True).stdout
+        self.assertIn('cycles.ViewLayer.samples: "4"', hdr)
+
+    def test_albedo_path_on_half_render(self):
+        r = run(fx("box_half_albedo.exr"), "-o", out("half.exr"), "--json", "--reference",
+                fx("box_reference.exr"))
+        self.assertEqual(r.returncode, 0, r.stderr)
+        rep = json.loads(r.stdout)
+        self.assertEqual(rep["layers"][0]["path"], "albedo_demodulation")
+        self.assertNotIn("DiffInd", rep["passes_used"])  # loads only what the path uses
+        self.assertLess(rep["output"]["relmse"], rep["input"]["relmse"])
+
+    def test_layers_and_views(self):
+        r = run(fx("two_layers.exr"), "-o", out("two.exr"), "--json")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(sorted(l["name"] for l in json.loads(r.stdout)["layers"]),
+                         ["Back Layer", "ViewLayer"])
+        r = run(fx("two_layers.exr"), "-o", out("one.exr"), "--json", "--layer", "Back Layer")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual([l["name"] for l in json.loads(r.stdout)["layers"]], ["Back Layer"])
+        self.assertIn("Back Layer.Noisy Image.R", exr_channels(out("one.exr")))
+        self.assertNotIn("ViewLayer.Noisy Image.R", exr_channels(out("one.exr")))
+        r = run(fx("two_layers.exr"), "-o", out("none.exr"), "--layer", "Nope")
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("no layer 'Nope'", r.stderr)
+        self.assertFalse(os.path.exists(out("none.exr")))
+        r = run(fx("stereo.exr"), "-o", out("stereo.exr"), "--json")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("ViewLayer.Combined.left.R", exr_channels(out("stereo.exr")))
+        self.assertIn("ViewLayer.Noisy Image.right.R", exr_channels(out("stereo.exr")))
+
+    def test_frame_sequence_into_folder(self):
+        r = run(fx("box_4spp.exr"), fx("box_16spp.exr"), "-o", out("seq"), "-q")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertTrue(os.path.exists(out("seq/box_4spp.denoised.exr")))
+        self.assertTrue(os.path.exists(out("seq/box_16spp.denoised.exr")))
+
+    def test_bad_inputs_exit_1_name_the_file_and_write_nothing(self):
+        open(out("empty.exr"), "w").close()
+        with open(out("text.exr"), "w") as f:
+            f.write("not an exr\n")
+        with open(fx("box_4spp.exr"), "rb") as f:
+            data = f.read()
+        with open(out("trunc.exr"), "wb") as f:
+            f.write(data[: len(data) // 2])
+        cases = {"empty.exr": "empty", "text.exr": "not an OpenEXR", "trunc.exr": "truncated"}
+        for name, what in cases.items():
+            target = out("bad_" + name)
+            r = run(out(name), "-o", target)
+            self.assertEqual(r.returncode, 1, (name, r.stderr))
+            self.assertIn(name, r.stderr)
+            self.assertIn(what, r.stderr)
+            self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
+            self.assertFalse(os.path.exists(target))
+            self.assertEqual([f for f in os.listdir(OUT) if ".partial-" in f], [])
+        r = run(fx("box_4spp.exr"), "-o", out("x.exr"), "--reference", fx("stereo.exr"))
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("reference is 64x64 but the render is 96x96", r.stderr)
+        r = run(fx("box_4spp.exr"), "-o", out("y.exr"), "--max-pixels", "1000")
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("over the limit", r.stderr)
+
+    def test_refuses_to_overwrite_input(self):
+        src = out("input_copy.exr")
+        shutil.copy(fx("box_4spp.exr"), src)
+        before = read_bytes(src)
+        r = run(src, "-o", src)
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("refusing to overwrite", r.stderr)
+        self.assertEqual(read_bytes(src), before)
+
+    def test_usage_errors_exit_2_and_help_teaches(self):
+        self.assertEqual(run().returncode, 2)
+        self.assertEqual(run(fx("box_4spp.exr"), "-o", out("z.exr"), "--radius", "x").returncode, 2)
+        h = run("--help")
+        self.assertEqual(h.returncode, 0)
+        for word in ("--reference", "--radius", "Denoising Data", "Noisy Image", "Exit status"):
+            self.assertIn(word, h.stdout)
+        r = run(fx("box_4spp.exr"), "-o", out("w.exr"), "--filter", "nosuch")
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("unknown filter type 'nosuch'", r.stderr)
+
+    def test_blender_loads_the_output_back(self):
+        r = run(fx("box_4spp.exr"), "-o", out("for_blender.exr"), "-q")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        script = (
+            "import bpy, sys\n"
+            f"img = bpy.data.images.load({out('for_blender.exr')!r})\n"
+            "bpy.context.scene.use_nodes = True\n"
+            "node = bpy.context.scene.node_tree.nodes.new('CompositorNodeImage')\n"
+            "node.image = img\n"
+            "print('TYPE', img.type)\n"
+            "print('SOCKETS', '|'.join(o.name for o in node.outputs if o.enabled))\n")
+        b = subprocess.run(["blender", "-b", "--factory-startup", "--python-expr", script],
+                           capture_output=True, text=True, timeout=300)
+        self.assertIn("TYPE MULTILAYER", b.stdout, b.stdout + b.stderr)
+        sockets = next(l for l in b.stdout.splitlines() if l.startswith("SOCKETS")).split(" ", 1)[1]
+        for name in ("Combined", "Noisy Image", "DiffInd", "Denoising Albedo"):
+            self.assertIn(name, sockets.split("|"))
+
+
+if __name__ == "__main__":
+    unittest.main(argv=[sys.argv[0], "-v"])
