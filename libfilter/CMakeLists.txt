@@ -1,7 +1,13 @@
 # filter_core: the pass model, filters and metrics (internal, static, linked into the tests).
 # filter: the shared library with the C API, the one door the CLI and the add-on use.
 add_library(filter_core STATIC
+  src/atrous.cpp
+  src/auto.cpp
   src/bilateral.cpp
+  src/fireflies.cpp
+  src/manifold.cpp
+  src/noise.cpp
+  src/separable.cpp
   src/denoise.cpp
   src/exr_io.cpp
   src/guides.cpp

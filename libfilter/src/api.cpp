@@ -117,19 +117,34 @@ struct LFFilterImpl {
 
 namespace {
 
-const std::set<std::string> kFilterTypes = {"bilateral"};
+const std::set<std::string> kFilterTypes = {"auto", "bilateral", "separable", "atrous", "manifold"};
 
-std::map<std::string, LFFilterImpl::Value> default_params() {
-    const lf::BilateralParams b;
-    return {{"radius", b.radius},
-            {"sigma_spatial", b.sigma_spatial},
-            {"sigma_albedo", b.sigmas.albedo},
-            {"sigma_normal", b.sigmas.normal},
-            {"sigma_depth", b.sigmas.depth},
-            {"sigma_color", b.sigmas.color},
-            {"threads", 0},
-            {"passes", 0},
-            {"layer", std::string()}};
+// The parameters each filter type takes, with their defaults (documented in filter.h).
+std::map<std::string, LFFilterImpl::Value> default_params(const std::string& type) {
+    const lf::FilterSettings d;
+    const lf::BilateralParams& b = d.bilateral;
+    const lf::AtrousParams& a = d.atrous;
+    std::map<std::string, LFFilterImpl::Value> p = {
+        {"threads", 0}, {"passes", 0}, {"layer", std::string()},
+        {"fireflies", int(d.fireflies.mode)}, {"firefly_k", d.fireflies.k}};
+    if (type == "bilateral" || type == "separable" || type == "manifold") {
+        p["radius"] = b.radius;
+        p["sigma_spatial"] = b.sigma_spatial;
+        p["sigma_albedo"] = b.sigmas.albedo;
+        p["sigma_normal"] = b.sigmas.normal;
+        p["sigma_color"] = b.sigmas.color;
+        if (type != "manifold") p["sigma_depth"] = b.sigmas.depth;
+        else p["layers"] = d.manifold_layers;
+    }
+    if (type == "atrous" || type == "auto") {
+        p["sigma_luminance"] = a.sigma_luminance;
+        p["sigma_albedo"] = a.sigma_albedo;
+        p["sigma_normal"] = a.sigma_normal;
+        p["sigma_depth"] = a.sigma_depth;
+        if (type == "atrous") p["levels"] = a.levels;
+        else p["strength"] = d.strength;
+    }
+    return p;
 }
 
 std::string known_names(const LFFilterImpl& f) {
@@ -164,14 +179,24 @@ LFPassSetImpl* check(LFPassSet p) {
 lf::FilterSettings settings_of(const LFFilterImpl& f) {
     lf::FilterSettings s;
     s.type = f.type;
-    auto I = [&](const char* n) { return std::get<int>(f.params.at(n)); };
-    auto F = [&](const char* n) { return std::get<float>(f.params.at(n)); };
-    s.bilateral.radius = I("radius");
-    s.bilateral.sigma_spatial = F("sigma_spatial");
-    s.bilateral.sigmas.albedo = F("sigma_albedo");
-    s.bilateral.sigmas.normal = F("sigma_normal");
-    s.bilateral.sigmas.depth = F("sigma_depth");
-    s.bilateral.sigmas.color = F("sigma_color");
+    auto I = [&](const char* n, int& v) { if (f.params.count(n)) v = std::get<int>(f.params.at(n)); };
+    auto F = [&](const char* n, float& v) { if (f.params.count(n)) v = std::get<float>(f.params.at(n)); };
+    I("radius", s.bilateral.radius);
+    F("sigma_spatial", s.bilateral.sigma_spatial);
+    F("sigma_color", s.bilateral.sigmas.color);
+    I("layers", s.manifold_layers);
+    I("levels", s.atrous.levels);
+    F("sigma_luminance", s.atrous.sigma_luminance);
+    F("strength", s.strength);
+    F("firefly_k", s.fireflies.k);
+    int ff = int(s.fireflies.mode);
+    I("fireflies", ff);
+    s.fireflies.mode = lf::FireflyMode(ff);
+    // sigma_albedo/normal/depth belong to whichever filter the type runs.
+    const bool atrous_like = f.type == "atrous" || f.type == "auto";
+    F("sigma_albedo", atrous_like ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo);
+    F("sigma_normal", atrous_like ? s.atrous.sigma_normal : s.bilateral.sigmas.normal);
+    F("sigma_depth", atrous_like ? s.atrous.sigma_depth : s.bilateral.sigmas.depth);
     return s;
 }
 
@@ -185,14 +210,21 @@ json params_json(const LFFilterImpl& f) {
 }
 
 void validate(LFFilterImpl* f) {
-    const int r = std::get<int>(f->params["radius"]);
-    if (r < 0 || r > 64) throw invalid("radius must be in 0..64, got " + std::to_string(r));
-    for (const char* n : {"sigma_spatial", "sigma_albedo", "sigma_normal", "sigma_depth", "sigma_color"}) {
-        const float v = std::get<float>(f->params[n]);
-        if (!std::isfinite(v) || v < 0)
-            throw invalid(std::string(n) + " must be a finite value >= 0");
-    }
-    if (std::get<int>(f->params["threads"]) < 0) throw invalid("threads must be >= 0");
+    auto range = [&](const char* n, int lo, int hi) {
+        if (!f->params.count(n)) return;
+        const int v = std::get<int>(f->params[n]);
+        if (v < lo || v > hi)
+            throw invalid(std::string(n) + " must be in " + std::to_string(lo) + ".." + std::to_string(hi) +
+                          ", got " + std::to_string(v));
+    };
+    range("radius", 0, 64);
+    range("levels", 1, 10);
+    range("layers", 1, 16);
+    range("fireflies", 0, 2);
+    range("threads", 0, 4096);
+    for (const auto& [n, v] : f->params)
+        if (const float* x = std::get_if<float>(&v); x && (!std::isfinite(*x) || *x < 0))
+            throw invalid(n + " must be a finite value >= 0");
     if (f->pass_set) {
         const std::string layer = std::get<std::string>(f->params["layer"]);
         if (layer.empty()) return;
@@ -242,8 +274,11 @@ void execute_images(LFFilterImpl* f, const lf::ProgressSink& progress, json& rep
     lf::sanitize_guides(g);
     const lf::FilterSettings s = settings_of(*f);
     auto t0 = std::chrono::steady_clock::now();
-    const lf::FeatureStack guides = lf::make_guide_features(g, s.bilateral.sigmas, color.width, color.height);
-    lf::Image out = lf::run_filter(s, color, guides, progress);
+    const lf::SharedGuides guides = lf::make_shared_guides(g, s, color.width, color.height);
+    lf::suppress_fireflies(color, s.fireflies);
+    std::string why;
+    lf::Image out = lf::run_filter(s, lf::Pass::Combined, color, guides, progress, &why);
+    if (out.empty()) out = color;  // auto found no noise
     lf::repair_nonfinite(out);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     const auto& oa = f->images.at("output");
@@ -282,6 +317,9 @@ void execute_pass_set(LFFilterImpl* f, const lf::ProgressSink& progress, json& r
         for (const auto& t : r.terms) {
             json jt = {{"pass", t.name}, {"filtered", t.filtered}};
             if (!t.note.empty()) jt["note"] = t.note;
+            if (t.noise >= 0) jt["noise"] = t.noise;
+            if (t.filtered || t.fireflies.pixels)
+                jt["fireflies"] = {{"pixels", t.fireflies.pixels}, {"energy_removed", t.fireflies.energy_removed}};
             terms.push_back(jt);
         }
         json jl = {{"name", ps->layers[todo[k]].display_name()},
@@ -494,7 +532,7 @@ LFFilter lfNewFilter(const char* type) {
         }
         auto f = std::make_unique<LFFilterImpl>();
         f->type = t;
-        f->params = default_params();
+        f->params = default_params(t);
         return f.release();
     }, LFFilter(nullptr));
 }

@@ -5,6 +5,11 @@
 #include <cmath>
 #include <set>
 
+#include "auto.h"
+#include "manifold.h"
+#include "noise.h"
+#include "separable.h"
+
 namespace lf {
 namespace {
 
@@ -57,15 +62,48 @@ Image load_pass(const ExrFile& file, const LayerPasses& layer, Pass p, int chann
     return read_channels(file, pass_indices(layer, p, channels));
 }
 
-Image run_filter(const FilterSettings& s, const Image& illum, const FeatureStack& guides,
-                 const ProgressSink& progress) {
-    Image out;
-    if (s.type == "bilateral") {
-        const FeatureStack fs = add_color_feature(guides, illum, s.bilateral.sigmas.color);
-        bilateral(illum, fs, s.bilateral, out, progress);
-        return out;
+SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W, int H) {
+    SharedGuides sg;
+    const std::string& t = s.type;
+    if (t == "bilateral" || t == "separable") sg.full = make_guide_features(g, s.bilateral.sigmas, W, H);
+    if (t == "atrous" || t == "auto") {
+        FeatureSigmas a{s.atrous.sigma_albedo, s.atrous.sigma_normal, 0.0f, 0.0f};
+        sg.surface = make_guide_features(g, a, W, H);
+        sg.log_depth = log_depth_plane(g.depth);
     }
-    throw Error(Error::Kind::InvalidArgument, "unknown filter '" + s.type + "'");
+    if (t == "manifold") {
+        FeatureSigmas m = s.bilateral.sigmas;
+        m.depth = 0.0f;  // depth is what the layers separate
+        sg.surface_bilat = make_guide_features(g, m, W, H);
+        sg.depth = g.depth;
+    }
+    return sg;
+}
+
+Image run_filter(const FilterSettings& s, Pass light, const Image& illum, const SharedGuides& g,
+                 const ProgressSink& progress, std::string* choice) {
+    Image out;
+    const std::string& t = s.type;
+    if (t == "bilateral") {
+        bilateral(illum, add_color_feature(g.full, illum, s.bilateral.sigmas.color), s.bilateral, out, progress);
+    } else if (t == "separable") {
+        separable_bilateral(illum, add_color_feature(g.full, illum, s.bilateral.sigmas.color), s.bilateral, out);
+    } else if (t == "atrous") {
+        atrous(illum, g.surface, g.log_depth, s.atrous, out, progress);
+    } else if (t == "manifold") {
+        ManifoldParams mp{s.manifold_layers, s.bilateral};
+        manifold(illum, add_color_feature(g.surface_bilat, illum, s.bilateral.sigmas.color), g.depth, mp, out, progress);
+    } else if (t == "auto") {
+        const AutoChoice c = choose_auto(light, relative_noise(illum), s.strength);
+        if (choice) *choice = c.why;
+        if (!c.filter) return Image();
+        AtrousParams ap = s.atrous;
+        ap.levels = c.levels;
+        atrous(illum, g.surface, g.log_depth, ap, out, progress);
+    } else {
+        throw Error(Error::Kind::InvalidArgument, "unknown filter '" + t + "'");
+    }
+    return out;
 }
 
 LayerResult denoise_layer(const ExrFile& file, const LayerPasses& lp, const FilterSettings& s,
@@ -140,7 +178,7 @@ LayerResult denoise_layer(const ExrFile& file, const LayerPasses& lp, const Filt
     if (res.plan.path != Path::LightPasses) px[res.plan.source] = source_rgb;
 
     // Filter each term that carries signal; the guide planes are computed once for all.
-    const FeatureStack guides = make_guide_features(g, s.bilateral.sigmas, file.width, file.height);
+    const SharedGuides guides = make_shared_guides(g, s, file.width, file.height);
     std::vector<Image> estimates;
     std::vector<Term> used_terms;
     const size_t nterms = res.plan.terms.size();
@@ -158,8 +196,12 @@ LayerResult denoise_layer(const ExrFile& file, const LayerPasses& lp, const Filt
         Image illum = term_illumination(t, px);
         Image est;
         if (t.filter) {
-            est = run_filter(s, illum, guides, progress.sub(double(k) / nterms, double(k + 1) / nterms));
-            tr.filtered = true;
+            tr.fireflies = suppress_fireflies(illum, s.fireflies);
+            tr.noise = relative_noise(illum);
+            est = run_filter(s, t.light, illum, guides, progress.sub(double(k) / nterms, double(k + 1) / nterms),
+                             &tr.note);
+            tr.filtered = !est.empty();
+            if (est.empty()) est = std::move(illum);  // auto: noise-free, left as is
         } else {
             est = std::move(illum);
             tr.note = "noise-free: left as is";

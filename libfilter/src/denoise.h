@@ -5,22 +5,42 @@
 #include <string>
 #include <vector>
 
+#include "atrous.h"
 #include "bilateral.h"
 #include "exr_io.h"
+#include "fireflies.h"
 #include "passes.h"
 
 namespace lf {
 
+/// Every filter's parameters; `type` picks the filter: bilateral, separable, atrous, manifold
+/// or auto.
 struct FilterSettings {
-    std::string type = "bilateral";
-    BilateralParams bilateral;
+    std::string type = "auto";
+    BilateralParams bilateral;  // bilateral, separable, and the filter inside manifold's layers
+    AtrousParams atrous;        // atrous, and auto
+    int manifold_layers = 4;
+    float strength = 1.0f;      // auto: scales the measured noise the choice is made from
+    FireflyParams fireflies;
 };
+
+/// The guide planes of a render, computed once and shared by all its light layers.
+struct SharedGuides {
+    FeatureStack full;            // albedo, normal, depth: bilateral and separable
+    FeatureStack surface;         // albedo, normal (a-trous sigmas): atrous
+    FeatureStack surface_bilat;   // albedo, normal (bilateral sigmas): manifold
+    std::vector<float> log_depth; // atrous
+    Image depth;                  // manifold
+};
+SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int width, int height);
 
 struct TermResult {
     Term term;
     std::string name;      // the pass as the file spells it
     bool filtered = false;
-    std::string note;      // why it was skipped or left as is
+    std::string note;      // why it was skipped, left as is, or filtered the way it was
+    double noise = -1.0;   // relative noise measured before filtering
+    FireflyStats fireflies;
     Image estimate;        // filtered illumination (kept when asked for)
 };
 
@@ -44,9 +64,10 @@ constexpr double kRecombinationTolerance = 5e-3;
 LayerResult denoise_layer(const ExrFile& file, const LayerPasses& layer, const FilterSettings& s,
                           bool keep_estimates, const ProgressSink& progress = {});
 
-/// Runs the filter named in `s` on one illumination image with its features.
-Image run_filter(const FilterSettings& s, const Image& illumination, const FeatureStack& guides,
-                 const ProgressSink& progress = {});
+/// Runs the filter named in `s` on one light layer's illumination. For `auto`, `choice`
+/// (if not null) receives what was chosen and why; an empty result means "left as is".
+Image run_filter(const FilterSettings& s, Pass light, const Image& illumination, const SharedGuides& guides,
+                 const ProgressSink& progress = {}, std::string* choice = nullptr);
 
 /// Replaces NaN/Inf values by the mean of their finite 3x3 neighbours (0 if none); returns how
 /// many values were replaced.

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -40,13 +41,40 @@ Exit status: 0 on success, 1 for a problem with an input or output file, 2 for a
 
 struct Options {
     std::vector<std::string> inputs;
-    std::string output, filter = "bilateral", layer, reference, png, png_noisy, view = "Standard";
+    std::string output, filter = "auto", layer, reference, png, png_noisy, view = "Standard";
     bool json = false, passes = false, quiet = false;
-    int threads = 0, radius = 6;
+    int threads = 0;
     long long max_pixels = 1ll << 28;
-    float sigma_spatial = 0.0f, sigma_albedo = 0.1f, sigma_normal = 0.3f, sigma_depth = 0.05f,
-          sigma_color = 0.8f;
+    std::vector<std::pair<std::string, std::string>> params;  // filter parameters given, as text
 };
+
+// Sets a parameter given as text with the type the filter expects (asked through the API).
+void set_param(lf::Filter& f, const std::string& name, const std::string& text) {
+    auto fail = [&] {
+        throw lf::Exception(LF_ERROR_INVALID_ARGUMENT,
+                            ("--" + name + ": '" + text + "' is not a valid value").c_str());
+    };
+    lfGetFilterInt(f.handle(), name.c_str());
+    const char* msg = nullptr;
+    const LFError e = lfGetError(&msg);
+    if (e == LF_ERROR_NONE) {
+        size_t used = 0;
+        int v = 0;
+        try { v = std::stoi(text, &used); } catch (...) { fail(); }
+        if (used != text.size()) fail();
+        f.set(name.c_str(), v);
+    } else if (std::string(msg).find("is float") != std::string::npos) {
+        size_t used = 0;
+        float v = 0;
+        try { v = std::stof(text, &used); } catch (...) { fail(); }
+        if (used != text.size()) fail();
+        f.set(name.c_str(), v);
+    } else if (std::string(msg).find("is string") != std::string::npos) {
+        f.set(name.c_str(), text);
+    } else {
+        throw lf::Exception(e, msg);
+    }
+}
 
 struct ProgressBar {
     bool enabled = false;
@@ -96,12 +124,7 @@ json denoise_one(const Options& o, const std::string& input, const std::string& 
     if (!o.reference.empty()) ref = lf::PassSet(o.reference, o.max_pixels);
 
     lf::Filter f(o.filter);
-    f.set("radius", o.radius);
-    f.set("sigma_spatial", o.sigma_spatial);
-    f.set("sigma_albedo", o.sigma_albedo);
-    f.set("sigma_normal", o.sigma_normal);
-    f.set("sigma_depth", o.sigma_depth);
-    f.set("sigma_color", o.sigma_color);
+    for (const auto& [name, value] : o.params) set_param(f, name, value);
     f.set("threads", o.threads);
     f.set("passes", o.passes);
     f.set("layer", o.layer);
@@ -160,6 +183,9 @@ void print_text(const json& r) {
         for (const auto& t : l["terms"])
             if (t["filtered"].get<bool>()) std::printf(" %s", t["pass"].get<std::string>().c_str());
         std::printf("\n");
+        for (const auto& t : l["terms"])
+            if (t.contains("note"))
+                std::printf("    %-10s %s\n", t["pass"].get<std::string>().c_str(), t["note"].get<std::string>().c_str());
         for (const auto& w : l["warnings"]) std::fprintf(stderr, "warning: %s\n", w.get<std::string>().c_str());
     }
     const auto& t = r["timings_ms"];
@@ -184,7 +210,7 @@ int main(int argc, char** argv) {
     app.get_formatter()->column_width(34);
     app.add_option("INPUT", o.inputs, "Cycles multilayer EXR render(s); never modified")->required()->check(CLI::ExistingPath);
     app.add_option("-o,--output", o.output, "output EXR, or a folder for several inputs")->required();
-    app.add_option("--filter", o.filter, "filter type: bilateral")->capture_default_str();
+    app.add_option("--filter", o.filter, "filter type: auto, bilateral, separable, atrous, manifold")->capture_default_str();
     app.add_option("--layer", o.layer, "denoise only this view layer (default: every layer)");
     app.add_option("--reference", o.reference, "high-sample render (multilayer with Combined, or plain RGB EXR): print relMSE, PSNR, SSIM of input and output");
     app.add_flag("--json", o.json, "print one JSON object per input instead of text");
@@ -195,13 +221,30 @@ int main(int argc, char** argv) {
     app.add_flag("--passes", o.passes, "also write each denoised light pass as <layer>.Denoised <Pass>");
     app.add_option("--max-pixels", o.max_pixels, "refuse inputs with more pixels than this, before reading them")->capture_default_str();
     app.add_flag("-q,--quiet", o.quiet, "no progress bar");
-    auto* g = app.add_option_group("Filter parameters", "cross-bilateral filter (lecture 15, slides 22-24)");
-    g->add_option("--radius", o.radius, "half width of the (2r+1)^2 window, pixels (0..64)")->capture_default_str();
-    g->add_option("--sigma-spatial", o.sigma_spatial, "spatial standard deviation, pixels; 0 = radius/2")->capture_default_str();
-    g->add_option("--sigma-albedo", o.sigma_albedo, "bandwidth on albedo differences; 0 = off")->capture_default_str();
-    g->add_option("--sigma-normal", o.sigma_normal, "bandwidth on normal differences |n_i - n_j|")->capture_default_str();
-    g->add_option("--sigma-depth", o.sigma_depth, "bandwidth on relative depth differences")->capture_default_str();
-    g->add_option("--sigma-color", o.sigma_color, "bandwidth on relative luminance differences of the noisy illumination")->capture_default_str();
+    // Filter parameters: each is passed to the filter by name (--sigma-albedo -> "sigma_albedo");
+    // only those given are set, the rest keep the defaults listed here.
+    struct P { const char* name; const char* help; };
+    const P filter_params[] = {
+        {"radius", "bilateral, separable, manifold: half width of the window, pixels (default 6)"},
+        {"sigma-spatial", "bilateral, separable, manifold: spatial standard deviation, pixels (0 = radius/2)"},
+        {"sigma-albedo", "bandwidth on albedo differences; 0 = off (default 0.1)"},
+        {"sigma-normal", "bandwidth on normal differences |n_i - n_j| (default 0.3)"},
+        {"sigma-depth", "bilateral, separable: on relative depth differences (0.05); atrous, auto: SVGF s_z on the depth gradient (1.0)"},
+        {"sigma-color", "bilateral, separable, manifold: on relative luminance differences of the illumination (0.8)"},
+        {"levels", "atrous: a-trous iterations, kernel reach 2^levels (default 5)"},
+        {"sigma-luminance", "atrous, auto: SVGF s_l on luminance over the noise's standard deviation (default 4)"},
+        {"layers", "manifold: depth layers (default 4)"},
+        {"strength", "auto: scales the measured noise the filter is sized to (default 1)"},
+        {"fireflies", "0 off, 1 clamp (default), 2 clamp and spread the removed energy over the neighbours"},
+        {"firefly-k", "firefly threshold: median + k * robust spread of the 8 neighbours (default 8)"},
+    };
+    auto* g = app.add_option_group("Filter parameters", "set by name; see libfilter/filter.h");
+    for (const P& p : filter_params) {
+        std::string api = p.name;
+        std::replace(api.begin(), api.end(), '-', '_');
+        g->add_option_function<std::string>(std::string("--") + p.name,
+            [&o, api](const std::string& v) { o.params.emplace_back(api, v); }, p.help);
+    }
     app.footer(std::string("libfilter ") + lfGetVersionString());
     try {
         app.parse(argc, argv);

@@ -1,0 +1,177 @@
+#include "atrous.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace lf {
+namespace {
+
+constexpr float kB3[5] = {1.0f / 16, 4.0f / 16, 6.0f / 16, 4.0f / 16, 1.0f / 16};
+constexpr float kMiss = -1e3f;
+
+std::vector<float> luminance(const Image& c) {
+    std::vector<float> l(c.pixels());
+    for (size_t i = 0; i < l.size(); ++i)
+        l[i] = 0.2126f * c.plane(0)[i] + 0.7152f * c.plane(1)[i] + 0.0722f * c.plane(2)[i];
+    return l;
+}
+
+// 3x3 Gaussian (1 2 1) of a plane, clamped borders (SVGF prefilters the variance so).
+std::vector<float> blur3(const std::vector<float>& v, int W, int H) {
+    std::vector<float> t(v.size()), o(v.size());
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const float* r = v.data() + size_t(y) * W;
+            t[size_t(y) * W + x] = 0.25f * r[std::max(0, x - 1)] + 0.5f * r[x] + 0.25f * r[std::min(W - 1, x + 1)];
+        }
+    for (int y = 0; y < H; ++y) {
+        const float* a = t.data() + size_t(std::max(0, y - 1)) * W;
+        const float* b = t.data() + size_t(y) * W;
+        const float* c = t.data() + size_t(std::min(H - 1, y + 1)) * W;
+        for (int x = 0; x < W; ++x) o[size_t(y) * W + x] = 0.25f * a[x] + 0.5f * b[x] + 0.25f * c[x];
+    }
+    return o;
+}
+
+}  // namespace
+
+std::vector<float> log_depth_plane(const Image& depth) {
+    std::vector<float> ld(depth.pixels(), kMiss);
+    if (depth.empty()) return {};
+    for (size_t i = 0; i < ld.size(); ++i) {
+        const float d = depth.plane(0)[i];
+        if (d > 0.0f) ld[i] = std::log(d);
+    }
+    return ld;
+}
+
+std::vector<float> estimate_luminance_variance(const Image& rgb, const FeatureStack& fs) {
+    const int W = rgb.width, H = rgb.height, K = int(fs.planes.size());
+    const std::vector<float> l = luminance(rgb);
+    std::vector<float> var(l.size());
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+        for (int y = rg.begin(); y < rg.end(); ++y)
+            for (int x = 0; x < W; ++x) {
+                const size_t i = size_t(y) * W + x;
+                double sw = 0, s1 = 0, s2 = 0;
+                for (int yy = std::max(0, y - 2); yy <= std::min(H - 1, y + 2); ++yy)
+                    for (int xx = std::max(0, x - 2); xx <= std::min(W - 1, x + 2); ++xx) {
+                        const size_t j = size_t(yy) * W + xx;
+                        float e = 0;
+                        for (int k = 0; k < K; ++k) {
+                            const float d = (*fs.planes[k])[i] - (*fs.planes[k])[j];
+                            e += d * d;
+                        }
+                        const double w = fast_exp_neg(-e);
+                        sw += w;
+                        s1 += w * l[j];
+                        s2 += w * double(l[j]) * l[j];
+                    }
+                const double m = s1 / sw;
+                var[i] = float(std::max(0.0, s2 / sw - m * m));
+            }
+    });
+    return var;
+}
+
+void atrous(const Image& color, const FeatureStack& fs, const std::vector<float>& ld,
+            const AtrousParams& p, Image& dst, const ProgressSink& progress) {
+    const int W = color.width, H = color.height, C = color.channels, K = int(fs.planes.size());
+    const size_t n = color.pixels();
+    Image cur = color, next(W, H, C);
+    std::vector<float> var = estimate_luminance_variance(color, fs), var_next(n);
+
+    // Depth term denominators: s_z * |grad z_p| per pixel (central differences of log depth).
+    std::vector<float> inv_z;
+    if (!ld.empty() && p.sigma_depth > 0) {
+        inv_z.resize(n);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                const size_t i = size_t(y) * W + x;
+                auto at = [&](int xx, int yy) { return ld[size_t(std::clamp(yy, 0, H - 1)) * W + std::clamp(xx, 0, W - 1)]; };
+                float gx = 0.5f * std::abs(at(x + 1, y) - at(x - 1, y));
+                float gy = 0.5f * std::abs(at(x, y + 1) - at(x, y - 1));
+                gx = std::min(gx, 10.0f), gy = std::min(gy, 10.0f);  // across a miss
+                inv_z[i] = 1.0f / (p.sigma_depth * std::max(gx, gy) + 1e-3f);
+            }
+    }
+    const float lum_eps = 1e-6f * float(std::max(mean_luminance(color), 1e-30));
+
+    for (int level = 0; level < p.levels; ++level) {
+        const int step = 1 << level;
+        const std::vector<float> l = luminance(cur);
+        const std::vector<float> gvar = blur3(var, W, H);
+        std::vector<float> inv_l(n);
+        for (size_t i = 0; i < n; ++i) inv_l[i] = 1.0f / (p.sigma_luminance * std::sqrt(gvar[i]) + lum_eps);
+
+        tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+            std::vector<float> e(static_cast<size_t>(W)), acc(size_t(W) * (C + 2));
+            for (int y = rg.begin(); y < rg.end(); ++y) {
+                std::fill(acc.begin(), acc.end(), 0.0f);
+                float* wsum = acc.data() + size_t(W) * C;
+                float* vsum = wsum + W;
+                for (int ty = -2; ty <= 2; ++ty) {
+                    const int yy = y + ty * step;
+                    if (yy < 0 || yy >= H) continue;
+                    for (int tx = -2; tx <= 2; ++tx) {
+                        const int dx = tx * step;
+                        const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
+                        if (x0 >= x1) continue;
+                        const float h = kB3[tx + 2] * kB3[ty + 2];
+                        const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
+                        float* ep = e.data();
+                        const size_t ri = size_t(y) * W, rj = size_t(yy) * W + dx;
+                        for (int x = x0; x < x1; ++x) ep[x] = 0.0f;
+                        for (int k = 0; k < K; ++k) {
+                            const float* fi = fs.planes[k]->data() + ri;
+                            const float* fj = fs.planes[k]->data() + rj;
+                            for (int x = x0; x < x1; ++x) {
+                                const float d = fi[x] - fj[x];
+                                ep[x] += d * d;
+                            }
+                        }
+                        if (!inv_z.empty()) {
+                            const float* zi = ld.data() + ri;
+                            const float* zj = ld.data() + rj;
+                            const float* iz = inv_z.data() + ri;
+                            for (int x = x0; x < x1; ++x) ep[x] += std::abs(zi[x] - zj[x]) * iz[x] * inv_dist;
+                        }
+                        {
+                            const float* li = l.data() + ri;
+                            const float* lj = l.data() + rj;
+                            const float* il = inv_l.data() + ri;
+                            for (int x = x0; x < x1; ++x) ep[x] += std::abs(li[x] - lj[x]) * il[x];
+                        }
+                        for (int x = x0; x < x1; ++x) ep[x] = h * fast_exp_neg(-ep[x]);
+                        const float* vj = var.data() + rj;
+                        for (int x = x0; x < x1; ++x) {
+                            wsum[x] += ep[x];
+                            vsum[x] += ep[x] * ep[x] * vj[x];
+                        }
+                        for (int c = 0; c < C; ++c) {
+                            const float* src = cur.plane(c) + rj;
+                            float* a = acc.data() + size_t(W) * c;
+                            for (int x = x0; x < x1; ++x) a[x] += ep[x] * src[x];
+                        }
+                    }
+                }
+                for (int c = 0; c < C; ++c) {
+                    const float* a = acc.data() + size_t(W) * c;
+                    float* o = next.row(c, y);
+                    for (int x = 0; x < W; ++x) o[x] = a[x] / wsum[x];
+                }
+                float* vo = var_next.data() + size_t(y) * W;
+                for (int x = 0; x < W; ++x) vo[x] = vsum[x] / (wsum[x] * wsum[x]);
+            }
+        });
+        std::swap(cur, next);
+        std::swap(var, var_next);
+        progress.report(double(level + 1) / p.levels);
+    }
+    dst = std::move(cur);
+}
+
+}  // namespace lf

@@ -1,0 +1,35 @@
+// Edge-avoiding a-trous wavelet filter (Dammertz et al. 2010) with variance-guided luminance
+// edge-stopping (Schied et al. 2017, SVGF, eqs. 3-5).
+#pragma once
+
+#include "guides.h"
+#include "image.h"
+
+namespace lf {
+
+struct AtrousParams {
+    int levels = 5;               // iterations; level i uses the 5x5 B3 kernel dilated by 2^i
+    float sigma_luminance = 4.0f; // SVGF s_l: luminance term |l_p-l_q| / (s_l sqrt(g3x3(Var l_p)))
+    float sigma_normal = 0.3f;    // Gaussian on |n_p - n_q|
+    float sigma_depth = 1.0f;     // SVGF s_z: |z_p-z_q| / (s_z |grad z_p . (p-q)|), z = log depth
+    float sigma_albedo = 0.1f;    // Gaussian on albedo differences
+};
+
+/// Per-pixel variance of the luminance of `rgb`, estimated from the image itself (Cycles writes
+/// none): the variance over a 5x5 window of the pixels whose features match the centre's,
+/// as SVGF does where it has no temporal history.
+std::vector<float> estimate_luminance_variance(const Image& rgb, const FeatureStack& guides);
+
+/// Filters `color` through `levels` a-trous iterations. Weight of tap q for pixel p at level i:
+///   w = h(dx) h(dy) * exp(-sum_k (f_kp - f_kq)^2 - |z_p - z_q| / (s_z |grad z_p| |p-q| + e)
+///                         - |l_p - l_q| / (s_l sqrt(g(Var_p)) + e)),
+/// h = (1, 4, 6, 4, 1)/16. The variance is carried through the levels with the squared
+/// weights (SVGF eq. 4). `guides` holds the albedo and normal planes (pre-scaled), `log_depth`
+/// the log depth (or empty).
+void atrous(const Image& color, const FeatureStack& guides, const std::vector<float>& log_depth,
+            const AtrousParams& p, Image& dst, const ProgressSink& progress = {});
+
+/// Log depth (misses: a value far from every hit) for the depth terms.
+std::vector<float> log_depth_plane(const Image& depth);
+
+}  // namespace lf

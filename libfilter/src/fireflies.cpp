@@ -1,0 +1,73 @@
+#include "fireflies.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "guides.h"
+
+namespace lf {
+
+FireflyStats suppress_fireflies(Image& im, const FireflyParams& p) {
+    FireflyStats st;
+    if (p.mode == FireflyMode::Off || im.channels < 3) return st;
+    const int W = im.width, H = im.height;
+    const size_t n = im.pixels();
+    std::vector<float> l(n);
+    double total = 0;
+    for (size_t i = 0; i < n; ++i) {
+        l[i] = std::max(0.0f, 0.2126f * im.plane(0)[i] + 0.7152f * im.plane(1)[i] + 0.0722f * im.plane(2)[i]);
+        total += l[i];
+    }
+    if (total <= 0) return st;
+    const float floor = float(p.floor * total / double(n));
+    Image delta(W, H, 3);  // what is added to each pixel (negative at fireflies)
+    double removed = 0;
+    float nb[8], dev[8];
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const size_t i = size_t(y) * W + x;
+            const float li = l[i];
+            if (li <= floor) continue;
+            int m = 0;
+            float sum = 0;
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    if (!dx && !dy) continue;
+                    const int xx = std::clamp(x + dx, 0, W - 1), yy = std::clamp(y + dy, 0, H - 1);
+                    nb[m] = l[size_t(yy) * W + xx];
+                    sum += nb[m++];
+                }
+            if (li <= 2.0f * sum / 8.0f) continue;  // cheap rejection: not an outlier at all
+            std::sort(nb, nb + 8);
+            const float med = 0.5f * (nb[3] + nb[4]);
+            for (int k = 0; k < 8; ++k) dev[k] = std::abs(nb[k] - med);
+            std::sort(dev, dev + 8);
+            const float mad = 0.5f * (dev[3] + dev[4]);
+            const float t = std::max(floor, med + p.k * 1.4826f * mad);
+            if (li <= t) continue;
+            const float keep = t / li;
+            ++st.pixels;
+            removed += li - t;
+            for (int c = 0; c < 3; ++c) {
+                const float v = im.plane(c)[i], cut = v * (1.0f - keep);
+                delta.plane(c)[i] -= cut;
+                if (p.mode != FireflyMode::Spread) continue;
+                // Spread over the neighbours inside the image, in equal parts.
+                int cnt = 0;
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx)
+                        cnt += (dx || dy) && x + dx >= 0 && x + dx < W && y + dy >= 0 && y + dy < H;
+                for (int dy = -1; dy <= 1; ++dy)
+                    for (int dx = -1; dx <= 1; ++dx)
+                        if ((dx || dy) && x + dx >= 0 && x + dx < W && y + dy >= 0 && y + dy < H)
+                            delta.at(c, x + dx, y + dy) += cut / float(cnt);
+            }
+        }
+    for (int c = 0; c < 3; ++c)
+        for (size_t i = 0; i < n; ++i) im.plane(c)[i] += delta.plane(c)[i];
+    st.energy_removed = p.mode == FireflyMode::Spread ? 0.0 : removed / total;
+    return st;
+}
+
+}  // namespace lf

@@ -1,0 +1,26 @@
+// Manifold filtering (Bauszat et al. 2014; lecture 15, slides 29-31): split the image into
+// depth layers, filter each layer on its own, composite. Layers are soft: every pixel belongs
+// to each layer with a Gaussian weight of its log depth around the layer's centre, as the
+// adaptive manifolds of Gastal & Oliveira 2012 (sec. 4) assign pixels to their manifolds.
+#pragma once
+
+#include "bilateral.h"
+
+namespace lf {
+
+struct ManifoldParams {
+    int layers = 4;           // depth layers (manifolds), at quantiles of the log depth
+    BilateralParams filter;   // the separable cross-bilateral run inside each layer
+};
+
+/// out(p) = sum_k a_k(p) * [sum_q w(p,q) a_k(q) c(q) / sum_q w(p,q) a_k(q)], with a_k the
+/// soft assignment to layer k (sum_k a_k = 1; misses form a layer of their own) and w the
+/// separable cross-bilateral weight on albedo, normal and colour. A pixel only gathers from
+/// its own layers, so a foreground edge never bleeds into the background behind it.
+void manifold(const Image& color, const FeatureStack& features, const Image& depth,
+              const ManifoldParams& p, Image& dst, const ProgressSink& progress = {});
+
+/// The soft assignment planes (one per layer, misses last), exposed for tests.
+std::vector<std::vector<float>> manifold_assignment(const Image& depth, int layers);
+
+}  // namespace lf
