@@ -185,6 +185,8 @@ def build_glossy_glass():
     _sphere("Glass", (0.4, -0.2, 0.4), 0.4, glass)
     _sphere("Metal", (-0.4, 0.3, 0.4), 0.4, _material("Metal", (0.9, 0.7, 0.4), roughness=0.25,
                                                      metallic=1.0))
+    # A small visible emitter: bright pixels that are light, not fireflies.
+    _sphere("Lamp", (-0.7, -0.5, 1.5), 0.06, _material("Lamp", (0.0, 0.0, 0.0), emission=(8.0, 6.0, 3.0)))
     _area_light((0, 0, 1.98), 0.5, 60.0)
     _camera((0, -3.9, 1.0), (0, 0, 1.0), lens=40.0)
     _world((0.0, 0.0, 0.0), 0.0)

@@ -144,13 +144,19 @@ class Cli(unittest.TestCase):
 
     def test_usage_errors_exit_2_and_help_teaches(self):
         self.assertEqual(run().returncode, 2)
-        self.assertEqual(run(fx("box_4spp.exr"), "-o", out("z.exr"), "--radius", "x").returncode, 2)
+        r = run(fx("box_4spp.exr"), "-o", out("z.exr"), "--filter", "bilateral", "--radius", "x")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--radius: 'x' is not a valid value", r.stderr)
+        r = run(fx("box_4spp.exr"), "-o", out("z.exr"), "--filter", "atrous", "--radius", "3")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("unknown parameter 'radius' for filter 'atrous'", r.stderr)
+        self.assertFalse(os.path.exists(out("z.exr")))
         h = run("--help")
         self.assertEqual(h.returncode, 0)
         for word in ("--reference", "--radius", "Denoising Data", "Noisy Image", "Exit status"):
             self.assertIn(word, h.stdout)
         r = run(fx("box_4spp.exr"), "-o", out("w.exr"), "--filter", "nosuch")
-        self.assertEqual(r.returncode, 1)
+        self.assertEqual(r.returncode, 2)
         self.assertIn("unknown filter type 'nosuch'", r.stderr)
 
     def test_blender_loads_the_output_back(self):

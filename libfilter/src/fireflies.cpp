@@ -39,6 +39,11 @@ FireflyStats suppress_fireflies(Image& im, const FireflyParams& p) {
                     sum += nb[m++];
                 }
             if (li <= 2.0f * sum / 8.0f) continue;  // cheap rejection: not an outlier at all
+            // A firefly stands alone: two or more bright neighbours make it a feature (a small
+            // light's highlight, a caustic), which is kept.
+            int bright = 0;
+            for (int k = 0; k < 8; ++k) bright += nb[k] > 0.25f * li;
+            if (bright >= 2) continue;
             std::sort(nb, nb + 8);
             const float med = 0.5f * (nb[3] + nb[4]);
             for (int k = 0; k < 8; ++k) dev[k] = std::abs(nb[k] - med);

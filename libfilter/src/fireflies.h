@@ -11,7 +11,8 @@ enum class FireflyMode { Off = 0, Clamp = 1, Spread = 2 };
 struct FireflyParams {
     FireflyMode mode = FireflyMode::Clamp;
     /// A pixel is a firefly if its luminance exceeds both median + k * 1.4826 * MAD of its 8
-    /// neighbours and `floor` times the layer's mean luminance.
+    /// neighbours and `floor` times the layer's mean luminance, and at most one neighbour is
+    /// within a factor 4 of it (a feature of two or more pixels is not a firefly).
     float k = 8.0f;
     float floor = 8.0f;
 };

@@ -255,6 +255,14 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "cycles-filter: %s\nRun 'cycles-filter --help' for usage.\n", e.what());
         return 2;
     }
+    try {  // the filter type and its parameters are usage: check them before any file
+        lf::Filter f(o.filter);
+        for (const auto& [name, value] : o.params) set_param(f, name, value);
+        f.set("threads", o.threads);
+    } catch (const lf::Exception& e) {
+        std::fprintf(stderr, "cycles-filter: %s\nRun 'cycles-filter --help' for usage.\n", e.what());
+        return 2;
+    }
     if (o.inputs.size() > 1 && fs::exists(o.output) && !fs::is_directory(o.output)) {
         std::fprintf(stderr, "cycles-filter: several inputs need -o to be a folder\n");
         return 2;

@@ -1,0 +1,239 @@
+// Invariants every filter keeps, accuracy on real renders, and the firefly behaviour.
+#include <gtest/gtest.h>
+#include <tbb/task_arena.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "denoise.h"
+#include "fireflies.h"
+#include "manifold.h"
+#include "metrics.h"
+#include "noise.h"
+
+using namespace lf;
+
+namespace {
+const char* kTypes[] = {"bilateral", "separable", "atrous", "manifold", "auto"};
+
+std::string fixture(const std::string& n) { return std::string(LF_FIXTURES) + "/" + n; }
+
+Guides random_guides(int w, int h, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    Guides g;
+    g.albedo = Image(w, h, 3);
+    g.normal = Image(w, h, 3);
+    g.depth = Image(w, h, 1);
+    for (float& v : g.albedo.data) v = u(rng);
+    for (float& v : g.normal.data) v = 2 * u(rng) - 1;
+    for (float& v : g.depth.data) v = 1 + 10 * u(rng);
+    return g;
+}
+Image noise_image(int w, int h, unsigned seed, float scale = 1.0f) {
+    std::mt19937 rng(seed);
+    std::exponential_distribution<float> e(1.0f);
+    Image im(w, h, 3);
+    for (float& v : im.data) v = scale * e(rng);
+    return im;
+}
+Image filter(const std::string& type, const Image& in, const Guides& g) {
+    FilterSettings s;
+    s.type = type;
+    s.fireflies.mode = FireflyMode::Off;
+    Image out = run_filter(s, Pass::DiffInd, in, make_shared_guides(g, s, in.width, in.height));
+    return out.empty() ? in : out;
+}
+
+struct Scores { double in, out, ssim_in, ssim_out; };
+Scores score(const std::string& type, const std::string& render, const std::string& reference) {
+    ExrFile f = open_exr(fixture(render)), r = open_exr(fixture(reference));
+    FilterSettings s;
+    s.type = type;
+    const LayerResult res = denoise_layer(f, f.layers().at(0), s, false);
+    const Image ref = load_pass(r, r.layers().at(0), Pass::Combined, 3);
+    Image noisy(f.width, f.height, 3);
+    std::copy(res.noisy.data.begin(), res.noisy.data.begin() + long(noisy.data.size()), noisy.data.begin());
+    return {relmse(noisy, ref), relmse(res.denoised, ref), ssim(noisy, ref), ssim(res.denoised, ref)};
+}
+}  // namespace
+
+class EveryFilter : public ::testing::TestWithParam<const char*> {};
+INSTANTIATE_TEST_SUITE_P(Filters, EveryFilter, ::testing::ValuesIn(kTypes));
+
+TEST_P(EveryFilter, ConstantImageIsUnchanged) {
+    Image c(41, 29, 3);
+    for (int ch = 0; ch < 3; ++ch) std::fill(c.plane(ch), c.plane(ch) + c.pixels(), 0.3f + 0.2f * ch);
+    const Image out = filter(GetParam(), c, random_guides(41, 29, 1));
+    for (size_t i = 0; i < c.data.size(); ++i) ASSERT_NEAR(out.data[i], c.data[i], 1e-5f * c.data[i]);
+}
+
+TEST_P(EveryFilter, ExposureInvariant) {
+    const Guides g = random_guides(48, 40, 5);
+    const Image in = noise_image(48, 40, 6);
+    const Image a = filter(GetParam(), in, g);
+    for (float k : {1e-3f, 1e3f}) {
+        Image scaled = in;
+        for (float& v : scaled.data) v *= k;
+        const Image b = filter(GetParam(), scaled, g);
+        for (size_t i = 0; i < a.data.size(); ++i)
+            ASSERT_NEAR(b.data[i] / k, a.data[i], 1e-4f * std::abs(a.data[i]) + 1e-7f) << "k " << k;
+    }
+}
+
+TEST_P(EveryFilter, FiniteWhereFeaturesAreDegenerate) {
+    const int w = 33, h = 21;
+    Guides g = random_guides(w, h, 3);
+    for (int x = 0; x < w; ++x) {
+        for (int c = 0; c < 3; ++c) g.normal.at(c, x, 0) = 0, g.albedo.at(c, x, 0) = 0, g.albedo.at(c, x, 2) = 1e-8f;
+        g.depth.at(0, x, 0) = 0;      // nothing hit
+        g.depth.at(0, x, 1) = 1e10f;  // the Depth pass's background
+        g.normal.at(0, x, 3) = NAN;
+    }
+    sanitize_guides(g);
+    Image in = noise_image(w, h, 4);
+    for (int y = 0; y < h; ++y) in.at(1, 5, y) = 0.0f;
+    const Image out = filter(GetParam(), in, g);
+    for (float v : out.data) ASSERT_TRUE(std::isfinite(v));
+    // Features identical everywhere, and features that are pure noise.
+    Guides flat;
+    flat.albedo = Image(w, h, 3, 0.5f);
+    flat.normal = Image(w, h, 3, 0.0f);
+    flat.depth = Image(w, h, 1, 3.0f);
+    for (const Guides& gg : {flat, random_guides(w, h, 9)})
+        for (float v : filter(GetParam(), in, gg).data) ASSERT_TRUE(std::isfinite(v));
+}
+
+TEST_P(EveryFilter, SameBitsWithOneAndTwoThreads) {
+    ExrFile f = open_exr(fixture("box_4spp.exr"));
+    const LayerPasses lp = f.layers().at(0);
+    FilterSettings s;
+    s.type = GetParam();
+    LayerResult one, two;
+    tbb::task_arena(1).execute([&] { one = denoise_layer(f, lp, s, false); });
+    tbb::task_arena(2).execute([&] { two = denoise_layer(f, lp, s, false); });
+    ASSERT_EQ(one.denoised.data.size(), two.denoised.data.size());
+    EXPECT_EQ(std::memcmp(one.denoised.data.data(), two.denoised.data.data(), one.denoised.data.size() * 4), 0);
+}
+
+TEST_P(EveryFilter, NeverWorseThanTheNoisyRender) {
+    for (const char* spp : {"4", "16"}) {
+        const Scores s = score(GetParam(), std::string("box_") + spp + "spp.exr", "box_reference.exr");
+        EXPECT_LT(s.out, s.in) << spp;
+        EXPECT_GT(s.ssim_out, s.ssim_in) << spp;
+    }
+    const Scores t = score(GetParam(), "textured_4spp.exr", "textured_reference.exr");
+    EXPECT_LT(t.out, t.in);
+    EXPECT_GT(t.ssim_out, t.ssim_in);
+}
+
+TEST(Accuracy, FastFiltersOnTheDiffuseBox) {
+    // Issue targets are 8x at 4 spp and 5x at 16 spp on 128 px against 4096 spp; these 96 px
+    // renders have a 1024-spp reference whose own noise lowers the figures, hence the margin.
+    for (const char* type : {"atrous", "manifold", "auto"}) {
+        const Scores s4 = score(type, "box_4spp.exr", "box_reference.exr");
+        const Scores s16 = score(type, "box_16spp.exr", "box_reference.exr");
+        EXPECT_GT(s4.in / s4.out, 6.0) << type;
+        EXPECT_GT(s16.in / s16.out, 3.5) << type;
+        const Scores t = score(type, "textured_4spp.exr", "textured_reference.exr");
+        EXPECT_GT(t.in / t.out, 1.3) << type;
+    }
+}
+
+TEST(Accuracy, AutoNeverWorseFrom1To64Spp) {
+    for (const char* spp : {"1", "4", "16", "64"}) {
+        const Scores s = score("auto", std::string("box_") + spp + "spp.exr", "box_reference.exr");
+        EXPECT_LT(s.out, s.in) << spp;
+        EXPECT_GT(s.ssim_out, s.ssim_in) << spp;
+        if (std::string(spp) == "16") {
+            EXPECT_GT(s.ssim_out, 0.9);
+        }
+    }
+}
+
+TEST(Auto, LeavesNoiseFreeLayersAndSaysWhy) {
+    ExrFile f = open_exr(fixture("box_16spp.exr"));
+    FilterSettings s;
+    const LayerResult r = denoise_layer(f, f.layers().at(0), s, false);
+    int filtered = 0;
+    for (const auto& t : r.terms) {
+        EXPECT_FALSE(t.note.empty()) << t.name;
+        filtered += t.filtered;
+        if (t.term.light == Pass::TransDir) {
+            EXPECT_FALSE(t.filtered);  // no glass in the box
+        }
+    }
+    EXPECT_GE(filtered, 2);
+    // Direct light gets a smaller kernel than indirect light.
+    auto levels = [&](Pass p) {
+        for (const auto& t : r.terms)
+            if (t.term.light == p) return t.note;
+        return std::string();
+    };
+    EXPECT_NE(levels(Pass::DiffDir), levels(Pass::DiffInd));
+}
+
+TEST(Fireflies, ClampsAnIsolatedSpikeAndKeepsRealHighlights) {
+    Image im = noise_image(40, 40, 11, 0.01f);
+    for (float& v : im.data) v += 1.0f;
+    im.at(0, 10, 10) = im.at(1, 10, 10) = im.at(2, 10, 10) = 500.0f;  // a firefly
+    for (int y = 25; y < 28; ++y)                                      // a 3x3 highlight
+        for (int x = 25; x < 28; ++x)
+            for (int c = 0; c < 3; ++c) im.at(c, x, y) = 400.0f;
+    Image clamp = im, spread = im;
+    const FireflyStats a = suppress_fireflies(clamp, {FireflyMode::Clamp, 8.0f, 8.0f});
+    EXPECT_EQ(a.pixels, 1);
+    EXPECT_GT(a.energy_removed, 0.0);
+    EXPECT_LT(clamp.at(0, 10, 10), 50.0f);
+    EXPECT_EQ(clamp.at(0, 26, 26), 400.0f);
+    const FireflyStats b = suppress_fireflies(spread, {FireflyMode::Spread, 8.0f, 8.0f});
+    EXPECT_EQ(b.pixels, 1);
+    double sum_in = 0, sum_out = 0;
+    for (size_t i = 0; i < im.data.size(); ++i) sum_in += im.data[i], sum_out += spread.data[i];
+    EXPECT_NEAR(sum_out, sum_in, 1e-5 * sum_in);  // energy kept
+    EXPECT_GT(spread.at(0, 11, 10), 1.5f);         // moved to the neighbours
+    Image off = im;
+    EXPECT_EQ(suppress_fireflies(off, {FireflyMode::Off, 8.0f, 8.0f}).pixels, 0);
+    EXPECT_EQ(off.data, im.data);
+}
+
+TEST(Fireflies, VisibleEmitterInARealRenderIsKept) {
+    ExrFile f = open_exr(fixture("glass_4spp.exr"));
+    const LayerPasses lp = f.layers().at(0);
+    const Image emit = load_pass(f, lp, Pass::Emit, 3);
+    FilterSettings s;
+    const LayerResult r = denoise_layer(f, lp, s, false);
+    int lamp = 0;
+    for (size_t i = 0; i < emit.pixels(); ++i) {
+        if (emit.plane(0)[i] < 4.0f) continue;  // the lamp sphere's pixels
+        ++lamp;
+        EXPECT_GE(r.denoised.plane(0)[i], 0.99f * emit.plane(0)[i]);
+    }
+    EXPECT_GT(lamp, 0) << "the glossy_glass scene has a visible lamp";
+}
+
+TEST(Manifold, AssignmentIsSoftAndSumsToOne) {
+    Image depth(64, 1, 1);
+    for (int x = 0; x < 64; ++x) depth.at(0, x, 0) = x < 4 ? 0.0f : (x < 34 ? 1.0f : 10.0f);
+    const auto a = manifold_assignment(depth, 4);
+    ASSERT_GE(a.size(), 3u);  // near, far, misses
+    for (int x = 0; x < 64; ++x) {
+        double sum = 0;
+        for (const auto& p : a) sum += p[size_t(x)];
+        EXPECT_NEAR(sum, 1.0, 1e-5);
+    }
+    EXPECT_FLOAT_EQ(a.back()[0], 1.0f);  // misses are a layer of their own
+}
+
+TEST(Noise, GrowsWithNoiseAndIgnoresScale) {
+    Image clean(64, 64, 3, 1.0f);
+    Image a = noise_image(64, 64, 1, 0.05f), b = noise_image(64, 64, 2, 0.5f);
+    for (float& v : a.data) v += 1.0f;
+    for (float& v : b.data) v += 1.0f;
+    EXPECT_EQ(relative_noise(clean), 0.0);
+    EXPECT_LT(relative_noise(a), relative_noise(b));
+    Image a2 = a;
+    for (float& v : a2.data) v *= 1000.0f;
+    EXPECT_NEAR(relative_noise(a2), relative_noise(a), 1e-3 * relative_noise(a));
+}
