@@ -22,6 +22,8 @@ def parse_args():
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scene", required=True, choices=scenes.SCENES)
     p.add_argument("--res", type=int, default=128, help="square resolution in pixels")
+    p.add_argument("--width", type=int, help="width, overriding --res")
+    p.add_argument("--height", type=int, help="height, overriding --res")
     p.add_argument("--spp", default="16", help="comma-separated sample counts")
     p.add_argument("--reference", type=int, default=0, help="also render a reference at this spp")
     p.add_argument("--out-dir", help="write DIR/<scene>/<scene>_<N>spp.exr")
@@ -50,6 +52,10 @@ def main():
     depth = '16' if args.half else '32'
     scenes.configure_render(spps[0], args.res, light_passes=not args.no_light_passes,
                             float_depth=depth)
+    if args.width:
+        bpy.context.scene.render.resolution_x = args.width
+    if args.height:
+        bpy.context.scene.render.resolution_y = args.height
     if args.second_layer:
         src = bpy.context.view_layer
         vl = bpy.context.scene.view_layers.new(args.second_layer)

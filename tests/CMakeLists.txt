@@ -39,3 +39,10 @@ add_test(NAME test_consumer
           -DFIXTURE=${FIXTURES}/box_4spp.exr
           -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 set_tests_properties(test_consumer PROPERTIES FIXTURES_REQUIRED renders TIMEOUT 600)
+
+# Speed: Google Benchmark, never a timed test (run by hand, see bench_filters.cpp).
+if(LIBFILTER_BUILD_BENCHMARKS)
+  find_package(benchmark CONFIG REQUIRED)
+  add_executable(bench_filters bench_filters.cpp)
+  target_link_libraries(bench_filters PRIVATE filter_core benchmark::benchmark)
+endif()

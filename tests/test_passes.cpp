@@ -111,10 +111,19 @@ TEST(Plan, AlbedoWhenLightPassesAbsent) {
 
 TEST(Plan, IncompleteLightPassesSayWhatIsMissing) {
     Plan p = plan_decomposition(layer_with({Pass::Combined, Pass::DiffDir, Pass::DiffInd, Pass::DiffCol,
-                                            Pass::DenoisingAlbedo}));
+                                            Pass::GlossDir, Pass::DenoisingAlbedo}));
     EXPECT_EQ(p.path, Path::Albedo);
     ASSERT_FALSE(p.warnings.empty());
     EXPECT_NE(p.warnings[0].find("GlossCol"), std::string::npos);
+}
+
+TEST(Plan, GroupsAScenePassesOverAreNotNeeded) {
+    // What the add-on asks for in a scene without glass or volumes: no transmission passes.
+    Plan p = plan_decomposition(layer_with({Pass::Combined, Pass::DiffDir, Pass::DiffInd, Pass::DiffCol,
+                                            Pass::GlossDir, Pass::GlossInd, Pass::GlossCol, Pass::Env,
+                                            Pass::DenoisingAlbedo}));
+    EXPECT_EQ(p.path, Path::LightPasses);
+    EXPECT_EQ(p.terms.size(), 5u);
 }
 
 TEST(Plan, ColorOnlyWarns) {

@@ -12,16 +12,16 @@ namespace {
 constexpr float kB3[5] = {1.0f / 16, 4.0f / 16, 6.0f / 16, 4.0f / 16, 1.0f / 16};
 constexpr float kMiss = -1e3f;
 
-std::vector<float> luminance(const Image& c) {
-    std::vector<float> l(c.pixels());
+Buffer luminance(const Image& c) {
+    Buffer l(c.pixels());
     for (size_t i = 0; i < l.size(); ++i)
         l[i] = 0.2126f * c.plane(0)[i] + 0.7152f * c.plane(1)[i] + 0.0722f * c.plane(2)[i];
     return l;
 }
 
 // 3x3 Gaussian (1 2 1) of a plane, clamped borders (SVGF prefilters the variance so).
-std::vector<float> blur3(const std::vector<float>& v, int W, int H) {
-    std::vector<float> t(v.size()), o(v.size());
+Buffer blur3(const Buffer& v, int W, int H) {
+    Buffer t(v.size()), o(v.size());
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
             const float* r = v.data() + size_t(y) * W;
@@ -38,8 +38,8 @@ std::vector<float> blur3(const std::vector<float>& v, int W, int H) {
 
 }  // namespace
 
-std::vector<float> log_depth_plane(const Image& depth) {
-    std::vector<float> ld(depth.pixels(), kMiss);
+Buffer log_depth_plane(const Image& depth) {
+    Buffer ld(depth.pixels(), kMiss);
     if (depth.empty()) return {};
     for (size_t i = 0; i < ld.size(); ++i) {
         const float d = depth.plane(0)[i];
@@ -48,10 +48,10 @@ std::vector<float> log_depth_plane(const Image& depth) {
     return ld;
 }
 
-std::vector<float> estimate_luminance_variance(const Image& rgb, const FeatureStack& fs) {
+Buffer estimate_luminance_variance(const Image& rgb, const FeatureStack& fs) {
     const int W = rgb.width, H = rgb.height, K = int(fs.planes.size());
-    const std::vector<float> l = luminance(rgb);
-    std::vector<float> var(l.size());
+    const Buffer l = luminance(rgb);
+    Buffer var(l.size());
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
         for (int y = rg.begin(); y < rg.end(); ++y)
             for (int x = 0; x < W; ++x) {
@@ -77,15 +77,15 @@ std::vector<float> estimate_luminance_variance(const Image& rgb, const FeatureSt
     return var;
 }
 
-void atrous(const Image& color, const FeatureStack& fs, const std::vector<float>& ld,
+void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
             const AtrousParams& p, Image& dst, const ProgressSink& progress) {
     const int W = color.width, H = color.height, C = color.channels, K = int(fs.planes.size());
     const size_t n = color.pixels();
     Image cur = color, next(W, H, C);
-    std::vector<float> var = estimate_luminance_variance(color, fs), var_next(n);
+    Buffer var = estimate_luminance_variance(color, fs), var_next(n);
 
     // Depth term denominators: s_z * |grad z_p| per pixel (central differences of log depth).
-    std::vector<float> inv_z;
+    Buffer inv_z;
     if (!ld.empty() && p.sigma_depth > 0) {
         inv_z.resize(n);
         for (int y = 0; y < H; ++y)
@@ -102,13 +102,13 @@ void atrous(const Image& color, const FeatureStack& fs, const std::vector<float>
 
     for (int level = 0; level < p.levels; ++level) {
         const int step = 1 << level;
-        const std::vector<float> l = luminance(cur);
-        const std::vector<float> gvar = blur3(var, W, H);
-        std::vector<float> inv_l(n);
+        const Buffer l = luminance(cur);
+        const Buffer gvar = blur3(var, W, H);
+        Buffer inv_l(n);
         for (size_t i = 0; i < n; ++i) inv_l[i] = 1.0f / (p.sigma_luminance * std::sqrt(gvar[i]) + lum_eps);
 
         tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-            std::vector<float> e(static_cast<size_t>(W)), acc(size_t(W) * (C + 2));
+            Buffer e(static_cast<size_t>(W)), acc(size_t(W) * (C + 2));
             for (int y = rg.begin(); y < rg.end(); ++y) {
                 std::fill(acc.begin(), acc.end(), 0.0f);
                 float* wsum = acc.data() + size_t(W) * C;

@@ -18,7 +18,7 @@ struct AtrousParams {
 /// Per-pixel variance of the luminance of `rgb`, estimated from the image itself (Cycles writes
 /// none): the variance over a 5x5 window of the pixels whose features match the centre's,
 /// as SVGF does where it has no temporal history.
-std::vector<float> estimate_luminance_variance(const Image& rgb, const FeatureStack& guides);
+Buffer estimate_luminance_variance(const Image& rgb, const FeatureStack& guides);
 
 /// Filters `color` through `levels` a-trous iterations. Weight of tap q for pixel p at level i:
 ///   w = h(dx) h(dy) * exp(-sum_k (f_kp - f_kq)^2 - |z_p - z_q| / (s_z |grad z_p| |p-q| + e)
@@ -26,10 +26,10 @@ std::vector<float> estimate_luminance_variance(const Image& rgb, const FeatureSt
 /// h = (1, 4, 6, 4, 1)/16. The variance is carried through the levels with the squared
 /// weights (SVGF eq. 4). `guides` holds the albedo and normal planes (pre-scaled), `log_depth`
 /// the log depth (or empty).
-void atrous(const Image& color, const FeatureStack& guides, const std::vector<float>& log_depth,
+void atrous(const Image& color, const FeatureStack& guides, const Buffer& log_depth,
             const AtrousParams& p, Image& dst, const ProgressSink& progress = {});
 
 /// Log depth (misses: a value far from every hit) for the depth terms.
-std::vector<float> log_depth_plane(const Image& depth);
+Buffer log_depth_plane(const Image& depth);
 
 }  // namespace lf

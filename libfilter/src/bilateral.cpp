@@ -18,9 +18,9 @@ void bilateral(const Image& color, const FeatureStack& fs, const BilateralParams
     Image out(W, H, C);
 
     auto filter_row = [&](int y) {
-        std::vector<float> acc(size_t(W) * (C + 1), 0.0f);
+        Buffer acc(size_t(W) * (C + 1), 0.0f);
         float* wsum = acc.data();
-        std::vector<float> e(static_cast<size_t>(W));
+        Buffer e(static_cast<size_t>(W));
         float* ep = e.data();
         for (int dy = -r; dy <= r; ++dy) {
             const int yy = y + dy;

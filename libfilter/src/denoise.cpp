@@ -106,10 +106,12 @@ Image run_filter(const FilterSettings& s, Pass light, const Image& illum, const 
     return out;
 }
 
-LayerResult denoise_layer(const ExrFile& file, const LayerPasses& lp, const FilterSettings& s,
-                          bool keep_estimates, const ProgressSink& progress) {
-    LayerResult res;
+LoadedLayer load_layer(const ExrFile& file, const LayerPasses& lp) {
+    LoadedLayer res;
     res.passes = lp;
+    res.path = file.path;
+    res.width = file.width;
+    res.height = file.height;
     if (!lp.has(Pass::Combined) && !lp.has(Pass::NoisyImage))
         throw Error(Error::Kind::Io, file.path + ": no Combined pass in layer '" +
                                          lp.display_name() + "'");
@@ -135,17 +137,29 @@ LayerResult denoise_layer(const ExrFile& file, const LayerPasses& lp, const Filt
         nch.push_back(n);
     }
     Image all = read_channels(file, idx);
-    PassImages px;
+    PassImages& px = res.px;
     for (size_t k = 0, c0 = 0; k < wanted.size(); c0 += nch[k], ++k) {
         Image im(file.width, file.height, nch[k]);
         std::copy(all.plane(int(c0)), all.plane(int(c0)) + im.data.size(), im.data.begin());
         px[wanted[k]] = std::move(im);
         res.passes_used.push_back(written(lp, wanted[k]));
     }
-    all = Image();
-    res.noisy = px.at(res.plan.source);
     res.load_ms = ms_since(t0);
-    t0 = std::chrono::steady_clock::now();
+    return res;
+}
+
+LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_estimates,
+                          const ProgressSink& progress) {
+    const auto t0 = std::chrono::steady_clock::now();
+    LayerResult res;
+    res.passes = std::move(in.passes);
+    res.plan = std::move(in.plan);
+    res.passes_used = std::move(in.passes_used);
+    res.load_ms = in.load_ms;
+    PassImages& px = in.px;
+    const LayerPasses& lp = res.passes;
+    const int W = in.width, H = in.height;
+    res.noisy = px.at(res.plan.source);
 
     // Guides: the Denoising passes, else the plain Normal and Depth passes.
     Guides g;
@@ -160,7 +174,7 @@ LayerResult denoise_layer(const ExrFile& file, const LayerPasses& lp, const Filt
         if (p != Pass::DenoisingAlbedo && p != Pass::DenoisingNormal && p != Pass::DenoisingDepth)
             res.nonfinite_repaired += repair_nonfinite(im);
     if (px.count(Pass::DenoisingAlbedo)) px[Pass::DenoisingAlbedo] = g.albedo;
-    Image source_rgb(file.width, file.height, 3);
+    Image source_rgb(W, H, 3);
     std::copy(px.at(res.plan.source).data.begin(),
               px.at(res.plan.source).data.begin() + long(source_rgb.data.size()), source_rgb.data.begin());
 
@@ -178,7 +192,7 @@ LayerResult denoise_layer(const ExrFile& file, const LayerPasses& lp, const Filt
     if (res.plan.path != Path::LightPasses) px[res.plan.source] = source_rgb;
 
     // Filter each term that carries signal; the guide planes are computed once for all.
-    const SharedGuides guides = make_shared_guides(g, s, file.width, file.height);
+    const SharedGuides guides = make_shared_guides(g, s, W, H);
     std::vector<Image> estimates;
     std::vector<Term> used_terms;
     const size_t nterms = res.plan.terms.size();
@@ -221,6 +235,11 @@ LayerResult denoise_layer(const ExrFile& file, const LayerPasses& lp, const Filt
     progress.report(1.0);
     res.filter_ms = ms_since(t0);
     return res;
+}
+
+LayerResult denoise_layer(const ExrFile& file, const LayerPasses& lp, const FilterSettings& s,
+                          bool keep_estimates, const ProgressSink& progress) {
+    return process_layer(load_layer(file, lp), s, keep_estimates, progress);
 }
 
 }  // namespace lf

@@ -29,7 +29,7 @@ struct SharedGuides {
     FeatureStack full;            // albedo, normal, depth: bilateral and separable
     FeatureStack surface;         // albedo, normal (a-trous sigmas): atrous
     FeatureStack surface_bilat;   // albedo, normal (bilateral sigmas): manifold
-    std::vector<float> log_depth; // atrous
+    Buffer log_depth; // atrous
     Image depth;                  // manifold
 };
 SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int width, int height);
@@ -60,7 +60,22 @@ struct LayerResult {
 /// passes reproduce it to ~1e-3, float ones to ~1e-7).
 constexpr double kRecombinationTolerance = 5e-3;
 
-/// Denoises one layer of `file`. `keep_estimates` keeps each term's filtered illumination.
+/// The passes of one layer that its plan uses, decoded: the I/O half of denoise_layer.
+struct LoadedLayer {
+    std::string path;
+    int width = 0, height = 0;
+    LayerPasses passes;
+    Plan plan;
+    PassImages px;
+    std::vector<std::string> passes_used;
+    double load_ms = 0.0;
+};
+LoadedLayer load_layer(const ExrFile& file, const LayerPasses& layer);
+/// The filtering half: fireflies, the filter per light term, recombination. No I/O.
+LayerResult process_layer(LoadedLayer loaded, const FilterSettings& s, bool keep_estimates,
+                          const ProgressSink& progress = {});
+
+/// Denoises one layer of `file` (load_layer, then process_layer). `keep_estimates` keeps each term's filtered illumination.
 LayerResult denoise_layer(const ExrFile& file, const LayerPasses& layer, const FilterSettings& s,
                           bool keep_estimates, const ProgressSink& progress = {});
 

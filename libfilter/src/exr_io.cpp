@@ -134,34 +134,38 @@ ExrFile open_exr(const std::string& path, long long max_pixels) {
 Image read_channels(const ExrFile& file, const std::vector<int>& indices) {
     Image out(file.width, file.height, int(indices.size()));
     auto in = open_input(file.path);
-    // Group the wanted channels of each part into runs of neighbours, and decode each run once.
-    std::vector<int> order;
-    for (size_t k = 0; k < indices.size(); ++k)
-        if (indices[k] >= 0) order.push_back(int(k));
-    std::sort(order.begin(), order.end(), [&](int a, int b) { return indices[a] < indices[b]; });
-    std::vector<float> buf;
-    for (size_t s = 0; s < order.size();) {
-        const ExrChannel& first = file.channels.at(indices[order[s]]);
-        size_t e = s + 1;
-        while (e < order.size()) {
-            const ExrChannel& c = file.channels[indices[order[e]]];
-            const ExrChannel& prev = file.channels[indices[order[e - 1]]];
-            if (c.subimage != first.subimage || c.index > prev.index + 1) break;
-            ++e;
-        }
-        const int cb = first.index, ce = file.channels[indices[order[e - 1]]].index + 1;
+    // OpenEXR decompresses whole blocks of scanlines, every channel at once: decode each part
+    // once, over the range of channels that covers the wanted ones, in strips of rows (so the
+    // buffer stays small), and keep only the wanted planes.
+    const size_t W = size_t(file.width);
+    for (size_t sub = 0; sub < file.specs.size(); ++sub) {
+        int cb = 1 << 30, ce = -1;
+        for (int idx : indices)
+            if (idx >= 0 && file.channels.at(size_t(idx)).subimage == int(sub)) {
+                cb = std::min(cb, file.channels[size_t(idx)].index);
+                ce = std::max(ce, file.channels[size_t(idx)].index + 1);
+            }
+        if (ce < 0) continue;
+        const OIIO::ImageSpec& spec = file.specs[sub];
         const int nc = ce - cb;
-        buf.resize(out.pixels() * nc);
-        if (!in->seek_subimage(first.subimage, 0) ||
-            !in->read_image(first.subimage, 0, cb, ce, OIIO::TypeFloat, buf.data()))
-            throw io_error(file.path, "cannot read pixels, truncated or corrupt file (" +
-                                          oiio_message(in->geterror()) + ")");
-        for (size_t k = s; k < e; ++k) {
-            const int c = file.channels[indices[order[k]]].index - cb;
-            float* dst = out.plane(order[k]);
-            for (size_t i = 0; i < out.pixels(); ++i) dst[i] = buf[i * nc + c];
+        int strip = 64;
+        if (spec.tile_height > 0) strip = std::max(strip, (64 / spec.tile_height + 1) * spec.tile_height);
+        Buffer buf(W * size_t(strip) * size_t(nc));
+        if (!in->seek_subimage(int(sub), 0))
+            throw io_error(file.path, "cannot read part " + std::to_string(sub));
+        for (int y0 = 0; y0 < file.height; y0 += strip) {
+            const int y1 = std::min(file.height, y0 + strip);
+            if (!read_rows(*in, int(sub), spec, y0, y1, cb, ce, buf.data()))
+                throw io_error(file.path, "cannot read pixels, truncated or corrupt file (" +
+                                              oiio_message(in->geterror()) + ")");
+            const size_t count = W * size_t(y1 - y0);
+            for (size_t k = 0; k < indices.size(); ++k) {
+                if (indices[k] < 0 || file.channels[size_t(indices[k])].subimage != int(sub)) continue;
+                const int c = file.channels[size_t(indices[k])].index - cb;
+                float* dst = out.plane(int(k)) + size_t(y0) * W;
+                for (size_t i = 0; i < count; ++i) dst[i] = buf[i * nc + c];
+            }
         }
-        s = e;
     }
     return out;
 }
@@ -235,7 +239,7 @@ void write_exr(const std::string& path, const ExrFile& src, const std::vector<Ou
     for (const auto& s : src.specs)
         if (s.tile_height > 0) strip = std::max(strip, (64 / s.tile_height + 1) * s.tile_height);
     const size_t W = size_t(src.width);
-    std::vector<float> inbuf, outbuf(W * strip * slots.size());
+    Buffer inbuf, outbuf(W * strip * slots.size());
     for (int y0 = 0; y0 < src.height; y0 += strip) {
         const int y1 = std::min(src.height, y0 + strip);
         const size_t rows = size_t(y1 - y0);

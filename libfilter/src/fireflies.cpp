@@ -13,7 +13,7 @@ FireflyStats suppress_fireflies(Image& im, const FireflyParams& p) {
     if (p.mode == FireflyMode::Off || im.channels < 3) return st;
     const int W = im.width, H = im.height;
     const size_t n = im.pixels();
-    std::vector<float> l(n);
+    Buffer l(n);
     double total = 0;
     for (size_t i = 0; i < n; ++i) {
         l[i] = std::max(0.0f, 0.2126f * im.plane(0)[i] + 0.7152f * im.plane(1)[i] + 0.0722f * im.plane(2)[i]);

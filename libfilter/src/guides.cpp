@@ -33,7 +33,7 @@ FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int wi
     const size_t n = size_t(width) * height;
     const float k = 1.0f / std::sqrt(2.0f);
     auto add_scaled = [&](const Image& im, int c, float sigma) {
-        auto p = std::make_shared<std::vector<float>>(n);
+        auto p = std::make_shared<Buffer>(n);
         const float scale = k / sigma;
         for (size_t i = 0; i < n; ++i) (*p)[i] = im.plane(c)[i] * scale;
         fs.planes.push_back(std::move(p));
@@ -45,7 +45,7 @@ FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int wi
     if (s.depth > 0 && !g.depth.empty()) {
         // log depth: differences are relative. Misses get a value far from every hit, and equal
         // to each other, so background and foreground never mix.
-        auto p = std::make_shared<std::vector<float>>(n);
+        auto p = std::make_shared<Buffer>(n);
         const float scale = k / s.depth;
         for (size_t i = 0; i < n; ++i) {
             const float d = g.depth.plane(0)[i];
@@ -63,8 +63,8 @@ FeatureStack add_color_feature(FeatureStack fs, const Image& illum, float sigma_
     const int W = illum.width, H = illum.height;
     const size_t n = illum.pixels();
     const float k = 1.0f / std::sqrt(2.0f);
-    std::vector<float> lum(n);
-    auto p = std::make_shared<std::vector<float>>(n);
+    Buffer lum(n);
+    auto p = std::make_shared<Buffer>(n);
     for (size_t i = 0; i < n; ++i) {
         const float l = 0.2126f * illum.plane(0)[i] + 0.7152f * illum.plane(1)[i] +
                         0.0722f * illum.plane(2)[i];

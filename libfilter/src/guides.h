@@ -35,7 +35,7 @@ struct FeatureSigmas {
 /// every light layer, each adding its own colour plane.
 struct FeatureStack {
     int width = 0, height = 0;
-    std::vector<std::shared_ptr<const std::vector<float>>> planes;
+    std::vector<std::shared_ptr<const Buffer>> planes;
 };
 /// Albedo, normal and depth planes.
 FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height);

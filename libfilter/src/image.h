@@ -1,12 +1,47 @@
 // Planar float images: the one data type every filter takes and returns.
 #pragma once
 
+#include <sys/mman.h>
+
 #include <cstddef>
+#include <cstdlib>
+#include <new>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 namespace lf {
+
+/// Allocates large buffers (4 MiB and up) on 2 MiB boundaries and asks for transparent huge
+/// pages. A 1080p plane is 8 MiB; faulting it in 4 KiB pages costs more than filtering it on
+/// a virtual machine (measured: 80 ms against 2 ms for 24 MiB), and huge pages also spare
+/// the TLB on the strided taps of the filters.
+template <class T>
+struct PageAllocator {
+    using value_type = T;
+    static constexpr size_t kLarge = size_t(4) << 20, kHuge = size_t(2) << 20;
+    PageAllocator() = default;
+    template <class U>
+    PageAllocator(const PageAllocator<U>&) {}
+    T* allocate(size_t n) {
+        const size_t bytes = n * sizeof(T);
+        if (bytes < kLarge) return static_cast<T*>(::operator new(bytes));
+        const size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
+        void* p = std::aligned_alloc(kHuge, rounded);
+        if (!p) throw std::bad_alloc();
+        madvise(p, rounded, MADV_HUGEPAGE);
+        return static_cast<T*>(p);
+    }
+    void deallocate(T* p, size_t n) {
+        if (n * sizeof(T) < kLarge) ::operator delete(p);
+        else std::free(p);
+    }
+    template <class U>
+    bool operator==(const PageAllocator<U>&) const { return true; }
+};
+
+/// The float buffer of every image plane and large temporary.
+using Buffer = std::vector<float, PageAllocator<float>>;
 
 /// An error with a message meant for the user (names the file and the problem).
 struct Error : std::runtime_error {
@@ -19,7 +54,7 @@ struct Error : std::runtime_error {
 /// loops over one channel of a row are contiguous and vectorise.
 struct Image {
     int width = 0, height = 0, channels = 0;
-    std::vector<float> data;
+    Buffer data;
 
     Image() = default;
     Image(int w, int h, int c, float fill = 0.0f)

@@ -7,25 +7,25 @@
 
 namespace lf {
 
-std::vector<std::vector<float>> manifold_assignment(const Image& depth, int layers) {
+std::vector<Buffer> manifold_assignment(const Image& depth, int layers) {
     const size_t n = depth.pixels();
-    std::vector<float> hits;
+    Buffer hits;
     hits.reserve(n);
     for (size_t i = 0; i < n; ++i)
         if (depth.plane(0)[i] > 0.0f) hits.push_back(std::log(depth.plane(0)[i]));
-    std::vector<std::vector<float>> a;
+    std::vector<Buffer> a;
     bool any_miss = hits.size() < n;
     if (!hits.empty()) {
         std::sort(hits.begin(), hits.end());
         // Centres at quantiles; close centres merge (a flat scene needs one layer).
-        std::vector<float> centres;
+        Buffer centres;
         for (int k = 0; k < std::max(1, layers); ++k) {
             const float c = hits[std::min(hits.size() - 1, size_t((k + 0.5) / layers * hits.size()))];
             if (centres.empty() || c - centres.back() > 0.05f) centres.push_back(c);
         }
         const float spread = centres.size() > 1 ? (centres.back() - centres.front()) / float(centres.size() - 1) : 1.0f;
         const float inv2s2 = 1.0f / (2.0f * 0.5f * spread * 0.5f * spread);
-        a.assign(centres.size(), std::vector<float>(n, 0.0f));
+        a.assign(centres.size(), Buffer(n, 0.0f));
         for (size_t i = 0; i < n; ++i) {
             const float d = depth.plane(0)[i];
             if (!(d > 0.0f)) continue;
@@ -44,7 +44,7 @@ std::vector<std::vector<float>> manifold_assignment(const Image& depth, int laye
         }
     }
     if (any_miss) {
-        std::vector<float> miss(n, 0.0f);
+        Buffer miss(n, 0.0f);
         for (size_t i = 0; i < n; ++i) miss[i] = depth.plane(0)[i] > 0.0f ? 0.0f : 1.0f;
         a.push_back(std::move(miss));
     }
@@ -60,7 +60,7 @@ void manifold(const Image& color, const FeatureStack& fs, const Image& depth, co
     }
     const auto a = manifold_assignment(depth, p.layers);
     Image out(color.width, color.height, color.channels);
-    std::vector<float> norm(n, 0.0f), mask_out;
+    Buffer norm(n, 0.0f), mask_out;
     for (size_t k = 0; k < a.size(); ++k) {
         Image layer;
         separable_bilateral(color, fs, p.filter, layer, a[k].data(), &mask_out);

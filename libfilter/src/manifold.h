@@ -21,6 +21,6 @@ void manifold(const Image& color, const FeatureStack& features, const Image& dep
               const ManifoldParams& p, Image& dst, const ProgressSink& progress = {});
 
 /// The soft assignment planes (one per layer, misses last), exposed for tests.
-std::vector<std::vector<float>> manifold_assignment(const Image& depth, int layers);
+std::vector<Buffer> manifold_assignment(const Image& depth, int layers);
 
 }  // namespace lf

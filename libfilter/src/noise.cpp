@@ -11,10 +11,10 @@ namespace lf {
 double relative_noise(const Image& im) {
     const int W = im.width, H = im.height;
     if (W < 3 || H < 3) return 0.0;
-    std::vector<float> l(im.pixels());
+    Buffer l(im.pixels());
     for (size_t i = 0; i < l.size(); ++i)
         l[i] = 0.2126f * im.plane(0)[i] + 0.7152f * im.plane(1)[i] + 0.0722f * im.plane(2)[i];
-    std::vector<float> r;
+    Buffer r;
     r.reserve(l.size());
     double mean = 0;
     for (int y = 1; y < H - 1; ++y)

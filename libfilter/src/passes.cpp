@@ -167,37 +167,40 @@ Plan fallback_plan(const LayerPasses& lp, std::string why) {
 }
 
 Plan plan_decomposition(const LayerPasses& lp) {
-    struct Group { Pass color, direct, indirect; bool required; };
+    // Diffuse light is required; the other groups are used where all three of their passes are
+    // there (the Blender add-on turns on only those a scene can produce). A group with some of
+    // its passes missing cannot be recombined; the recombination check against Combined then
+    // catches any light the passes do not carry.
+    struct Group { Pass color, direct, indirect; };
     const Group groups[] = {
-        {Pass::DiffCol, Pass::DiffDir, Pass::DiffInd, true},
-        {Pass::GlossCol, Pass::GlossDir, Pass::GlossInd, true},
-        {Pass::TransCol, Pass::TransDir, Pass::TransInd, true},
-        {Pass::SubsurfaceCol, Pass::SubsurfaceDir, Pass::SubsurfaceInd, false},
+        {Pass::DiffCol, Pass::DiffDir, Pass::DiffInd},
+        {Pass::GlossCol, Pass::GlossDir, Pass::GlossInd},
+        {Pass::TransCol, Pass::TransDir, Pass::TransInd},
+        {Pass::SubsurfaceCol, Pass::SubsurfaceDir, Pass::SubsurfaceInd},
     };
     std::vector<std::string> missing;
     Plan plan;
     plan.path = Path::LightPasses;
     plan.source = lp.has(Pass::NoisyImage) ? Pass::NoisyImage : Pass::Combined;
+    int present = 0;
     for (const Group& g : groups) {
-        const bool all = lp.has(g.color) && lp.has(g.direct) && lp.has(g.indirect);
-        if (!all) {
-            if (g.required)
-                for (Pass p : {g.color, g.direct, g.indirect})
-                    if (!lp.has(p)) missing.push_back(pass_name(p));
-            continue;
+        const int n = lp.has(g.color) + lp.has(g.direct) + lp.has(g.indirect);
+        if (n == 3) {
+            plan.terms.push_back({g.direct, g.color, false, true});
+            plan.terms.push_back({g.indirect, g.color, false, true});
+            ++present;
+        } else if (n > 0 || g.color == Pass::DiffCol) {
+            for (Pass p : {g.color, g.direct, g.indirect})
+                if (!lp.has(p)) missing.push_back(pass_name(p));
         }
-        plan.terms.push_back({g.direct, g.color, false, true});
-        plan.terms.push_back({g.indirect, g.color, false, true});
     }
     for (Pass p : {Pass::VolumeDir, Pass::VolumeInd})
         if (lp.has(p)) plan.terms.push_back({p, Pass::None, false, true});
-    for (Pass p : {Pass::Emit, Pass::Env}) {
+    for (Pass p : {Pass::Emit, Pass::Env})
         if (lp.has(p)) plan.terms.push_back({p, Pass::None, false, false});
-        else missing.push_back(pass_name(p));
-    }
     if (missing.empty()) return plan;
     std::string why;
-    if (missing.size() < 11) {  // some light passes on, not all: say which are missing
+    if (present > 0 || missing.size() < 3) {  // some light passes on: say which are missing
         why = "light passes incomplete (missing";
         for (auto& m : missing) why += " " + m;
         why += "): using albedo demodulation";

@@ -14,7 +14,7 @@ void pass(const std::vector<const float*>& in, std::vector<float*>& out, int C, 
           const FeatureStack& fs, int r, float inv2sd2, bool horizontal, bool normalise) {
     const int K = int(fs.planes.size());
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-        std::vector<float> e(static_cast<size_t>(W)), acc(size_t(W) * (C + 2));
+        Buffer e(static_cast<size_t>(W)), acc(size_t(W) * (C + 2));
         for (int y = rg.begin(); y < rg.end(); ++y) {
             std::fill(acc.begin(), acc.end(), 0.0f);
             float* wsum = acc.data() + size_t(W) * (C + 1);
@@ -59,7 +59,7 @@ void pass(const std::vector<const float*>& in, std::vector<float*>& out, int C, 
 }  // namespace
 
 void separable_bilateral(const Image& color, const FeatureStack& fs, const BilateralParams& p, Image& dst,
-                         const float* mask, std::vector<float>* mask_out) {
+                         const float* mask, Buffer* mask_out) {
     const int W = color.width, H = color.height, C = color.channels;
     const int r = std::max(0, p.radius);
     const float sd = p.sigma_spatial > 0 ? p.sigma_spatial : std::max(0.5f, 0.5f * float(r));

@@ -11,6 +11,6 @@ namespace lf {
 /// `mask`, if not null, multiplies every tap's weight (normalised convolution: the manifold
 /// filter passes its soft layer assignment here); `mask_out` then receives the filtered mask.
 void separable_bilateral(const Image& color, const FeatureStack& features, const BilateralParams& p,
-                         Image& dst, const float* mask = nullptr, std::vector<float>* mask_out = nullptr);
+                         Image& dst, const float* mask = nullptr, Buffer* mask_out = nullptr);
 
 }  // namespace lf

@@ -1,0 +1,51 @@
+// Filter speed on a real Cycles render with all light passes: filter time only (the passes
+// are decoded once, outside the timed loop), per filter and thread count.
+//   bench_filters --benchmark_filter=... with LF_BENCH_EXR=render.exr (default: 1080p sample)
+// Render the workload with:
+//   blender -b --factory-startup --python samples/render.py -- --scene glossy_glass
+//       --width 1920 --height 1080 --spp 4 --out glass_1080p.exr   (one line)
+#include <benchmark/benchmark.h>
+#include <tbb/task_arena.h>
+
+#include <cstdlib>
+
+#include "denoise.h"
+
+namespace {
+
+const char* kTypes[] = {"separable", "atrous", "manifold", "bilateral", "auto"};
+
+const lf::LoadedLayer& workload() {
+    static const lf::LoadedLayer loaded = [] {
+        const char* path = std::getenv("LF_BENCH_EXR");
+        lf::ExrFile f = lf::open_exr(path ? path : "glass_1080p.exr");
+        return lf::load_layer(f, f.layers().at(0));
+    }();
+    return loaded;
+}
+
+void BM_Filter(benchmark::State& state) {
+    const lf::LoadedLayer& in = workload();
+    lf::FilterSettings s;
+    s.type = kTypes[state.range(0)];
+    if (s.type == "bilateral") s.bilateral.radius = 8;
+    tbb::task_arena arena(int(state.range(1)));
+    for (auto _ : state) {
+        lf::LayerResult r;
+        arena.execute([&] { r = lf::process_layer(in, s, false); });
+        benchmark::DoNotOptimize(r.denoised.data.data());
+    }
+    state.SetLabel(s.type + " " + std::to_string(in.width) + "x" + std::to_string(in.height));
+    state.counters["Mpix/s"] = benchmark::Counter(double(in.width) * in.height * state.iterations() / 1e6,
+                                                  benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Filter)
+    ->ArgsProduct({{0, 1, 2, 3, 4}, {1, 2}})
+    ->ArgNames({"filter", "threads"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(1.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();
