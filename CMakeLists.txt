@@ -28,6 +28,7 @@ add_compile_options(-Wall -Wextra)
 
 add_subdirectory(libfilter)
 add_subdirectory(tools/cycles-filter)
+add_subdirectory(blender_addon)
 if(LIBFILTER_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

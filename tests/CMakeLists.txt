@@ -46,3 +46,10 @@ if(LIBFILTER_BUILD_BENCHMARKS)
   add_executable(bench_filters bench_filters.cpp)
   target_link_libraries(bench_filters PRIVATE filter_core benchmark::benchmark)
 endif()
+
+# The Blender add-on, in the real Blender, headless, installed from its zip.
+add_test(NAME test_addon
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_addon.py
+          ${CMAKE_BINARY_DIR}/blender_addon/cycles_filter.zip $<TARGET_FILE:cycles-filter>
+          ${CMAKE_CURRENT_BINARY_DIR}/addon_out)
+set_tests_properties(test_addon PROPERTIES TIMEOUT 900)

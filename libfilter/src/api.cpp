@@ -76,19 +76,21 @@ struct LFPassSetImpl {
     lf::ExrFile file;
     std::vector<lf::LayerPasses> layers;
     std::vector<std::optional<lf::LayerResult>> results;
-    std::map<int, lf::Image> combined_cache;  // RGB of Combined per layer, read on demand
+    std::map<std::pair<int, lf::Pass>, lf::Image> cache;  // RGB read on demand
     std::string scratch;
     std::mutex mutex;
 
-    const lf::Image& combined(int layer) {
-        auto it = combined_cache.find(layer);
-        if (it != combined_cache.end()) return it->second;
+    /// The RGB of `pass` in `layer`; Pass::None: the noisy source (Noisy Image if Cycles
+    /// denoised the render, else Combined).
+    const lf::Image& rgb(int layer, lf::Pass pass) {
         const lf::LayerPasses& lp = layers.at(size_t(layer));
-        const lf::Pass src = lp.has(lf::Pass::NoisyImage) ? lf::Pass::NoisyImage : lf::Pass::Combined;
-        if (!lp.has(src))
+        if (pass == lf::Pass::None) pass = lp.has(lf::Pass::NoisyImage) ? lf::Pass::NoisyImage : lf::Pass::Combined;
+        auto it = cache.find({layer, pass});
+        if (it != cache.end()) return it->second;
+        if (!lp.has(pass))
             throw lf::Error(lf::Error::Kind::Io,
                             file.path + ": no Combined pass in layer '" + lp.display_name() + "'");
-        return combined_cache[layer] = lf::load_pass(file, lp, src, 3);
+        return cache[{layer, pass}] = lf::load_pass(file, lp, pass, 3);
     }
 };
 
@@ -392,15 +394,16 @@ lf::Image image_of(LFPassSetImpl* ps, int layer, const char* which) {
             std::copy(n.data.begin(), n.data.begin() + long(rgb.data.size()), rgb.data.begin());
             return rgb;
         }
-        return ps->combined(layer);
+        return ps->rgb(layer, lf::Pass::None);
     }
+    if (w == "combined") return ps->rgb(layer, lf::Pass::Combined);
     if (w == "denoised") {
         if (!ps->results[size_t(layer)])
             throw bad_op("layer '" + ps->layers[size_t(layer)].display_name() +
                          "' has not been denoised: execute a filter on the pass set first");
         return ps->results[size_t(layer)]->denoised;
     }
-    throw invalid("which must be \"noisy\" or \"denoised\", got \"" + w + "\"");
+    throw invalid("which must be \"noisy\", \"denoised\" or \"combined\", got \"" + w + "\"");
 }
 
 }  // namespace
@@ -509,7 +512,7 @@ void lfComparePassSet(LFPassSet p, LFPassSet reference, int layer, const char* w
                 ref->layers[i].view == ps->layers[size_t(layer)].view)
                 rl = int(i);
         std::lock_guard<std::mutex> lock2(ref->mutex);
-        const lf::Image& r = ref->combined(rl);
+        const lf::Image& r = ref->rgb(rl, lf::Pass::Combined);
         if (!x.same_size(r))
             throw lf::Error(lf::Error::Kind::Io,
                             ref->file.path + ": reference is " + std::to_string(r.width) + "x" +

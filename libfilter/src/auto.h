@@ -16,7 +16,7 @@ struct AutoChoice {
 };
 
 /// Below this relative noise a layer is left as is.
-constexpr double kNoiseFreeLevel = 0.01;
+constexpr double kNoiseFreeLevel = 0.03;
 
 /// Levels grow with the log of the noise (each level doubles the kernel's reach and roughly
 /// halves the noise's standard deviation); direct light, which Cycles samples with next-event

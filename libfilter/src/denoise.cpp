@@ -94,7 +94,7 @@ Image run_filter(const FilterSettings& s, Pass light, const Image& illum, const 
         ManifoldParams mp{s.manifold_layers, s.bilateral};
         manifold(illum, add_color_feature(g.surface_bilat, illum, s.bilateral.sigmas.color), g.depth, mp, out, progress);
     } else if (t == "auto") {
-        const AutoChoice c = choose_auto(light, relative_noise(illum), s.strength);
+        const AutoChoice c = choose_auto(light, relative_noise(illum, g.surface, g.log_depth), s.strength);
         if (choice) *choice = c.why;
         if (!c.filter) return Image();
         AtrousParams ap = s.atrous;
@@ -211,7 +211,7 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
         Image est;
         if (t.filter) {
             tr.fireflies = suppress_fireflies(illum, s.fireflies);
-            tr.noise = relative_noise(illum);
+            tr.noise = relative_noise(illum, guides.surface, guides.log_depth);
             est = run_filter(s, t.light, illum, guides, progress.sub(double(k) / nterms, double(k + 1) / nterms),
                              &tr.note);
             tr.filtered = !est.empty();

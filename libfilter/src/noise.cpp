@@ -8,7 +8,7 @@
 
 namespace lf {
 
-double relative_noise(const Image& im) {
+double relative_noise(const Image& im, const FeatureStack& fs, const Buffer& ld) {
     const int W = im.width, H = im.height;
     if (W < 3 || H < 3) return 0.0;
     Buffer l(im.pixels());
@@ -17,8 +17,22 @@ double relative_noise(const Image& im) {
     Buffer r;
     r.reserve(l.size());
     double mean = 0;
+    auto flat = [&](size_t i) {  // every neighbour within one bandwidth of the centre
+        for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx) {
+                const size_t j = size_t(long(i) + dy * W + dx);
+                float e = 0;
+                for (const auto& p : fs.planes) {
+                    const float d = (*p)[i] - (*p)[j];
+                    e += d * d;
+                }
+                if (e > 1.0f || (!ld.empty() && std::abs(ld[i] - ld[j]) > 0.02f)) return false;
+            }
+        return true;
+    };
     for (int y = 1; y < H - 1; ++y)
         for (int x = 1; x < W - 1; ++x) {
+            if ((!fs.planes.empty() || !ld.empty()) && !flat(size_t(y) * W + x)) continue;
             float s = 0;
             for (int dy = -1; dy <= 1; ++dy)
                 for (int dx = -1; dx <= 1; ++dx)
@@ -27,6 +41,7 @@ double relative_noise(const Image& im) {
             r.push_back(std::abs(c - s / 8.0f));
             mean += std::abs(c);
         }
+    if (r.size() < 16) return 0.0;
     double mean_r = 0;
     for (float v : r) mean_r += v;
     mean_r /= double(r.size());

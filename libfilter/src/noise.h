@@ -1,14 +1,17 @@
 // Per-layer noise estimation: how noisy is this light layer, relative to its signal?
 #pragma once
 
+#include "guides.h"
 #include "image.h"
 
 namespace lf {
 
 /// Robust relative noise level of an illumination image: the standard deviation of the
 /// luminance residual against the mean of the 8 neighbours (1.4826 * median |r|, scaled by
-/// sqrt(8/9) for an i.i.d. pixel noise), over the mean luminance. Median-based, so edges and
-/// texture (a minority of pixels) barely move it. 0 for an empty or constant image.
-double relative_noise(const Image& illum);
+/// sqrt(8/9) for an i.i.d. pixel noise), over the mean luminance. Only pixels whose 3x3
+/// neighbourhood is flat in the guides (`features`, pre-scaled planes, and `log_depth`) count,
+/// so geometric and texture edges are not taken for noise. 0 for an empty or constant image.
+double relative_noise(const Image& illum, const FeatureStack& features = {},
+                      const Buffer& log_depth = {});
 
 }  // namespace lf

@@ -42,7 +42,7 @@ Exit status: 0 on success, 1 for a problem with an input or output file, 2 for a
 struct Options {
     std::vector<std::string> inputs;
     std::string output, filter = "auto", layer, reference, png, png_noisy, view = "Standard";
-    bool json = false, passes = false, quiet = false;
+    bool json = false, passes = false, quiet = false, compare = false;
     int threads = 0;
     long long max_pixels = 1ll << 28;
     std::vector<std::pair<std::string, std::string>> params;  // filter parameters given, as text
@@ -201,6 +201,35 @@ void print_text(const json& r) {
     }
 }
 
+int compare_all(const Options& o) {
+    int failures = 0;
+    try {
+        lf::PassSet ref(o.reference, o.max_pixels);
+        for (const std::string& input : o.inputs) {
+            try {
+                lf::PassSet in(input, o.max_pixels);
+                json r = {{"input_file", input}, {"reference_file", o.reference},
+                          {"metrics", metrics_json(in.compare(ref, 0, "combined"))}};
+                if (o.json) {
+                    std::cout << r.dump(2) << std::endl;
+                } else {
+                    const auto& m = r["metrics"];
+                    std::printf("%s: relMSE %.5f  relMSE-0.1%% %.5f  PSNR %.2f  SSIM %.4f\n", input.c_str(),
+                                m["relmse"].get<double>(), m["relmse_trim"].get<double>(),
+                                m["psnr"].get<double>(), m["ssim"].get<double>());
+                }
+            } catch (const lf::Exception& e) {
+                std::fprintf(stderr, "cycles-filter: %s\n", e.what());
+                ++failures;
+            }
+        }
+    } catch (const lf::Exception& e) {
+        std::fprintf(stderr, "cycles-filter: %s\n", e.what());
+        return 1;
+    }
+    return failures ? 1 : 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -209,7 +238,8 @@ int main(int argc, char** argv) {
     app.formatter(std::make_shared<CLI::Formatter>());
     app.get_formatter()->column_width(34);
     app.add_option("INPUT", o.inputs, "Cycles multilayer EXR render(s); never modified")->required()->check(CLI::ExistingPath);
-    app.add_option("-o,--output", o.output, "output EXR, or a folder for several inputs")->required();
+    auto* out_opt = app.add_option("-o,--output", o.output, "output EXR, or a folder for several inputs");
+    app.add_flag("--compare", o.compare, "score each INPUT's Combined against --reference as it is, without denoising (no -o)");
     app.add_option("--filter", o.filter, "filter type: auto, bilateral, separable, atrous, manifold")->capture_default_str();
     app.add_option("--layer", o.layer, "denoise only this view layer (default: every layer)");
     app.add_option("--reference", o.reference, "high-sample render (multilayer with Combined, or plain RGB EXR): print relMSE, PSNR, SSIM of input and output");
@@ -253,6 +283,17 @@ int main(int argc, char** argv) {
         return 0;
     } catch (const CLI::ParseError& e) {
         std::fprintf(stderr, "cycles-filter: %s\nRun 'cycles-filter --help' for usage.\n", e.what());
+        return 2;
+    }
+    if (o.compare) {
+        if (o.reference.empty()) {
+            std::fprintf(stderr, "cycles-filter: --compare needs --reference\n");
+            return 2;
+        }
+        return compare_all(o);
+    }
+    if (!*out_opt) {
+        std::fprintf(stderr, "cycles-filter: -o OUTPUT is required\nRun 'cycles-filter --help' for usage.\n");
         return 2;
     }
     try {  // the filter type and its parameters are usage: check them before any file

@@ -110,8 +110,10 @@ typedef struct LFMetrics {
     double ssim;         /* mean SSIM over RGB, on the same values */
 } LFMetrics;
 
-/* Compares layer `layer` ("noisy" or "denoised") against the Combined of `reference` (the
-   layer of the same name, else its first layer; a plain RGB EXR works). */
+/* Compares layer `layer` against the Combined of `reference` (the layer of the same name,
+   else its first layer; a plain RGB EXR works). which: "noisy" (the input: Noisy Image where
+   the file has one, else Combined), "denoised" (after a filter ran), or "combined" (the
+   file's Combined as it is, e.g. to score an earlier result). */
 LF_API void lfComparePassSet(LFPassSet passSet, LFPassSet reference, int layer,
                              const char* which, LFMetrics* metrics);
 

@@ -1,0 +1,223 @@
+"""cycles-filter: denoise every Cycles render with libfilter, headless renders included.
+
+Before each render it turns on the passes the scene needs (Denoising Data and the light passes
+its materials and world can produce) and sets the output to OpenEXR multilayer; after each
+written frame it writes <frame><suffix>.exr next to it (Combined denoised, the original kept as
+Noisy Image), and optionally a PNG through the scene's view transform. The render itself is
+never touched.
+
+Headless:
+    blender -b scene.blend --addons cycles_filter -o //out_#### -f 1
+    blender -b scene.blend --addons cycles_filter
+        --python-expr "import bpy; bpy.context.scene.cycles_filter.filter = 'atrous'" -a
+    (one line)
+"""
+bl_info = {
+    "name": "cycles-filter denoiser",
+    "author": "cycles-filter",
+    "version": (0, 1, 0),
+    "blender": (3, 4, 0),
+    "location": "Properties > Render > cycles-filter",
+    "description": "Denoise Cycles renders with libfilter after every render (CPU, no OIDN needed)",
+    "category": "Render",
+}
+
+import os
+import sys
+
+import bpy
+from bpy.app.handlers import persistent
+
+from . import binding, scene_passes
+
+FILTERS = [
+    ("auto", "Auto", "Per light layer, a filter sized to the noise measured in it"),
+    ("atrous", "A-Trous", "Edge-avoiding a-trous wavelet filter with variance guidance"),
+    ("separable", "Separable Bilateral", "Fast separable cross-bilateral filter"),
+    ("bilateral", "Bilateral", "Full cross-bilateral filter (slow, reference)"),
+    ("manifold", "Manifold", "Depth-layered filtering, keeps foreground and background apart"),
+]
+
+
+def log(msg):
+    print(f"cycles-filter: {msg}", flush=True)
+
+
+def log_error(msg):
+    print(f"cycles-filter: error: {msg}", file=sys.stderr, flush=True)
+    print(f"cycles-filter: error: {msg}", flush=True)
+
+
+class CyclesFilterPreferences(bpy.types.AddonPreferences):
+    bl_idname = __name__
+    library_path: bpy.props.StringProperty(
+        name="libfilter path", subtype="FILE_PATH",
+        description="libfilter.so to use (empty: $LIBFILTER_PATH, else the copy in the add-on)")
+
+    def draw(self, context):
+        self.layout.prop(self, "library_path")
+
+
+class CyclesFilterSettings(bpy.types.PropertyGroup):
+    enabled: bpy.props.BoolProperty(name="Denoise after render", default=True)
+    filter: bpy.props.EnumProperty(name="Filter", items=FILTERS, default="auto")
+    strength: bpy.props.FloatProperty(
+        name="Strength", default=1.0, min=0.0, soft_max=4.0,
+        description="Auto: scales the measured noise the filter is sized to")
+    suffix: bpy.props.StringProperty(name="Suffix", default=".denoised",
+                                     description="Output: <frame><suffix>.exr next to the render")
+    write_png: bpy.props.BoolProperty(name="PNG preview", default=False,
+                                      description="Also write <frame><suffix>.png through the view transform")
+
+
+def preferences():
+    addon = bpy.context.preferences.addons.get(__name__)
+    return addon.preferences if addon else None
+
+
+def output_paths(src, settings):
+    base = src[:-4] if src.lower().endswith(".exr") else src
+    return base + settings.suffix + ".exr", base + settings.suffix + ".png"
+
+
+def denoise_file(scene, src):
+    """Denoises one written frame with the scene's settings; raises LibFilterError."""
+    settings = scene.cycles_filter
+    if not os.path.exists(src):
+        raise binding.LibFilterError(f"{src}: no such file")
+    if scene.render.image_settings.file_format != "OPEN_EXR_MULTILAYER" and not src.lower().endswith(".exr"):
+        raise binding.LibFilterError(f"{src}: not an OpenEXR multilayer render")
+    prefs = preferences()
+    lib = binding.load(prefs.library_path if prefs else "")
+    dst, png = output_paths(src, settings)
+    params = {"strength": float(settings.strength)} if settings.filter == "auto" else {}
+    view = scene.view_settings.view_transform
+    if view not in {"Standard", "Filmic", "Filmic Log", "Raw", "False Color"}:
+        view = "Standard"
+    report = lib.denoise(src, dst, settings.filter, params, png if settings.write_png else None, view)
+    ms = report.get("timings_ms", {})
+    log(f"denoised {src} -> {dst} ({settings.filter}, {ms.get('filter', 0):.0f} ms)")
+    for layer in report.get("layers", []):
+        for w in layer.get("warnings", []):
+            log(f"warning: {layer.get('name')}: {w}")
+    return dst
+
+
+@persistent
+def on_render_init(scene, *args):
+    try:
+        if scene.cycles_filter.enabled:
+            scene_passes.configure(scene, log)
+    except Exception as e:  # never break the render
+        log_error(f"could not configure passes: {e}")
+
+
+@persistent
+def on_render_write(scene, *args):
+    if not scene.cycles_filter.enabled:
+        return
+    src = scene.render.frame_path(frame=scene.frame_current)
+    try:
+        denoise_file(scene, src)
+    except binding.LibFilterError as e:
+        log_error(f"{e} (the render is kept as Blender wrote it)")
+    except Exception as e:
+        log_error(f"denoising {src} failed: {e} (the render is kept as Blender wrote it)")
+
+
+class CYCLES_FILTER_OT_denoise(bpy.types.Operator):
+    """Denoise an existing Cycles multilayer EXR, or the scene's rendered frame range"""
+    bl_idname = "cycles_filter.denoise"
+    bl_label = "Denoise EXR"
+    bl_options = {"REGISTER"}
+
+    filepath: bpy.props.StringProperty(subtype="FILE_PATH", description="Multilayer EXR to denoise")
+    frame_range: bpy.props.BoolProperty(
+        name="Frame range", default=False,
+        description="Denoise the scene's output for every frame from start to end")
+
+    def execute(self, context):
+        scene = context.scene
+        if self.frame_range:
+            files = [scene.render.frame_path(frame=f) for f in range(scene.frame_start, scene.frame_end + 1)]
+        elif self.filepath:
+            files = [bpy.path.abspath(self.filepath)]
+        else:
+            self.report({"ERROR"}, "cycles-filter: give a file, or choose Frame range")
+            return {"CANCELLED"}
+        failed = 0
+        for i, src in enumerate(files):
+            try:
+                denoise_file(scene, src)
+            except Exception as e:
+                failed += 1
+                log_error(str(e))
+                self.report({"ERROR"}, f"cycles-filter: {e}")
+        if failed == len(files):
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"cycles-filter: denoised {len(files) - failed} of {len(files)} file(s)")
+        return {"FINISHED"}
+
+    def invoke(self, context, event):
+        if self.frame_range:
+            return self.execute(context)
+        context.window_manager.fileselect_add(self)
+        return {"RUNNING_MODAL"}
+
+
+class RENDER_PT_cycles_filter(bpy.types.Panel):
+    bl_label = "cycles-filter"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "render"
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene.render.engine == "CYCLES"
+
+    def draw_header(self, context):
+        self.layout.prop(context.scene.cycles_filter, "enabled", text="")
+
+    def draw(self, context):
+        s = context.scene.cycles_filter
+        col = self.layout.column()
+        col.active = s.enabled
+        col.prop(s, "filter")
+        if s.filter == "auto":
+            col.prop(s, "strength")
+        col.prop(s, "suffix")
+        col.prop(s, "write_png")
+        row = self.layout.row()
+        row.operator(CYCLES_FILTER_OT_denoise.bl_idname, text="Denoise EXR...")
+        op = row.operator(CYCLES_FILTER_OT_denoise.bl_idname, text="Denoise Frames")
+        op.frame_range = True
+
+
+CLASSES = (CyclesFilterPreferences, CyclesFilterSettings, CYCLES_FILTER_OT_denoise, RENDER_PT_cycles_filter)
+HANDLERS = ((bpy.app.handlers.render_init, on_render_init),
+            (bpy.app.handlers.render_pre, on_render_init),
+            (bpy.app.handlers.render_write, on_render_write))
+
+
+def register():
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+    bpy.types.Scene.cycles_filter = bpy.props.PointerProperty(type=CyclesFilterSettings)
+    for handlers, fn in HANDLERS:
+        if fn not in handlers:
+            handlers.append(fn)
+    try:  # say now, not at the first render, if the library cannot be found
+        prefs = preferences()
+        lib = binding.load(prefs.library_path if prefs else "")
+        log(f"libfilter {lib.version()} from {lib.path}")
+    except Exception as e:
+        log_error(str(e))
+
+
+def unregister():
+    for handlers, fn in HANDLERS:
+        if fn in handlers:
+            handlers.remove(fn)
+    del bpy.types.Scene.cycles_filter
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,118 @@
+"""ctypes binding to libfilter's C API (libfilter/include/libfilter/filter.h)."""
+import ctypes
+import json
+import os
+
+LIBRARY_NAMES = ("libfilter.so.0.1", "libfilter.so")
+
+
+class LibFilterError(RuntimeError):
+    """An error reported by libfilter, or a library that cannot be loaded."""
+
+
+def find_library(preference_path=""):
+    """The library to load: the add-on preference, else $LIBFILTER_PATH, else the copy shipped
+    inside the add-on, else the system's. A path that was set but does not exist is an error
+    (never silently another library)."""
+    for source, path in (("the add-on preference", preference_path),
+                         ("LIBFILTER_PATH", os.environ.get("LIBFILTER_PATH", ""))):
+        if path:
+            if os.path.isdir(path):
+                for name in LIBRARY_NAMES:
+                    if os.path.exists(os.path.join(path, name)):
+                        return os.path.join(path, name)
+            if not os.path.isfile(path):
+                raise LibFilterError(f"libfilter not found: {source} is {path!r}, which does not exist")
+            return path
+    here = os.path.dirname(os.path.abspath(__file__))
+    for name in LIBRARY_NAMES:
+        if os.path.exists(os.path.join(here, name)):
+            return os.path.join(here, name)
+    return LIBRARY_NAMES[0]  # the dynamic loader's search path
+
+
+class LibFilter:
+    def __init__(self, path):
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError as e:
+            raise LibFilterError(f"cannot load libfilter from {path!r}: {e}") from None
+        vp, cp, i, f, i64 = ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_float, ctypes.c_int64
+        sig = {
+            "lfGetError": (i, [ctypes.POINTER(cp)]),
+            "lfGetVersionString": (cp, []),
+            "lfReadPassSet": (vp, [cp, i64]),
+            "lfReleasePassSet": (None, [vp]),
+            "lfGetPassSetInt": (i, [vp, cp]),
+            "lfWritePassSet": (None, [vp, cp]),
+            "lfWritePassSetPreview": (None, [vp, cp, i, cp, cp]),
+            "lfNewFilter": (vp, [cp]),
+            "lfReleaseFilter": (None, [vp]),
+            "lfSetFilterPassSet": (None, [vp, vp]),
+            "lfSetFilterInt": (None, [vp, cp, i]),
+            "lfSetFilterFloat": (None, [vp, cp, f]),
+            "lfSetFilterString": (None, [vp, cp, cp]),
+            "lfCommitFilter": (None, [vp]),
+            "lfExecuteFilter": (None, [vp]),
+            "lfGetFilterReport": (cp, [vp]),
+        }
+        for name, (res, args) in sig.items():
+            fn = getattr(lib, name)
+            fn.restype, fn.argtypes = res, args
+        self.lib, self.path = lib, path
+        self.lib.lfGetError(None)
+
+    def version(self):
+        return self.lib.lfGetVersionString().decode()
+
+    def check(self):
+        msg = ctypes.c_char_p()
+        if self.lib.lfGetError(ctypes.byref(msg)) != 0:
+            raise LibFilterError(msg.value.decode(errors="replace") if msg.value else "libfilter error")
+
+    def denoise(self, src, dst, filter_type="auto", params=None, png=None, view="Standard"):
+        """Denoises the multilayer EXR `src` into `dst` (same layout as the CLI: Combined
+        denoised, the original kept as Noisy Image); optionally a PNG preview. Returns the
+        filter's report (a dict)."""
+        lib = self.lib
+        ps = lib.lfReadPassSet(src.encode(), 0)
+        self.check()
+        flt = None
+        try:
+            flt = lib.lfNewFilter(filter_type.encode())
+            self.check()
+            lib.lfSetFilterPassSet(flt, ps)
+            for name, value in (params or {}).items():
+                if isinstance(value, bool) or isinstance(value, int):
+                    lib.lfSetFilterInt(flt, name.encode(), int(value))
+                elif isinstance(value, float):
+                    lib.lfSetFilterFloat(flt, name.encode(), value)
+                else:
+                    lib.lfSetFilterString(flt, name.encode(), str(value).encode())
+                self.check()
+            lib.lfCommitFilter(flt)
+            self.check()
+            lib.lfExecuteFilter(flt)
+            self.check()
+            report = json.loads(lib.lfGetFilterReport(flt).decode())
+            lib.lfWritePassSet(ps, dst.encode())
+            self.check()
+            if png:
+                lib.lfWritePassSetPreview(ps, png.encode(), 0, b"denoised", view.encode())
+                self.check()
+            return report
+        finally:
+            if flt:
+                lib.lfReleaseFilter(flt)
+            lib.lfReleasePassSet(ps)
+
+
+_cache = {}
+
+
+def load(preference_path=""):
+    """The library for these settings, loaded once."""
+    path = find_library(preference_path)
+    if path not in _cache:
+        _cache[path] = LibFilter(path)
+    return _cache[path]

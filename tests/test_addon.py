@@ -1,0 +1,150 @@
+#!/usr/bin/env python3
+"""The Blender add-on in the real Blender 3.4.1, headless.
+
+usage: test_addon.py ADDON_ZIP CYCLES_FILTER SCRATCH_DIR
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+import unittest
+import zipfile
+
+ZIP, EXE, WORK = sys.argv[1], sys.argv[2], sys.argv[3]
+SCRIPTS = os.path.join(WORK, "scripts")
+
+# A factory-startup scene made small, with none of our passes configured and PNG output.
+SCENE = """
+import bpy, sys
+s = bpy.context.scene
+s.render.engine = 'CYCLES'
+s.cycles.device = 'CPU'
+s.cycles.samples = int(sys.argv[-2])
+s.cycles.use_adaptive_sampling = False
+s.cycles.seed = 3
+s.render.resolution_x = s.render.resolution_y = 64
+s.render.resolution_percentage = 100
+s.frame_end = 2
+bpy.data.objects['Cube'].rotation_euler[2] = 0.5
+bpy.data.objects['Cube'].keyframe_insert('rotation_euler', frame=1)
+bpy.data.objects['Cube'].rotation_euler[2] = 0.8
+bpy.data.objects['Cube'].keyframe_insert('rotation_euler', frame=2)
+bpy.ops.wm.save_as_mainfile(filepath=sys.argv[-1])
+"""
+
+
+def blender(*args, env=None, timeout=300):
+    e = dict(os.environ, BLENDER_USER_SCRIPTS=SCRIPTS)
+    e.update(env or {})
+    return subprocess.run(["blender", "-b", *args], capture_output=True, text=True, env=e, timeout=timeout)
+
+
+def channels(path):
+    r = subprocess.run(["iinfo", "-v", path], capture_output=True, text=True, check=True)
+    line = next(l for l in r.stdout.splitlines() if "channel list:" in l)
+    return [c.strip().split(" (")[0] for c in line.split("channel list:")[1].split(",")]
+
+
+def relmse(path, ref):
+    r = subprocess.run([EXE, "--compare", path, "--reference", ref, "--json"], capture_output=True,
+                       text=True, check=True)
+    return json.loads(r.stdout)["metrics"]["relmse"]
+
+
+def w(name):
+    return os.path.join(WORK, name)
+
+
+class Addon(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        shutil.rmtree(WORK, ignore_errors=True)
+        os.makedirs(os.path.join(SCRIPTS, "addons"))
+        with zipfile.ZipFile(ZIP) as z:  # installed as Blender installs a zip
+            z.extractall(os.path.join(SCRIPTS, "addons"))
+        for spp, name in ((4, "scene.blend"), (1024, "reference.blend")):
+            r = subprocess.run(["blender", "-b", "--factory-startup", "--python-expr", SCENE, "--",
+                                str(spp), w(name)], capture_output=True, text=True, timeout=300)
+            assert os.path.exists(w(name)), r.stdout + r.stderr
+        # The reference: the same scene at 1024 spp, as a plain EXR, without the add-on.
+        r = blender(w("reference.blend"), "-o", w("ref_####"), "-F", "OPEN_EXR", "--python-expr",
+                    "import bpy; bpy.context.scene.cycles.use_denoising = False", "-f", "1")
+        assert os.path.exists(w("ref_0001.exr")), r.stdout + r.stderr
+
+    def test_single_frame_is_denoised(self):
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("one_####"), "-f", "1")
+        out = r.stdout + r.stderr
+        self.assertEqual(r.returncode, 0, out)
+        self.assertIn("OPEN_EXR_MULTILAYER", out)  # says it switched the format
+        self.assertTrue(os.path.exists(w("one_0001.exr")), out)
+        self.assertTrue(os.path.exists(w("one_0001.denoised.exr")), out)
+        noisy, den = channels(w("one_0001.exr")), channels(w("one_0001.denoised.exr"))
+        self.assertTrue(set(noisy) <= set(den), set(noisy) - set(den))
+        self.assertIn("ViewLayer.Noisy Image.R", den)
+        self.assertLess(relmse(w("one_0001.denoised.exr"), w("ref_0001.exr")),
+                        relmse(w("one_0001.exr"), w("ref_0001.exr")))
+
+    def test_animation_every_frame(self):
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("anim_####"), "-a")
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        for f in (1, 2):
+            self.assertTrue(os.path.exists(w(f"anim_000{f}.denoised.exr")), r.stdout)
+            self.assertIn(f"denoised {w(f'anim_000{f}.exr')}", r.stdout)
+
+    def test_only_the_passes_the_scene_needs(self):
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("passes_####"), "-f", "1")
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        ch = channels(w("passes_0001.exr"))
+        for needed in ("DiffDir", "DiffInd", "DiffCol", "GlossDir", "Denoising Albedo"):
+            self.assertIn(f"ViewLayer.{needed}.R", ch)
+        for unneeded in ("TransDir", "TransInd", "TransCol", "VolumeDir", "VolumeInd"):
+            self.assertNotIn(f"ViewLayer.{unneeded}.R", ch)  # no glass, no volume here
+
+    def test_settings_from_python_expr_and_png(self):
+        expr = ("import bpy; s = bpy.context.scene.cycles_filter; s.filter = 'separable'; "
+                "s.suffix = '_clean'; s.write_png = True")
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "--python-expr", expr, "-o",
+                    w("cfg_####"), "-f", "1")
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assertIn("(separable,", r.stdout)
+        self.assertTrue(os.path.exists(w("cfg_0001_clean.exr")))
+        self.assertGreater(os.path.getsize(w("cfg_0001_clean.png")), 0)
+
+    def test_broken_library_path_keeps_the_render(self):
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("broken_####"), "-f", "1",
+                    env={"LIBFILTER_PATH": "/nonexistent/libfilter.so"})
+        out = r.stdout + r.stderr
+        self.assertEqual(r.returncode, 0, out)
+        self.assertIn("cycles-filter: error:", out)
+        self.assertIn("/nonexistent/libfilter.so", out)
+        self.assertTrue(os.path.exists(w("broken_0001.exr")))
+        self.assertFalse(os.path.exists(w("broken_0001.denoised.exr")))
+        self.assertGreater(len(channels(w("broken_0001.exr"))), 10)
+
+    def test_operator_on_an_existing_exr(self):
+        # A render made with the add-on disabled, then denoised by the operator.
+        src = w("op_src.exr")
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "--python-expr",
+                    "import bpy; s = bpy.context.scene; s.cycles_filter.enabled = False; "
+                    "s.cycles.use_denoising = False; s.render.image_settings.file_format = 'OPEN_EXR_MULTILAYER'; "
+                    "s.view_layers[0].cycles.denoising_store_passes = True",
+                    "-o", w("op_####"), "-f", "1")
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assertFalse(os.path.exists(w("op_0001.denoised.exr")))  # disabled: nothing written
+        os.rename(w("op_0001.exr"), src)
+        before = os.path.getmtime(src)
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "--python-expr",
+                    f"import bpy; print('RESULT', bpy.ops.cycles_filter.denoise(filepath={src!r}))")
+        self.assertIn("RESULT {'FINISHED'}", r.stdout, r.stdout + r.stderr)
+        self.assertTrue(os.path.exists(w("op_src.denoised.exr")))
+        self.assertEqual(os.path.getmtime(src), before)
+        # A missing file: the operator reports the error (bpy.ops raises it in background mode).
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "--python-expr",
+                    "import bpy\ntry:\n    bpy.ops.cycles_filter.denoise(filepath='/no/such.exr')\n"
+                    "except RuntimeError as e:\n    print('REPORTED', e)")
+        self.assertIn("REPORTED Error: cycles-filter: /no/such.exr: no such file", r.stdout, r.stdout + r.stderr)
+
+
+if __name__ == "__main__":
+    unittest.main(argv=[sys.argv[0], "-v"])
