@@ -17,7 +17,9 @@ add_library(filter_core STATIC
 target_include_directories(filter_core PUBLIC src)
 target_link_libraries(filter_core PUBLIC PkgConfig::OIIO PkgConfig::OCIO TBB::tbb)
 # -O3 lets GCC vectorise the planar row loops; no -march: builds run on any x86-64.
-target_compile_options(filter_core PRIVATE $<$<CONFIG:Release>:-O3>)
+# No -ffast-math: results stay IEEE and identical whatever the thread count; these two only
+# let GCC if-convert and vectorise the exp and sqrt loops.
+target_compile_options(filter_core PRIVATE $<$<CONFIG:Release>:-O3> -fno-trapping-math -fno-math-errno)
 
 add_library(filter SHARED src/api.cpp)
 add_library(libfilter::filter ALIAS filter)

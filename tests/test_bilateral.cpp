@@ -93,8 +93,9 @@ TEST(Bilateral, ExposureDoesNotChangeTheWeights) {
 TEST(Bilateral, FastExpMatchesExp) {
     for (float x = -90.0f; x <= 0.0f; x += 0.01f) {
         const float e = std::exp(x), f = fast_exp_neg(x);
-        if (x < -80.0f) ASSERT_EQ(f, 0.0f);
-        else ASSERT_NEAR(f, e, 2e-5f * e + 1e-37f) << x;
+        ASSERT_GE(f, 1e-38f) << x;  // never a denormal, never 0
+        if (x > -87.0f) ASSERT_NEAR(f, e, 4e-5f * e) << x;
+        else ASSERT_LE(f, 2e-38f) << x;
     }
 }
 

@@ -53,26 +53,42 @@ Buffer estimate_luminance_variance(const Image& rgb, const FeatureStack& fs) {
     const Buffer l = luminance(rgb);
     Buffer var(l.size());
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-        for (int y = rg.begin(); y < rg.end(); ++y)
-            for (int x = 0; x < W; ++x) {
-                const size_t i = size_t(y) * W + x;
-                double sw = 0, s1 = 0, s2 = 0;
-                for (int yy = std::max(0, y - 2); yy <= std::min(H - 1, y + 2); ++yy)
-                    for (int xx = std::max(0, x - 2); xx <= std::min(W - 1, x + 2); ++xx) {
-                        const size_t j = size_t(yy) * W + xx;
-                        float e = 0;
-                        for (int k = 0; k < K; ++k) {
-                            const float d = (*fs.planes[k])[i] - (*fs.planes[k])[j];
-                            e += d * d;
+        Buffer e(static_cast<size_t>(W)), sw(static_cast<size_t>(W)), s1(static_cast<size_t>(W)),
+            s2(static_cast<size_t>(W));
+        for (int y = rg.begin(); y < rg.end(); ++y) {
+            std::fill(sw.begin(), sw.end(), 0.0f);
+            std::fill(s1.begin(), s1.end(), 0.0f);
+            std::fill(s2.begin(), s2.end(), 0.0f);
+            for (int dy = -1; dy <= 1; ++dy) {
+                const int yy = y + dy;
+                if (yy < 0 || yy >= H) continue;
+                for (int dx = -1; dx <= 1; ++dx) {
+                    const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
+                    const size_t ri = size_t(y) * W, rj = size_t(yy) * W + dx;
+                    for (int x = x0; x < x1; ++x) e[x] = 0.0f;
+                    for (int k = 0; k < K; ++k) {
+                        const float* fi = fs.planes[k]->data() + ri;
+                        const float* fj = fs.planes[k]->data() + rj;
+                        for (int x = x0; x < x1; ++x) {
+                            const float d = fi[x] - fj[x];
+                            e[x] += d * d;
                         }
-                        const double w = fast_exp_neg(-e);
-                        sw += w;
-                        s1 += w * l[j];
-                        s2 += w * double(l[j]) * l[j];
                     }
-                const double m = s1 / sw;
-                var[i] = float(std::max(0.0, s2 / sw - m * m));
+                    const float* lj = l.data() + rj;
+                    for (int x = x0; x < x1; ++x) {
+                        const float w = fast_exp_neg(-e[x]);
+                        sw[x] += w;
+                        s1[x] += w * lj[x];
+                        s2[x] += w * lj[x] * lj[x];
+                    }
+                }
             }
+            float* v = var.data() + size_t(y) * W;
+            for (int x = 0; x < W; ++x) {
+                const float m = s1[x] / sw[x];
+                v[x] = std::max(0.0f, s2[x] / sw[x] - m * m);
+            }
+        }
     });
     return var;
 }

@@ -16,8 +16,8 @@ struct AtrousParams {
 };
 
 /// Per-pixel variance of the luminance of `rgb`, estimated from the image itself (Cycles writes
-/// none): the variance over a 5x5 window of the pixels whose features match the centre's,
-/// as SVGF does where it has no temporal history.
+/// none): the variance over a 3x3 window weighted by how well each pixel's features match the
+/// centre's, as SVGF estimates it spatially where it has no temporal history.
 Buffer estimate_luminance_variance(const Image& rgb, const FeatureStack& guides);
 
 /// Filters `color` through `levels` a-trous iterations. Weight of tap q for pixel p at level i:

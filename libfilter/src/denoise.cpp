@@ -71,6 +71,11 @@ SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W,
         sg.surface = make_guide_features(g, a, W, H);
         sg.log_depth = log_depth_plane(g.depth);
     }
+    {
+        FeatureSigmas a{s.atrous.sigma_albedo, s.atrous.sigma_normal, 0.0f, 0.0f};
+        sg.flat = flat_pixels(t == "atrous" || t == "auto" ? sg.surface : make_guide_features(g, a, W, H),
+                              sg.log_depth.empty() ? log_depth_plane(g.depth) : sg.log_depth, W, H);
+    }
     if (t == "manifold") {
         FeatureSigmas m = s.bilateral.sigmas;
         m.depth = 0.0f;  // depth is what the layers separate
@@ -81,7 +86,7 @@ SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W,
 }
 
 Image run_filter(const FilterSettings& s, Pass light, const Image& illum, const SharedGuides& g,
-                 const ProgressSink& progress, std::string* choice) {
+                 const ProgressSink& progress, std::string* choice, double noise) {
     Image out;
     const std::string& t = s.type;
     if (t == "bilateral") {
@@ -94,7 +99,7 @@ Image run_filter(const FilterSettings& s, Pass light, const Image& illum, const 
         ManifoldParams mp{s.manifold_layers, s.bilateral};
         manifold(illum, add_color_feature(g.surface_bilat, illum, s.bilateral.sigmas.color), g.depth, mp, out, progress);
     } else if (t == "auto") {
-        const AutoChoice c = choose_auto(light, relative_noise(illum, g.surface, g.log_depth), s.strength);
+        const AutoChoice c = choose_auto(light, noise >= 0 ? noise : relative_noise(illum, g.flat), s.strength);
         if (choice) *choice = c.why;
         if (!c.filter) return Image();
         AtrousParams ap = s.atrous;
@@ -211,9 +216,9 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
         Image est;
         if (t.filter) {
             tr.fireflies = suppress_fireflies(illum, s.fireflies);
-            tr.noise = relative_noise(illum, guides.surface, guides.log_depth);
+            tr.noise = relative_noise(illum, guides.flat);
             est = run_filter(s, t.light, illum, guides, progress.sub(double(k) / nterms, double(k + 1) / nterms),
-                             &tr.note);
+                             &tr.note, tr.noise);
             tr.filtered = !est.empty();
             if (est.empty()) est = std::move(illum);  // auto: noise-free, left as is
         } else {

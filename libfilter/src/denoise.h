@@ -31,6 +31,7 @@ struct SharedGuides {
     FeatureStack surface_bilat;   // albedo, normal (bilateral sigmas): manifold
     Buffer log_depth; // atrous
     Image depth;                  // manifold
+    std::vector<unsigned char> flat;  // where the guides are flat: noise estimation
 };
 SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int width, int height);
 
@@ -80,9 +81,10 @@ LayerResult denoise_layer(const ExrFile& file, const LayerPasses& layer, const F
                           bool keep_estimates, const ProgressSink& progress = {});
 
 /// Runs the filter named in `s` on one light layer's illumination. For `auto`, `choice`
-/// (if not null) receives what was chosen and why; an empty result means "left as is".
+/// (if not null) receives what was chosen and why; an empty result means "left as is";
+/// `noise` is the layer's relative noise if already measured (negative: measure it).
 Image run_filter(const FilterSettings& s, Pass light, const Image& illumination, const SharedGuides& guides,
-                 const ProgressSink& progress = {}, std::string* choice = nullptr);
+                 const ProgressSink& progress = {}, std::string* choice = nullptr, double noise = -1.0);
 
 /// Replaces NaN/Inf values by the mean of their finite 3x3 neighbours (0 if none); returns how
 /// many values were replaced.

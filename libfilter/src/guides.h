@@ -47,13 +47,13 @@ FeatureStack make_features(const Guides& g, const Image& illumination, const Fea
 /// Mean of the luminance over finite pixels (a scale for relative terms).
 double mean_luminance(const Image& rgb);
 
-/// Fast exp(x) for x <= 0, exactly 0 below -80 (no denormals); plain arithmetic so that loops
-/// over it vectorise. Relative error below 2e-5.
+/// Fast exp(x) for x <= 0, clamped at exp(-87) ~ 1.6e-38 (never a denormal); no branches,
+/// so that loops over it vectorise. exp(x) = 2^i * 2^f with i = trunc(x log2 e) and
+/// f in (-1, 0], 2^f by its Taylor polynomial of degree 6: relative error below 4e-5.
 inline float fast_exp_neg(float x) {
-    x = x < -80.0f ? -80.0f : x;
+    x = x < -87.0f ? -87.0f : x;
     const float t = x * 1.44269504f;  // log2(e)
-    int i = int(t);
-    i -= (t < float(i));  // floor
+    const int i = int(t);
     const float f = t - float(i);
     float p = 1.5403530e-4f;
     p = p * f + 1.3333558e-3f;
@@ -64,7 +64,7 @@ inline float fast_exp_neg(float x) {
     p = p * f + 1.0f;
     union { int i; float f; } bits;
     bits.i = (i + 127) << 23;
-    return x <= -80.0f ? 0.0f : p * bits.f;
+    return p * bits.f;
 }
 
 }  // namespace lf

@@ -8,36 +8,44 @@
 
 namespace lf {
 
-double relative_noise(const Image& im, const FeatureStack& fs, const Buffer& ld) {
+std::vector<unsigned char> flat_pixels(const FeatureStack& fs, const Buffer& ld, int W, int H) {
+    std::vector<unsigned char> flat(size_t(W) * H, 0);
+    for (int y = 1; y < H - 1; y += 2)
+        for (int x = 1; x < W - 1; x += 2) {
+            const size_t i = size_t(y) * W + x;
+            bool ok = true;
+            for (int dy = -1; dy <= 1 && ok; ++dy)
+                for (int dx = -1; dx <= 1 && ok; ++dx) {
+                    const size_t j = size_t(long(i) + dy * W + dx);
+                    float e = 0;
+                    for (const auto& p : fs.planes) {
+                        const float d = (*p)[i] - (*p)[j];
+                        e += d * d;
+                    }
+                    ok = e <= 1.0f && (ld.empty() || std::abs(ld[i] - ld[j]) <= 0.02f);
+                }
+            flat[i] = ok;
+        }
+    return flat;
+}
+
+double relative_noise(const Image& im, const std::vector<unsigned char>& flat) {
     const int W = im.width, H = im.height;
     if (W < 3 || H < 3) return 0.0;
-    Buffer l(im.pixels());
-    for (size_t i = 0; i < l.size(); ++i)
-        l[i] = 0.2126f * im.plane(0)[i] + 0.7152f * im.plane(1)[i] + 0.0722f * im.plane(2)[i];
-    Buffer r;
-    r.reserve(l.size());
-    double mean = 0;
-    auto flat = [&](size_t i) {  // every neighbour within one bandwidth of the centre
-        for (int dy = -1; dy <= 1; ++dy)
-            for (int dx = -1; dx <= 1; ++dx) {
-                const size_t j = size_t(long(i) + dy * W + dx);
-                float e = 0;
-                for (const auto& p : fs.planes) {
-                    const float d = (*p)[i] - (*p)[j];
-                    e += d * d;
-                }
-                if (e > 1.0f || (!ld.empty() && std::abs(ld[i] - ld[j]) > 0.02f)) return false;
-            }
-        return true;
+    auto lum = [&](size_t i) {
+        return 0.2126f * im.plane(0)[i] + 0.7152f * im.plane(1)[i] + 0.0722f * im.plane(2)[i];
     };
-    for (int y = 1; y < H - 1; ++y)
-        for (int x = 1; x < W - 1; ++x) {
-            if ((!fs.planes.empty() || !ld.empty()) && !flat(size_t(y) * W + x)) continue;
+    std::vector<float> r;
+    double mean = 0;
+    for (int y = 1; y < H - 1; y += 2)
+        for (int x = 1; x < W - 1; x += 2) {
+            const size_t i = size_t(y) * W + x;
+            if (!flat.empty() && !flat[i]) continue;
             float s = 0;
             for (int dy = -1; dy <= 1; ++dy)
                 for (int dx = -1; dx <= 1; ++dx)
-                    if (dx || dy) s += l[size_t(y + dy) * W + x + dx];
-            const float c = l[size_t(y) * W + x];
+                    if (dx || dy) s += lum(size_t(long(i) + dy * W + dx));
+            const float c = lum(i);
             r.push_back(std::abs(c - s / 8.0f));
             mean += std::abs(c);
         }

@@ -4,6 +4,8 @@
 #include "guides.h"
 #include "image.h"
 
+#include <vector>
+
 namespace lf {
 
 /// Robust relative noise level of an illumination image: the standard deviation of the
@@ -11,7 +13,11 @@ namespace lf {
 /// sqrt(8/9) for an i.i.d. pixel noise), over the mean luminance. Only pixels whose 3x3
 /// neighbourhood is flat in the guides (`features`, pre-scaled planes, and `log_depth`) count,
 /// so geometric and texture edges are not taken for noise. 0 for an empty or constant image.
-double relative_noise(const Image& illum, const FeatureStack& features = {},
-                      const Buffer& log_depth = {});
+double relative_noise(const Image& illum, const std::vector<unsigned char>& flat = {});
+
+/// Pixels (every second one in x and y: plenty for a median) whose 3x3 neighbourhood is flat
+/// in the guides: the pixels relative_noise looks at. Computed once per render.
+std::vector<unsigned char> flat_pixels(const FeatureStack& features, const Buffer& log_depth,
+                                       int width, int height);
 
 }  // namespace lf
