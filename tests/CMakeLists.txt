@@ -53,3 +53,9 @@ add_test(NAME test_addon
           ${CMAKE_BINARY_DIR}/blender_addon/cycles_filter.zip $<TARGET_FILE:cycles-filter>
           ${CMAKE_CURRENT_BINARY_DIR}/addon_out)
 set_tests_properties(test_addon PROPERTIES TIMEOUT 900)
+
+# cycles-filter bench --quick: every output well formed, and resuming.
+add_test(NAME test_bench
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_bench.py
+          $<TARGET_FILE:cycles-filter> ${FIXTURES} ${CMAKE_CURRENT_BINARY_DIR}/bench_out)
+set_tests_properties(test_bench PROPERTIES FIXTURES_REQUIRED renders TIMEOUT 600)

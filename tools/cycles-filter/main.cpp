@@ -1,6 +1,8 @@
 // cycles-filter: denoise Blender Cycles multilayer EXRs from the command line.
 // Uses only libfilter's public API (filter.hpp over filter.h).
 #include <libfilter/filter.hpp>
+
+#include "bench.h"
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -36,6 +38,8 @@ Examples:
   cycles-filter render.exr -o out.exr --reference ref.exr --json
   cycles-filter frames/*.exr -o denoised/            (a frame sequence into a folder)
   cycles-filter render.exr -o out.exr --png out.png --png-noisy in.png --view Filmic
+  cycles-filter --compare out.exr --reference ref.exr    (score a file as it is)
+  cycles-filter bench renders/ --out bench/          (speed against error; bench --help)
 
 Exit status: 0 on success, 1 for a problem with an input or output file, 2 for a usage error.)";
 
@@ -233,6 +237,7 @@ int compare_all(const Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    if (argc > 1 && std::string(argv[1]) == "bench") return bench_main(argc - 1, argv + 1);
     Options o;
     CLI::App app{kDescription, "cycles-filter"};
     app.formatter(std::make_shared<CLI::Formatter>());

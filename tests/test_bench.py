@@ -1,0 +1,84 @@
+#!/usr/bin/env python3
+"""cycles-filter bench --quick on real renders: every file is made and well formed, and an
+interrupted run resumes.
+
+usage: test_bench.py CYCLES_FILTER FIXTURES_DIR SCRATCH_DIR
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+import unittest
+import xml.etree.ElementTree as ET
+
+EXE, FIX, WORK = (os.path.abspath(a) for a in sys.argv[1:4])
+DIR, OUT = os.path.join(WORK, "scenes"), os.path.join(WORK, "out")
+
+
+def bench(*extra):
+    return subprocess.run([EXE, "bench", DIR, "--out", OUT, "--quick", *extra], capture_output=True,
+                          text=True, timeout=600)
+
+
+class Bench(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        shutil.rmtree(WORK, ignore_errors=True)
+        os.makedirs(os.path.join(DIR, "box"))
+        for src, dst in (("box_4spp.exr", "box_4spp.exr"), ("box_16spp.exr", "box_16spp.exr"),
+                         ("box_reference.exr", "reference.exr")):
+            os.symlink(os.path.join(FIX, src), os.path.join(DIR, "box", dst))
+        cls.first = bench()
+
+    def test_every_file_is_written_and_well_formed(self):
+        r = self.first
+        self.assertEqual(r.returncode, 0, r.stderr)
+        b = json.load(open(os.path.join(OUT, "bench.json")))
+        for key in ("machine", "library_version", "measurements", "flags"):
+            self.assertIn(key, b)
+        self.assertIn("cpu", b["machine"])
+        filters = {m["filter"] for m in b["measurements"]}
+        self.assertEqual(filters, {"raw", "auto", "separable", "atrous", "manifold", "bilateral"})
+        for m in b["measurements"]:
+            self.assertEqual(m["scene"], "box")
+            self.assertIn(m["spp"], (4, 16))
+            self.assertGreater(m["render_s"], 0)
+            if m["filter"] != "raw":
+                self.assertEqual(len(m["filter_ms_runs"]), 3)
+                self.assertEqual(m["filter_ms"], sorted(m["filter_ms_runs"])[1])  # the median
+                self.assertLess(m["metrics"]["relmse"], [r for r in b["measurements"] if r["filter"] == "raw"
+                                                         and r["spp"] == m["spp"]][0]["metrics"]["relmse"])
+        for svg in ("pareto_box.svg", "crops_box.svg"):
+            root = ET.parse(os.path.join(OUT, svg)).getroot()
+            self.assertTrue(root.tag.endswith("svg"))
+        for png in ("pareto_box.png", "crops_box.png"):
+            with open(os.path.join(OUT, png), "rb") as f:
+                self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n")
+        md = open(os.path.join(OUT, "bench.md")).read()
+        self.assertIn("## Summary", md)
+        self.assertIn("| auto |", md)
+        html = open(os.path.join(OUT, "report.html")).read()
+        for part in ("pareto_box.svg", "crops_box.png", "<table>"):
+            self.assertIn(part, html)
+
+    def test_resumes_after_an_interruption(self):
+        journal = os.path.join(OUT, "bench.jsonl")
+        lines = open(journal).read().splitlines()
+        # Cut the run short: drop the last two measurements, leave a half-written line.
+        with open(journal, "w") as f:
+            f.write("\n".join(lines[:-2]) + "\n" + lines[-1][: len(lines[-1]) // 2])
+        r = bench()
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn(f"resuming, {len(lines) - 2} measurements", r.stderr)
+        b = json.load(open(os.path.join(OUT, "bench.json")))
+        self.assertEqual(len(b["measurements"]), len(lines))
+
+    def test_bad_folder(self):
+        r = subprocess.run([EXE, "bench", WORK, "--out", os.path.join(WORK, "x")], capture_output=True, text=True)
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("no DIR/<scene>/<scene>_<N>spp.exr", r.stderr)
+
+
+if __name__ == "__main__":
+    unittest.main(argv=[sys.argv[0], "-v"])
