@@ -21,6 +21,7 @@ lf_gtest(test_passes filter_core)
 lf_gtest(test_exr_io filter_core)
 lf_gtest(test_bilateral filter_core)
 lf_gtest(test_filters filter_core)
+lf_gtest(test_robustness filter_core)
 lf_gtest(test_metrics filter_core)
 lf_gtest(test_api libfilter::filter PkgConfig::OIIO)
 

@@ -146,5 +146,26 @@ class Addon(unittest.TestCase):
         self.assertIn("REPORTED Error: cycles-filter: /no/such.exr: no such file", r.stdout, r.stdout + r.stderr)
 
 
+    def test_bad_files_give_a_clear_error_and_no_output(self):
+        bad = {"empty.exr": b"", "text.exr": b"not an exr\n"}
+        with open(w("ref_0001.exr"), "rb") as f:  # a real render, cut short
+            data = f.read()
+            bad["truncated.exr"] = data[: len(data) // 2]
+        expr = "import bpy\n"
+        for name, data in bad.items():
+            with open(w(name), "wb") as f:
+                f.write(data)
+            expr += (f"try:\n    bpy.ops.cycles_filter.denoise(filepath={w(name)!r})\n"
+                     f"except RuntimeError as e:\n    print('REPORTED', e)\n")
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "--python-expr", expr)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        reported = [l for l in r.stdout.splitlines() if l.startswith("REPORTED")]
+        self.assertEqual(len(reported), 3, r.stdout)
+        for line, what in zip(reported, ("empty", "not an OpenEXR", "truncated")):
+            self.assertIn(what, line)
+        for name in bad:
+            self.assertFalse(os.path.exists(w(name[:-4] + ".denoised.exr")))
+
+
 if __name__ == "__main__":
     unittest.main(argv=[sys.argv[0], "-v"])

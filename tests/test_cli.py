@@ -6,6 +6,7 @@ usage: test_cli.py CYCLES_FILTER FIXTURES_DIR SCRATCH_DIR
 import json
 import os
 import shutil
+import struct
 import subprocess
 import sys
 import unittest
@@ -116,7 +117,23 @@ class Cli(unittest.TestCase):
             data = f.read()
         with open(out("trunc.exr"), "wb") as f:
             f.write(data[: len(data) // 2])
-        cases = {"empty.exr": "empty", "text.exr": "not an OpenEXR", "trunc.exr": "truncated"}
+        # No Combined; parts of different sizes; a header claiming 100000 x 100000 pixels.
+        subprocess.run(["oiiotool", fx("box_4spp.exr"), "--ch",
+                        "ViewLayer.DiffCol.R,ViewLayer.DiffCol.G,ViewLayer.DiffCol.B", "-o",
+                        out("nocombined.exr")], check=True)
+        subprocess.run(["oiiotool", "--create", "64x64", "3", "--chnames",
+                        "ViewLayer.Combined.R,ViewLayer.Combined.G,ViewLayer.Combined.B",
+                        "--create", "32x32", "3", "--chnames",
+                        "ViewLayer.DiffCol.R,ViewLayer.DiffCol.G,ViewLayer.DiffCol.B",
+                        "--fullsize", "64x64+0+0", "--siappend", "-o", out("parts.exr")], check=True)
+        key = b"dataWindow\x00box2i\x00"
+        data = read_bytes(fx("stereo.exr"))
+        i = data.index(key) + len(key) + 4
+        with open(out("huge.exr"), "wb") as f:
+            f.write(data[:i] + struct.pack("<4i", 0, 0, 99999, 99999) + data[i + 16:])
+        cases = {"empty.exr": "empty", "text.exr": "not an OpenEXR", "trunc.exr": "truncated",
+                 "nocombined.exr": "no Combined pass", "parts.exr": "passes of different sizes",
+                 "huge.exr": "over the limit", "missing.exr": "No such file"}
         for name, what in cases.items():
             target = out("bad_" + name)
             r = run(out(name), "-o", target)
@@ -126,6 +143,9 @@ class Cli(unittest.TestCase):
             self.assertEqual(len(r.stderr.strip().splitlines()), 1, r.stderr)
             self.assertFalse(os.path.exists(target))
             self.assertEqual([f for f in os.listdir(OUT) if ".partial-" in f], [])
+        r = run(fx("box_4spp.exr"), "-o", "/etc/passwd/x.exr")  # a folder that cannot be
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("/etc/passwd/x.exr: cannot write", r.stderr)
         r = run(fx("box_4spp.exr"), "-o", out("x.exr"), "--reference", fx("stereo.exr"))
         self.assertEqual(r.returncode, 1)
         self.assertIn("reference is 64x64 but the render is 96x96", r.stderr)

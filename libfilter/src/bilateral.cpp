@@ -18,7 +18,9 @@ void bilateral(const Image& color, const FeatureStack& fs, const BilateralParams
     Image out(W, H, C);
 
     auto filter_row = [&](int y) {
-        Buffer acc(size_t(W) * (C + 1), 0.0f);
+        // Compensated (Kahan) sums: a (2r+1)^2 window of floats loses ~1e-5 relative to rounding
+        // at large radii (test_filters: CompensatedSumsMatchDouble); comp holds the lost parts.
+        Buffer acc(size_t(W) * (C + 1), 0.0f), comp(size_t(W) * (C + 1), 0.0f);
         float* wsum = acc.data();
         Buffer e(static_cast<size_t>(W));
         float* ep = e.data();
@@ -40,11 +42,16 @@ void bilateral(const Image& color, const FeatureStack& fs, const BilateralParams
                     }
                 }
                 for (int x = x0; x < x1; ++x) ep[x] = fast_exp_neg(-ep[x]);
-                for (int x = x0; x < x1; ++x) wsum[x] += ep[x];
-                for (int c = 0; c < C; ++c) {
-                    const float* src = color.row(c, yy) + dx;
-                    float* a = acc.data() + size_t(W) * (c + 1);
-                    for (int x = x0; x < x1; ++x) a[x] += ep[x] * src[x];
+                for (int c = 0; c <= C; ++c) {
+                    const float* src = c ? color.row(c - 1, yy) + dx : nullptr;
+                    float* a = acc.data() + size_t(W) * c;
+                    float* k = comp.data() + size_t(W) * c;
+                    for (int x = x0; x < x1; ++x) {
+                        const float y = (src ? ep[x] * src[x] : ep[x]) - k[x];
+                        const float t = a[x] + y;
+                        k[x] = (t - a[x]) - y;
+                        a[x] = t;
+                    }
                 }
             }
         }

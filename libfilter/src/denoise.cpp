@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <set>
 
 #include "auto.h"
@@ -37,6 +38,9 @@ long long repair_nonfinite(Image& im) {
     const int W = im.width, H = im.height;
     for (int c = 0; c < im.channels; ++c) {
         float* p = im.plane(c);
+        // Denormals carry no visible light and make every later multiply slow: flush them.
+        for (size_t i = 0; i < im.pixels(); ++i)
+            if (std::abs(p[i]) < std::numeric_limits<float>::min()) p[i] = 0.0f;
         for (int y = 0; y < H; ++y)
             for (int x = 0; x < W; ++x) {
                 float& v = p[size_t(y) * W + x];

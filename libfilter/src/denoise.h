@@ -86,8 +86,8 @@ LayerResult denoise_layer(const ExrFile& file, const LayerPasses& layer, const F
 Image run_filter(const FilterSettings& s, Pass light, const Image& illumination, const SharedGuides& guides,
                  const ProgressSink& progress = {}, std::string* choice = nullptr, double noise = -1.0);
 
-/// Replaces NaN/Inf values by the mean of their finite 3x3 neighbours (0 if none); returns how
-/// many values were replaced.
+/// Replaces NaN/Inf values by the mean of their finite 3x3 neighbours (0 if none), and flushes
+/// denormals to 0; returns how many non-finite values were replaced.
 long long repair_nonfinite(Image& im);
 
 /// Loads the RGB(A) of `p` in `layer` as planes.

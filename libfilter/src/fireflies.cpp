@@ -20,7 +20,17 @@ FireflyStats suppress_fireflies(Image& im, const FireflyParams& p) {
         total += l[i];
     }
     if (total <= 0) return st;
-    const float floor = float(p.floor * total / double(n));
+    // The floor is relative to a trimmed mean (the brightest 0.1% left out), so that one pixel
+    // at 1e30 cannot lift the floor above itself.
+    Buffer sorted(l);
+    const size_t drop = std::max<size_t>(1, n / 1000);
+    double trimmed = 0;
+    if (n > drop) {
+        std::nth_element(sorted.begin(), sorted.end() - long(drop), sorted.end());
+        for (size_t i = 0; i + drop < n; ++i) trimmed += sorted[i];
+        trimmed /= double(n - drop);
+    }
+    const float floor = float(p.floor * (trimmed > 0 ? trimmed : total / double(n)));
     Image delta(W, H, 3);  // what is added to each pixel (negative at fireflies)
     double removed = 0;
     float nb[8], dev[8];

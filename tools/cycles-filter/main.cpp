@@ -242,7 +242,7 @@ int main(int argc, char** argv) {
     CLI::App app{kDescription, "cycles-filter"};
     app.formatter(std::make_shared<CLI::Formatter>());
     app.get_formatter()->column_width(34);
-    app.add_option("INPUT", o.inputs, "Cycles multilayer EXR render(s); never modified")->required()->check(CLI::ExistingPath);
+    app.add_option("INPUT", o.inputs, "Cycles multilayer EXR render(s); never modified")->required();
     auto* out_opt = app.add_option("-o,--output", o.output, "output EXR, or a folder for several inputs");
     app.add_flag("--compare", o.compare, "score each INPUT's Combined against --reference as it is, without denoising (no -o)");
     app.add_option("--filter", o.filter, "filter type: auto, bilateral, separable, atrous, manifold")->capture_default_str();
