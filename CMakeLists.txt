@@ -26,10 +26,26 @@ find_package(nlohmann_json CONFIG REQUIRED)
 
 add_compile_options(-Wall -Wextra)
 
+# LIBFILTER_SANITIZE=address,undefined or thread: an instrumented build of everything (tests/run.sh).
+set(LIBFILTER_SANITIZE "" CACHE STRING "sanitizers to build with (address,undefined | thread)")
+if(LIBFILTER_SANITIZE)
+  add_compile_options(-fsanitize=${LIBFILTER_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${LIBFILTER_SANITIZE})
+endif()
+# LIBFILTER_FUZZ: a clang build of everything with libFuzzer coverage, and the fuzz targets.
+option(LIBFILTER_FUZZ "Build the libFuzzer targets (clang)" OFF)
+if(LIBFILTER_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 add_subdirectory(libfilter)
 add_subdirectory(tools/cycles-filter)
 add_subdirectory(blender_addon)
-if(LIBFILTER_BUILD_TESTS)
+if(LIBFILTER_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
+elseif(LIBFILTER_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()

@@ -24,6 +24,7 @@ lf_gtest(test_filters filter_core)
 lf_gtest(test_robustness filter_core)
 lf_gtest(test_metrics filter_core)
 lf_gtest(test_api libfilter::filter PkgConfig::OIIO)
+lf_gtest(test_stress libfilter::filter)
 
 # The CLI end to end on real renders, and Blender loading its output back.
 add_test(NAME test_cli
@@ -39,7 +40,7 @@ add_test(NAME test_consumer
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer
           -DFIXTURE=${FIXTURES}/box_4spp.exr
           -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
-set_tests_properties(test_consumer PROPERTIES FIXTURES_REQUIRED renders TIMEOUT 600)
+set_tests_properties(test_consumer PROPERTIES FIXTURES_REQUIRED renders TIMEOUT 600 LABELS host_process)
 
 # Speed: Google Benchmark, never a timed test (run by hand, see bench_filters.cpp).
 if(LIBFILTER_BUILD_BENCHMARKS)
@@ -53,10 +54,12 @@ add_test(NAME test_addon
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_addon.py
           ${CMAKE_BINARY_DIR}/blender_addon/cycles_filter.zip $<TARGET_FILE:cycles-filter>
           ${CMAKE_CURRENT_BINARY_DIR}/addon_out)
-set_tests_properties(test_addon PROPERTIES TIMEOUT 900)
+# Blender loads libfilter.so into itself: not under a sanitizer's instrumented build.
+set_tests_properties(test_addon PROPERTIES TIMEOUT 900 LABELS host_process)
 
 # cycles-filter bench --quick: every output well formed, and resuming.
 add_test(NAME test_bench
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_bench.py
           $<TARGET_FILE:cycles-filter> ${FIXTURES} ${CMAKE_CURRENT_BINARY_DIR}/bench_out)
 set_tests_properties(test_bench PROPERTIES FIXTURES_REQUIRED renders TIMEOUT 600)
+

@@ -204,9 +204,10 @@ lf::FilterSettings settings_of(const LFFilterImpl& f) {
 
 json params_json(const LFFilterImpl& f) {
     json j = json::object();
-    for (const auto& [k, v] : f.params) {
-        if (k == "layer" || k == "threads" || k == "passes") continue;
-        std::visit([&](const auto& x) { j[k] = x; }, v);
+    for (const auto& kv : f.params) {
+        const std::string& name = kv.first;
+        if (name == "layer" || name == "threads" || name == "passes") continue;
+        std::visit([&](const auto& x) { j[name] = x; }, kv.second);
     }
     return j;
 }

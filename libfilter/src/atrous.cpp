@@ -36,6 +36,82 @@ Buffer blur3(const Buffer& v, int W, int H) {
     return o;
 }
 
+// The planes one a-trous level reads, and the planes it writes.
+struct Level {
+    const Image* cur;
+    Image* next;
+    const FeatureStack* fs;
+    const Buffer *ld, *inv_z, *l, *inv_l, *var;
+    Buffer* var_next;
+    int step;
+};
+
+// One output row of one level: 25 taps of the dilated B3 kernel, each a loop over the row.
+LF_ROW_KERNEL
+void atrous_row(const Level& lv, int y, float* e, float* acc) {
+    const Image& cur = *lv.cur;
+    Image& next = *lv.next;
+    const FeatureStack& fs = *lv.fs;
+    const Buffer &ld = *lv.ld, &inv_z = *lv.inv_z, &l = *lv.l, &inv_l = *lv.inv_l, &var = *lv.var;
+    Buffer& var_next = *lv.var_next;
+    const int W = cur.width, H = cur.height, C = cur.channels, K = int(fs.planes.size()), step = lv.step;
+    std::fill(acc, acc + size_t(W) * (C + 2), 0.0f);
+    float* wsum = acc + size_t(W) * C;
+    float* vsum = wsum + W;
+    for (int ty = -2; ty <= 2; ++ty) {
+        const int yy = y + ty * step;
+        if (yy < 0 || yy >= H) continue;
+        for (int tx = -2; tx <= 2; ++tx) {
+            const int dx = tx * step;
+            const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
+            if (x0 >= x1) continue;
+            const float h = kB3[tx + 2] * kB3[ty + 2];
+            const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
+            float* ep = e;
+            const size_t ri = size_t(y) * W, rj = size_t(yy) * W + dx;
+            for (int x = x0; x < x1; ++x) ep[x] = 0.0f;
+            for (int k = 0; k < K; ++k) {
+                const float* fi = fs.planes[k]->data() + ri;
+                const float* fj = fs.planes[k]->data() + rj;
+                for (int x = x0; x < x1; ++x) {
+                    const float d = fi[x] - fj[x];
+                    ep[x] += d * d;
+                }
+            }
+            if (!inv_z.empty()) {
+                const float* zi = ld.data() + ri;
+                const float* zj = ld.data() + rj;
+                const float* iz = inv_z.data() + ri;
+                for (int x = x0; x < x1; ++x) ep[x] += std::abs(zi[x] - zj[x]) * iz[x] * inv_dist;
+            }
+            {
+                const float* li = l.data() + ri;
+                const float* lj = l.data() + rj;
+                const float* il = inv_l.data() + ri;
+                for (int x = x0; x < x1; ++x) ep[x] += std::abs(li[x] - lj[x]) * il[x];
+            }
+            for (int x = x0; x < x1; ++x) ep[x] = h * fast_exp_neg(-ep[x]);
+            const float* vj = var.data() + rj;
+            for (int x = x0; x < x1; ++x) {
+                wsum[x] += ep[x];
+                vsum[x] += ep[x] * ep[x] * vj[x];
+            }
+            for (int c = 0; c < C; ++c) {
+                const float* src = cur.plane(c) + rj;
+                float* a = acc + size_t(W) * c;
+                for (int x = x0; x < x1; ++x) a[x] += ep[x] * src[x];
+            }
+        }
+    }
+    for (int c = 0; c < C; ++c) {
+        const float* a = acc + size_t(W) * c;
+        float* o = next.row(c, y);
+        for (int x = 0; x < W; ++x) o[x] = a[x] / wsum[x];
+    }
+    float* vo = var_next.data() + size_t(y) * W;
+    for (int x = 0; x < W; ++x) vo[x] = vsum[x] / (wsum[x] * wsum[x]);
+}
+
 }  // namespace
 
 Buffer log_depth_plane(const Image& depth) {
@@ -95,7 +171,7 @@ Buffer estimate_luminance_variance(const Image& rgb, const FeatureStack& fs) {
 
 void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
             const AtrousParams& p, Image& dst, const ProgressSink& progress) {
-    const int W = color.width, H = color.height, C = color.channels, K = int(fs.planes.size());
+    const int W = color.width, H = color.height, C = color.channels;
     const size_t n = color.pixels();
     Image cur = color, next(W, H, C);
     Buffer var = estimate_luminance_variance(color, fs), var_next(n);
@@ -123,65 +199,10 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
         Buffer inv_l(n);
         for (size_t i = 0; i < n; ++i) inv_l[i] = 1.0f / (p.sigma_luminance * std::sqrt(gvar[i]) + lum_eps);
 
+        const Level lv{&cur, &next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, step};
         tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
             Buffer e(static_cast<size_t>(W)), acc(size_t(W) * (C + 2));
-            for (int y = rg.begin(); y < rg.end(); ++y) {
-                std::fill(acc.begin(), acc.end(), 0.0f);
-                float* wsum = acc.data() + size_t(W) * C;
-                float* vsum = wsum + W;
-                for (int ty = -2; ty <= 2; ++ty) {
-                    const int yy = y + ty * step;
-                    if (yy < 0 || yy >= H) continue;
-                    for (int tx = -2; tx <= 2; ++tx) {
-                        const int dx = tx * step;
-                        const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
-                        if (x0 >= x1) continue;
-                        const float h = kB3[tx + 2] * kB3[ty + 2];
-                        const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
-                        float* ep = e.data();
-                        const size_t ri = size_t(y) * W, rj = size_t(yy) * W + dx;
-                        for (int x = x0; x < x1; ++x) ep[x] = 0.0f;
-                        for (int k = 0; k < K; ++k) {
-                            const float* fi = fs.planes[k]->data() + ri;
-                            const float* fj = fs.planes[k]->data() + rj;
-                            for (int x = x0; x < x1; ++x) {
-                                const float d = fi[x] - fj[x];
-                                ep[x] += d * d;
-                            }
-                        }
-                        if (!inv_z.empty()) {
-                            const float* zi = ld.data() + ri;
-                            const float* zj = ld.data() + rj;
-                            const float* iz = inv_z.data() + ri;
-                            for (int x = x0; x < x1; ++x) ep[x] += std::abs(zi[x] - zj[x]) * iz[x] * inv_dist;
-                        }
-                        {
-                            const float* li = l.data() + ri;
-                            const float* lj = l.data() + rj;
-                            const float* il = inv_l.data() + ri;
-                            for (int x = x0; x < x1; ++x) ep[x] += std::abs(li[x] - lj[x]) * il[x];
-                        }
-                        for (int x = x0; x < x1; ++x) ep[x] = h * fast_exp_neg(-ep[x]);
-                        const float* vj = var.data() + rj;
-                        for (int x = x0; x < x1; ++x) {
-                            wsum[x] += ep[x];
-                            vsum[x] += ep[x] * ep[x] * vj[x];
-                        }
-                        for (int c = 0; c < C; ++c) {
-                            const float* src = cur.plane(c) + rj;
-                            float* a = acc.data() + size_t(W) * c;
-                            for (int x = x0; x < x1; ++x) a[x] += ep[x] * src[x];
-                        }
-                    }
-                }
-                for (int c = 0; c < C; ++c) {
-                    const float* a = acc.data() + size_t(W) * c;
-                    float* o = next.row(c, y);
-                    for (int x = 0; x < W; ++x) o[x] = a[x] / wsum[x];
-                }
-                float* vo = var_next.data() + size_t(y) * W;
-                for (int x = 0; x < W; ++x) vo[x] = vsum[x] / (wsum[x] * wsum[x]);
-            }
+            for (int y = rg.begin(); y < rg.end(); ++y) atrous_row(lv, y, e.data(), acc.data());
         });
         std::swap(cur, next);
         std::swap(var, var_next);

@@ -8,66 +8,72 @@
 
 namespace lf {
 
+namespace {
+
+// One output row: the sums over the (2r+1)^2 window, tap by tap, each tap a loop over the row.
+LF_ROW_KERNEL
+void bilateral_row(const Image& color, const FeatureStack& fs, int r, float inv2sd2, int y, Image& out) {
+    const int W = color.width, H = color.height, C = color.channels, K = int(fs.planes.size());
+    // Compensated (Kahan) sums: a (2r+1)^2 window of floats loses ~1e-5 relative to rounding
+    // at large radii (test_filters: CompensatedSumsMatchDouble); comp holds the lost parts.
+    Buffer acc(size_t(W) * (C + 1), 0.0f), comp(size_t(W) * (C + 1), 0.0f);
+    float* wsum = acc.data();
+    Buffer e(static_cast<size_t>(W));
+    float* ep = e.data();
+    for (int dy = -r; dy <= r; ++dy) {
+        const int yy = y + dy;
+        if (yy < 0 || yy >= H) continue;
+        for (int dx = -r; dx <= r; ++dx) {
+            const float spatial = float(dx * dx + dy * dy) * inv2sd2;
+            const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
+            if (x0 >= x1) continue;
+            // Exponent of the weight for every x of the row, feature by feature.
+            for (int x = x0; x < x1; ++x) ep[x] = spatial;
+            for (int k = 0; k < K; ++k) {
+                const float* fi = fs.planes[k]->data() + size_t(y) * W;
+                const float* fj = fs.planes[k]->data() + size_t(yy) * W + dx;
+                for (int x = x0; x < x1; ++x) {
+                    const float d = fi[x] - fj[x];
+                    ep[x] += d * d;
+                }
+            }
+            for (int x = x0; x < x1; ++x) ep[x] = fast_exp_neg(-ep[x]);
+            for (int c = 0; c <= C; ++c) {
+                const float* src = c ? color.row(c - 1, yy) + dx : nullptr;
+                float* a = acc.data() + size_t(W) * c;
+                float* k = comp.data() + size_t(W) * c;
+                for (int x = x0; x < x1; ++x) {
+                    const float v = (src ? ep[x] * src[x] : ep[x]) - k[x];
+                    const float t = a[x] + v;
+                    k[x] = (t - a[x]) - v;
+                    a[x] = t;
+                }
+            }
+        }
+    }
+    for (int c = 0; c < C; ++c) {
+        const float* a = acc.data() + size_t(W) * (c + 1);
+        float* o = out.row(c, y);
+        for (int x = 0; x < W; ++x) o[x] = a[x] / wsum[x];
+    }
+}
+
+}  // namespace
+
 void bilateral(const Image& color, const FeatureStack& fs, const BilateralParams& p, Image& dst,
                const ProgressSink& progress) {
     const int W = color.width, H = color.height, C = color.channels;
     const int r = std::max(0, p.radius);
     const float sd = p.sigma_spatial > 0 ? p.sigma_spatial : std::max(0.5f, 0.5f * float(r));
     const float inv2sd2 = 1.0f / (2.0f * sd * sd);
-    const int K = int(fs.planes.size());
     Image out(W, H, C);
-
-    auto filter_row = [&](int y) {
-        // Compensated (Kahan) sums: a (2r+1)^2 window of floats loses ~1e-5 relative to rounding
-        // at large radii (test_filters: CompensatedSumsMatchDouble); comp holds the lost parts.
-        Buffer acc(size_t(W) * (C + 1), 0.0f), comp(size_t(W) * (C + 1), 0.0f);
-        float* wsum = acc.data();
-        Buffer e(static_cast<size_t>(W));
-        float* ep = e.data();
-        for (int dy = -r; dy <= r; ++dy) {
-            const int yy = y + dy;
-            if (yy < 0 || yy >= H) continue;
-            for (int dx = -r; dx <= r; ++dx) {
-                const float spatial = float(dx * dx + dy * dy) * inv2sd2;
-                const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
-                if (x0 >= x1) continue;
-                // Exponent of the weight for every x of the row, feature by feature.
-                for (int x = x0; x < x1; ++x) ep[x] = spatial;
-                for (int k = 0; k < K; ++k) {
-                    const float* fi = fs.planes[k]->data() + size_t(y) * W;
-                    const float* fj = fs.planes[k]->data() + size_t(yy) * W + dx;
-                    for (int x = x0; x < x1; ++x) {
-                        const float d = fi[x] - fj[x];
-                        ep[x] += d * d;
-                    }
-                }
-                for (int x = x0; x < x1; ++x) ep[x] = fast_exp_neg(-ep[x]);
-                for (int c = 0; c <= C; ++c) {
-                    const float* src = c ? color.row(c - 1, yy) + dx : nullptr;
-                    float* a = acc.data() + size_t(W) * c;
-                    float* k = comp.data() + size_t(W) * c;
-                    for (int x = x0; x < x1; ++x) {
-                        const float y = (src ? ep[x] * src[x] : ep[x]) - k[x];
-                        const float t = a[x] + y;
-                        k[x] = (t - a[x]) - y;
-                        a[x] = t;
-                    }
-                }
-            }
-        }
-        for (int c = 0; c < C; ++c) {
-            const float* a = acc.data() + size_t(W) * (c + 1);
-            float* o = out.row(c, y);
-            for (int x = 0; x < W; ++x) o[x] = a[x] / wsum[x];
-        }
-    };
 
     // Bands of rows between progress reports; the rows of a band run in parallel.
     const int band = std::max(16, H / 32);
     for (int y0 = 0; y0 < H; y0 += band) {
         const int y1 = std::min(H, y0 + band);
         tbb::parallel_for(tbb::blocked_range<int>(y0, y1), [&](const tbb::blocked_range<int>& rg) {
-            for (int y = rg.begin(); y < rg.end(); ++y) filter_row(y);
+            for (int y = rg.begin(); y < rg.end(); ++y) bilateral_row(color, fs, r, inv2sd2, y, out);
         });
         progress.report(double(y1) / H);
     }

@@ -10,6 +10,17 @@
 #include <string>
 #include <vector>
 
+/// The row kernels of the filters are compiled twice, for x86-64-v3 (AVX2) and for baseline
+/// x86-64, and the loader picks one for the CPU (GCC target_clones, an ifunc): plain loops,
+/// no -march in the build, 8-wide vectors where the machine has them. Not in sanitizer builds:
+/// the ifunc resolver runs before the sanitizer's runtime is up.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_THREAD__) && \
+    !defined(__SANITIZE_ADDRESS__)
+#define LF_ROW_KERNEL __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define LF_ROW_KERNEL
+#endif
+
 namespace lf {
 
 /// Allocates large buffers (4 MiB and up) on 2 MiB boundaries and asks for transparent huge

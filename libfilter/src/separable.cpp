@@ -8,51 +8,56 @@
 namespace lf {
 namespace {
 
-// One 1-D pass along x (horizontal) or y, over channels [0, C) and the weight channel C.
-// in: C+1 planes (colour * mask, mask); out: the same, summed with the weights of the pass.
-void pass(const std::vector<const float*>& in, std::vector<float*>& out, int C, int W, int H,
-          const FeatureStack& fs, int r, float inv2sd2, bool horizontal, bool normalise) {
+// One row of a 1-D pass along x (horizontal) or y, over channels [0, C) and the weight channel
+// C. in: C+1 planes (colour * mask, mask); out: the same, summed with the weights of the pass.
+LF_ROW_KERNEL
+void pass_row(const std::vector<const float*>& in, std::vector<float*>& out, int C, int W, int H,
+              const FeatureStack& fs, int r, float inv2sd2, bool horizontal, bool normalise, int y,
+              float* e, float* acc) {
     const int K = int(fs.planes.size());
-    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-        Buffer e(static_cast<size_t>(W)), acc(size_t(W) * (C + 2));
-        for (int y = rg.begin(); y < rg.end(); ++y) {
-            std::fill(acc.begin(), acc.end(), 0.0f);
-            float* wsum = acc.data() + size_t(W) * (C + 1);
-            for (int d = -r; d <= r; ++d) {
-                const int dx = horizontal ? d : 0, yy = horizontal ? y : y + d;
-                if (yy < 0 || yy >= H) continue;
-                const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
-                const float spatial = float(d * d) * inv2sd2;
-                float* ep = e.data();
-                for (int x = x0; x < x1; ++x) ep[x] = spatial;
-                for (int k = 0; k < K; ++k) {
-                    const float* fi = fs.planes[k]->data() + size_t(y) * W;
-                    const float* fj = fs.planes[k]->data() + size_t(yy) * W + dx;
-                    for (int x = x0; x < x1; ++x) {
-                        const float t = fi[x] - fj[x];
-                        ep[x] += t * t;
-                    }
-                }
-                for (int x = x0; x < x1; ++x) ep[x] = fast_exp_neg(-ep[x]);
-                for (int x = x0; x < x1; ++x) wsum[x] += ep[x];
-                for (int c = 0; c <= C; ++c) {
-                    const float* src = in[c] + size_t(yy) * W + dx;
-                    float* a = acc.data() + size_t(W) * c;
-                    for (int x = x0; x < x1; ++x) a[x] += ep[x] * src[x];
-                }
-            }
-            for (int c = 0; c <= C; ++c) {
-                const float* a = acc.data() + size_t(W) * c;
-                float* o = out[c] + size_t(y) * W;
-                if (normalise && c < C) {
-                    const float* m = acc.data() + size_t(W) * C;
-                    for (int x = 0; x < W; ++x) o[x] = m[x] > 1e-30f ? a[x] / m[x] : 0.0f;
-                } else {
-                    // Keep sums relative to the pass's weight so that values stay in range.
-                    for (int x = 0; x < W; ++x) o[x] = a[x] / wsum[x];
-                }
+    std::fill(acc, acc + size_t(W) * (C + 2), 0.0f);
+    float* wsum = acc + size_t(W) * (C + 1);
+    for (int d = -r; d <= r; ++d) {
+        const int dx = horizontal ? d : 0, yy = horizontal ? y : y + d;
+        if (yy < 0 || yy >= H) continue;
+        const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
+        const float spatial = float(d * d) * inv2sd2;
+        for (int x = x0; x < x1; ++x) e[x] = spatial;
+        for (int k = 0; k < K; ++k) {
+            const float* fi = fs.planes[k]->data() + size_t(y) * W;
+            const float* fj = fs.planes[k]->data() + size_t(yy) * W + dx;
+            for (int x = x0; x < x1; ++x) {
+                const float t = fi[x] - fj[x];
+                e[x] += t * t;
             }
         }
+        for (int x = x0; x < x1; ++x) e[x] = fast_exp_neg(-e[x]);
+        for (int x = x0; x < x1; ++x) wsum[x] += e[x];
+        for (int c = 0; c <= C; ++c) {
+            const float* src = in[c] + size_t(yy) * W + dx;
+            float* a = acc + size_t(W) * c;
+            for (int x = x0; x < x1; ++x) a[x] += e[x] * src[x];
+        }
+    }
+    for (int c = 0; c <= C; ++c) {
+        const float* a = acc + size_t(W) * c;
+        float* o = out[c] + size_t(y) * W;
+        if (normalise && c < C) {
+            const float* m = acc + size_t(W) * C;
+            for (int x = 0; x < W; ++x) o[x] = m[x] > 1e-30f ? a[x] / m[x] : 0.0f;
+        } else {
+            // Keep sums relative to the pass's weight so that values stay in range.
+            for (int x = 0; x < W; ++x) o[x] = a[x] / wsum[x];
+        }
+    }
+}
+
+void pass(const std::vector<const float*>& in, std::vector<float*>& out, int C, int W, int H,
+          const FeatureStack& fs, int r, float inv2sd2, bool horizontal, bool normalise) {
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+        Buffer e(static_cast<size_t>(W)), acc(size_t(W) * (C + 2));
+        for (int y = rg.begin(); y < rg.end(); ++y)
+            pass_row(in, out, C, W, H, fs, r, inv2sd2, horizontal, normalise, y, e.data(), acc.data());
     });
 }
 

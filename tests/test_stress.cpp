@@ -1,0 +1,73 @@
+// Many denoises at once in one process, through the C API only: each thread its own pass set
+// and filter, and threads sharing one reference. Built and run under ThreadSanitizer too.
+#include <gtest/gtest.h>
+#include <libfilter/filter.h>
+
+#include <atomic>
+#include <cmath>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+std::string fixture(const char* n) { return std::string(LF_FIXTURES) + "/" + n; }
+
+// Under ThreadSanitizer each filter runs on its calling thread: oneTBB is not instrumented,
+// and TSan takes its work stealing for races. The races looked for here are those between
+// API calls on different threads; results for 1 and 2 worker threads are compared elsewhere.
+#if defined(__SANITIZE_THREAD__)
+int workers(int) { return 1; }
+#else
+int workers(int i) { return 1 + i % 2; }
+#endif
+}  // namespace
+
+TEST(Stress, ParallelDenoisesAgreeWithEachOther) {
+    const int kThreads = 8, kRounds = 3;
+    LFPassSet ref = lfReadPassSet(fixture("box_reference.exr").c_str(), 0);
+    ASSERT_NE(ref, nullptr);
+    const char* types[] = {"auto", "separable", "atrous", "manifold"};
+    std::vector<double> first(kThreads * kRounds, -1.0);
+    std::atomic<int> failures{0};
+    std::vector<std::thread> pool;
+    for (int t = 0; t < kThreads; ++t)
+        pool.emplace_back([&, t] {
+            for (int r = 0; r < kRounds; ++r) {
+                LFPassSet in = lfReadPassSet(fixture("box_4spp.exr").c_str(), 0);
+                LFFilter f = lfNewFilter(types[t % 4]);
+                lfSetFilterPassSet(f, in);
+                lfSetFilterInt(f, "threads", workers(t + r));
+                lfCommitFilter(f);
+                lfExecuteFilter(f);
+                LFMetrics m{};
+                lfComparePassSet(in, ref, 0, "denoised", &m);
+                const char* msg = nullptr;
+                if (lfGetError(&msg) != LF_ERROR_NONE || !std::isfinite(m.relmse)) ++failures;
+                first[size_t(t * kRounds + r)] = m.relmse;
+                lfReleaseFilter(f);
+                lfReleasePassSet(in);
+            }
+        });
+    for (auto& th : pool) th.join();
+    lfReleasePassSet(ref);
+    EXPECT_EQ(failures.load(), 0);
+    // Same filter, same input: the same result, whatever ran beside it and on how many threads.
+    for (int t = 0; t < kThreads; ++t)
+        for (int r = 0; r < kRounds; ++r) EXPECT_EQ(first[size_t(t * kRounds + r)], first[size_t((t % 4) * kRounds)]);
+}
+
+TEST(Stress, ErrorsStayOnTheirThread) {
+    std::vector<std::thread> pool;
+    std::atomic<int> wrong{0};
+    for (int t = 0; t < 8; ++t)
+        pool.emplace_back([&, t] {
+            for (int i = 0; i < 50; ++i) {
+                const std::string name = "nosuch" + std::to_string(t);
+                LFFilter f = lfNewFilter(name.c_str());
+                const char* msg = nullptr;
+                if (f || lfGetError(&msg) == LF_ERROR_NONE || std::string(msg).find(name) == std::string::npos) ++wrong;
+            }
+        });
+    for (auto& th : pool) th.join();
+    EXPECT_EQ(wrong.load(), 0);
+}
