@@ -46,6 +46,26 @@ BENCHMARK(BM_Filter)
     ->UseRealTime()
     ->MinTime(1.0);
 
+// Denormals: the same render scaled into the denormal range (1e-39) against scaled to 1e-3.
+// Inputs are flushed on load (repair_nonfinite), so the two must cost the same.
+void BM_Denormals(benchmark::State& state) {
+    lf::LoadedLayer in = workload();
+    const float scale = state.range(0) ? 1e-39f / 1.0f : 1e-3f;
+    for (auto& [pass, im] : in.px)
+        if (pass != lf::Pass::DenoisingAlbedo && pass != lf::Pass::DenoisingNormal && pass != lf::Pass::DenoisingDepth)
+            for (float& v : im.data) v *= scale;
+    lf::FilterSettings s;
+    s.type = "atrous";
+    tbb::task_arena arena(2);
+    for (auto _ : state) {
+        lf::LayerResult r;
+        arena.execute([&] { r = lf::process_layer(in, s, false); });
+        benchmark::DoNotOptimize(r.denoised.data.data());
+    }
+    state.SetLabel(state.range(0) ? "denormal inputs" : "normal inputs");
+}
+BENCHMARK(BM_Denormals)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(1.0);
+
 }  // namespace
 
 BENCHMARK_MAIN();

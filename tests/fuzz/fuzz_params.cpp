@@ -22,6 +22,12 @@ struct Reader {
         }
         return s;
     }
+    int integer() {
+        int v = 0;
+        uint8_t b[4] = {byte(), byte(), byte(), byte()};
+        std::memcpy(&v, b, 4);
+        return v;
+    }
     float number() {
         float f = 0;
         uint8_t b[4] = {byte(), byte(), byte(), byte()};
@@ -45,7 +51,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         const uint8_t code = r.byte();
         const std::string name = code & 0x80 ? r.str() : kNames[code % 15];
         switch (code % 6) {
-            case 0: lfSetFilterInt(f, name.c_str(), int(r.number())); break;
+            case 0: lfSetFilterInt(f, name.c_str(), r.integer()); break;
             case 1: lfSetFilterFloat(f, name.c_str(), r.number()); break;
             case 2: lfSetFilterString(f, name.c_str(), r.str().c_str()); break;
             case 3: {
