@@ -2,6 +2,7 @@
 # filter: the shared library with the C API, the one door the CLI and the add-on use.
 add_library(filter_core STATIC
   src/atrous.cpp
+  src/image.cpp
   src/auto.cpp
   src/bilateral.cpp
   src/fireflies.cpp

@@ -31,8 +31,11 @@ void BM_Filter(benchmark::State& state) {
     if (s.type == "bilateral") s.bilateral.radius = 8;
     tbb::task_arena arena(int(state.range(1)));
     for (auto _ : state) {
+        state.PauseTiming();
+        lf::LoadedLayer copy = in;  // process_layer consumes its input; the copy is not timed
+        state.ResumeTiming();
         lf::LayerResult r;
-        arena.execute([&] { r = lf::process_layer(in, s, false); });
+        arena.execute([&] { r = lf::process_layer(std::move(copy), s, false); });
         benchmark::DoNotOptimize(r.denoised.data.data());
     }
     state.SetLabel(s.type + " " + std::to_string(in.width) + "x" + std::to_string(in.height));
@@ -58,8 +61,11 @@ void BM_Denormals(benchmark::State& state) {
     s.type = "atrous";
     tbb::task_arena arena(2);
     for (auto _ : state) {
+        state.PauseTiming();
+        lf::LoadedLayer copy = in;
+        state.ResumeTiming();
         lf::LayerResult r;
-        arena.execute([&] { r = lf::process_layer(in, s, false); });
+        arena.execute([&] { r = lf::process_layer(std::move(copy), s, false); });
         benchmark::DoNotOptimize(r.denoised.data.data());
     }
     state.SetLabel(state.range(0) ? "denormal inputs" : "normal inputs");

@@ -11,33 +11,17 @@
 #include "manifold.h"
 #include "metrics.h"
 #include "noise.h"
+#include "synthetic.h"
 
 using namespace lf;
+using lf::test::noise_image;
+using lf::test::random_guides;
 
 namespace {
 const char* kTypes[] = {"bilateral", "separable", "atrous", "manifold", "auto"};
 
 std::string fixture(const std::string& n) { return std::string(LF_FIXTURES) + "/" + n; }
 
-Guides random_guides(int w, int h, unsigned seed) {
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<float> u(0.0f, 1.0f);
-    Guides g;
-    g.albedo = Image(w, h, 3);
-    g.normal = Image(w, h, 3);
-    g.depth = Image(w, h, 1);
-    for (float& v : g.albedo.data) v = u(rng);
-    for (float& v : g.normal.data) v = 2 * u(rng) - 1;
-    for (float& v : g.depth.data) v = 1 + 10 * u(rng);
-    return g;
-}
-Image noise_image(int w, int h, unsigned seed, float scale = 1.0f) {
-    std::mt19937 rng(seed);
-    std::exponential_distribution<float> e(1.0f);
-    Image im(w, h, 3);
-    for (float& v : im.data) v = scale * e(rng);
-    return im;
-}
 Image filter(const std::string& type, const Image& in, const Guides& g) {
     FilterSettings s;
     s.type = type;

@@ -10,6 +10,7 @@
 #include "bilateral.h"
 #include "denoise.h"
 #include "metrics.h"
+#include "synthetic.h"
 
 using namespace lf;
 namespace fs = std::filesystem;
@@ -18,25 +19,8 @@ namespace {
 const char* kTypes[] = {"bilateral", "separable", "atrous", "manifold", "auto"};
 std::string fixture(const std::string& n) { return std::string(LF_FIXTURES) + "/" + n; }
 
-Guides guides(int w, int h, unsigned seed) {
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<float> u(0.0f, 1.0f);
-    Guides g;
-    g.albedo = Image(w, h, 3);
-    g.normal = Image(w, h, 3);
-    g.depth = Image(w, h, 1);
-    for (float& v : g.albedo.data) v = 0.2f + 0.6f * u(rng);
-    for (float& v : g.normal.data) v = 2 * u(rng) - 1;
-    for (float& v : g.depth.data) v = 1 + u(rng);
-    return g;
-}
-Image noisy(int w, int h, unsigned seed) {
-    std::mt19937 rng(seed);
-    std::exponential_distribution<float> e(1.0f);
-    Image im(w, h, 3);
-    for (float& v : im.data) v = e(rng);
-    return im;
-}
+Guides guides(int w, int h, unsigned seed) { return lf::test::random_guides(w, h, seed, 0.2f, 0.8f, 1.0f); }
+Image noisy(int w, int h, unsigned seed) { return lf::test::noise_image(w, h, seed); }
 // Runs a filter as the pipeline does: repair, fireflies, filter.
 Image pipeline(const std::string& type, Image in, const Guides& g0, FilterSettings s = {}) {
     s.type = type;

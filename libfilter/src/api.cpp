@@ -654,6 +654,7 @@ void lfExecuteFilter(LFFilter filter) {
         });
         rep["threads"] = arena.max_concurrency();
         f->report = rep.dump();
+        lf::trim_buffer_pool();  // what this run kept for reuse goes back now
     });
 }
 

@@ -1,6 +1,10 @@
 #include "denoise.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -34,29 +38,43 @@ std::string written(const LayerPasses& lp, Pass p) {
 }  // namespace
 
 long long repair_nonfinite(Image& im) {
-    long long n = 0;
     const int W = im.width, H = im.height;
+    std::atomic<long long> n{0};
     for (int c = 0; c < im.channels; ++c) {
         float* p = im.plane(c);
-        // Denormals carry no visible light and make every later multiply slow: flush them.
-        for (size_t i = 0; i < im.pixels(); ++i)
-            if (std::abs(p[i]) < std::numeric_limits<float>::min()) p[i] = 0.0f;
+        tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+            long long bad = 0;
+            for (int y = rg.begin(); y < rg.end(); ++y) {
+                float* row = p + size_t(y) * W;
+                for (int x = 0; x < W; ++x) {
+                    // Denormals carry no visible light and make every later multiply slow.
+                    if (std::abs(row[x]) < std::numeric_limits<float>::min()) row[x] = 0.0f;
+                    bad += !std::isfinite(row[x]);
+                }
+            }
+            n += bad;
+        });
+    }
+    if (n == 0) return 0;
+    // Rare: repair from the finite neighbours, serially (a repaired value is never a source).
+    Image src = im;
+    for (int c = 0; c < im.channels; ++c) {
+        const float* q = src.plane(c);
+        float* p = im.plane(c);
         for (int y = 0; y < H; ++y)
             for (int x = 0; x < W; ++x) {
-                float& v = p[size_t(y) * W + x];
-                if (std::isfinite(v)) continue;
+                if (std::isfinite(q[size_t(y) * W + x])) continue;
                 double sum = 0;
                 int cnt = 0;
                 for (int yy = std::max(0, y - 1); yy <= std::min(H - 1, y + 1); ++yy)
                     for (int xx = std::max(0, x - 1); xx <= std::min(W - 1, x + 1); ++xx) {
-                        const float u = p[size_t(yy) * W + xx];
+                        const float u = q[size_t(yy) * W + xx];
                         if (std::isfinite(u)) {
                             sum += u;
                             ++cnt;
                         }
                     }
-                v = cnt ? float(sum / cnt) : 0.0f;
-                ++n;
+                p[size_t(y) * W + x] = cnt ? float(sum / cnt) : 0.0f;
             }
     }
     return n;

@@ -1,5 +1,7 @@
 #include "guides.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -72,7 +74,7 @@ FeatureStack add_color_feature(FeatureStack fs, const Image& illum, float sigma_
     }
     const float offset = float(std::max(0.01 * mean_luminance(illum), 1e-30));
     const float scale = k / sigma_color;
-    for (int y = 0; y < H; ++y)
+    tbb::parallel_for(0, H, [&](int y) {
         for (int x = 0; x < W; ++x) {
             float sum = 0.0f;
             int cnt = 0;
@@ -83,6 +85,7 @@ FeatureStack add_color_feature(FeatureStack fs, const Image& illum, float sigma_
                 }
             (*p)[size_t(y) * W + x] = std::log(sum / float(cnt) + offset) * scale;
         }
+    });
     fs.planes.push_back(std::move(p));
     return fs;
 }

@@ -1,8 +1,6 @@
 // Planar float images: the one data type every filter takes and returns.
 #pragma once
 
-#include <sys/mman.h>
-
 #include <cstddef>
 #include <cstdlib>
 #include <new>
@@ -27,25 +25,27 @@ namespace lf {
 /// pages. A 1080p plane is 8 MiB; faulting it in 4 KiB pages costs more than filtering it on
 /// a virtual machine (measured: 80 ms against 2 ms for 24 MiB), and huge pages also spare
 /// the TLB on the strided taps of the filters.
+/// Freed large blocks are kept in a pool and handed out again (faulted in already), until
+/// trim_buffer_pool() gives them back; the C API trims after every execute.
+void* pool_allocate(size_t bytes);
+void pool_release(void* p, size_t bytes);
+void trim_buffer_pool();
+
 template <class T>
 struct PageAllocator {
     using value_type = T;
-    static constexpr size_t kLarge = size_t(4) << 20, kHuge = size_t(2) << 20;
+    static constexpr size_t kLarge = size_t(4) << 20;
     PageAllocator() = default;
     template <class U>
     PageAllocator(const PageAllocator<U>&) {}
     T* allocate(size_t n) {
         const size_t bytes = n * sizeof(T);
         if (bytes < kLarge) return static_cast<T*>(::operator new(bytes));
-        const size_t rounded = (bytes + kHuge - 1) / kHuge * kHuge;
-        void* p = std::aligned_alloc(kHuge, rounded);
-        if (!p) throw std::bad_alloc();
-        madvise(p, rounded, MADV_HUGEPAGE);
-        return static_cast<T*>(p);
+        return static_cast<T*>(pool_allocate(bytes));
     }
     void deallocate(T* p, size_t n) {
         if (n * sizeof(T) < kLarge) ::operator delete(p);
-        else std::free(p);
+        else pool_release(p, n * sizeof(T));
     }
     template <class U>
     bool operator==(const PageAllocator<U>&) const { return true; }
