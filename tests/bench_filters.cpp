@@ -7,7 +7,9 @@
 #include <benchmark/benchmark.h>
 #include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <string>
 
 #include "denoise.h"
 
@@ -49,14 +51,18 @@ BENCHMARK(BM_Filter)
     ->UseRealTime()
     ->MinTime(1.0);
 
-// Denormals: the same render scaled into the denormal range (1e-39) against scaled to 1e-3.
-// Inputs are flushed on load (repair_nonfinite), so the two must cost the same.
+// Denormals: the light passes and Combined scaled by 1e-30, so that the filters' products of
+// weights and values fall into the denormal range, against the same render unscaled. (Inputs
+// already denormal are flushed on load.) The colour passes stay, so the recombination holds.
 void BM_Denormals(benchmark::State& state) {
     lf::LoadedLayer in = workload();
-    const float scale = state.range(0) ? 1e-39f / 1.0f : 1e-3f;
-    for (auto& [pass, im] : in.px)
-        if (pass != lf::Pass::DenoisingAlbedo && pass != lf::Pass::DenoisingNormal && pass != lf::Pass::DenoisingDepth)
+    const float scale = state.range(0) ? 1e-30f : 1.0f;
+    for (auto& [pass, im] : in.px) {
+        const std::string name = lf::pass_name(pass);
+        const bool color = name.size() > 3 && name.compare(name.size() - 3, 3, "Col") == 0;
+        if (!color && name.rfind("Denoising", 0) != 0)
             for (float& v : im.data) v *= scale;
+    }
     lf::FilterSettings s;
     s.type = "atrous";
     tbb::task_arena arena(2);
@@ -67,8 +73,10 @@ void BM_Denormals(benchmark::State& state) {
         lf::LayerResult r;
         arena.execute([&] { r = lf::process_layer(std::move(copy), s, false); });
         benchmark::DoNotOptimize(r.denoised.data.data());
+        state.counters["terms_filtered"] = double(std::count_if(r.terms.begin(), r.terms.end(),
+                                                                [](const lf::TermResult& t) { return t.filtered; }));
     }
-    state.SetLabel(state.range(0) ? "denormal inputs" : "normal inputs");
+    state.SetLabel(state.range(0) ? "values near 1e-30" : "values as rendered");
 }
 BENCHMARK(BM_Denormals)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(1.0);
 
