@@ -54,7 +54,7 @@ void atrous_row(const Level& lv, int y, float* e, float* acc) {
     const FeatureStack& fs = *lv.fs;
     const Buffer &ld = *lv.ld, &inv_z = *lv.inv_z, &l = *lv.l, &inv_l = *lv.inv_l, &var = *lv.var;
     Buffer& var_next = *lv.var_next;
-    const int W = cur.width, H = cur.height, C = cur.channels, K = int(fs.planes.size()), step = lv.step;
+    const int W = cur.width, H = cur.height, C = cur.channels, step = lv.step;
     std::fill(acc, acc + size_t(W) * (C + 2), 0.0f);
     float* wsum = acc + size_t(W) * C;
     float* vsum = wsum + W;
@@ -70,14 +70,7 @@ void atrous_row(const Level& lv, int y, float* e, float* acc) {
             float* ep = e;
             const size_t ri = size_t(y) * W, rj = size_t(yy) * W + dx;
             for (int x = x0; x < x1; ++x) ep[x] = 0.0f;
-            for (int k = 0; k < K; ++k) {
-                const float* fi = fs.planes[k]->data() + ri;
-                const float* fj = fs.planes[k]->data() + rj;
-                for (int x = x0; x < x1; ++x) {
-                    const float d = fi[x] - fj[x];
-                    ep[x] += d * d;
-                }
-            }
+            add_feature_distances(ep, fs, ri, rj, x0, x1);
             if (!inv_z.empty()) {
                 const float* zi = ld.data() + ri;
                 const float* zj = ld.data() + rj;
@@ -125,7 +118,7 @@ Buffer log_depth_plane(const Image& depth) {
 }
 
 Buffer estimate_luminance_variance(const Image& rgb, const FeatureStack& fs) {
-    const int W = rgb.width, H = rgb.height, K = int(fs.planes.size());
+    const int W = rgb.width, H = rgb.height;
     const Buffer l = luminance(rgb);
     Buffer var(l.size());
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
@@ -142,14 +135,7 @@ Buffer estimate_luminance_variance(const Image& rgb, const FeatureStack& fs) {
                     const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
                     const size_t ri = size_t(y) * W, rj = size_t(yy) * W + dx;
                     for (int x = x0; x < x1; ++x) e[x] = 0.0f;
-                    for (int k = 0; k < K; ++k) {
-                        const float* fi = fs.planes[k]->data() + ri;
-                        const float* fj = fs.planes[k]->data() + rj;
-                        for (int x = x0; x < x1; ++x) {
-                            const float d = fi[x] - fj[x];
-                            e[x] += d * d;
-                        }
-                    }
+                    add_feature_distances(e.data(), fs, ri, rj, x0, x1);
                     const float* lj = l.data() + rj;
                     for (int x = x0; x < x1; ++x) {
                         const float w = fast_exp_neg(-e[x]);

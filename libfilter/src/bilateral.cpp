@@ -13,7 +13,7 @@ namespace {
 // One output row: the sums over the (2r+1)^2 window, tap by tap, each tap a loop over the row.
 LF_ROW_KERNEL
 void bilateral_row(const Image& color, const FeatureStack& fs, int r, float inv2sd2, int y, Image& out) {
-    const int W = color.width, H = color.height, C = color.channels, K = int(fs.planes.size());
+    const int W = color.width, H = color.height, C = color.channels;
     // Compensated (Kahan) sums: a (2r+1)^2 window of floats loses ~1e-5 relative to rounding
     // at large radii (test_filters: CompensatedSumsMatchDouble); comp holds the lost parts.
     Buffer acc(size_t(W) * (C + 1), 0.0f), comp(size_t(W) * (C + 1), 0.0f);
@@ -29,14 +29,7 @@ void bilateral_row(const Image& color, const FeatureStack& fs, int r, float inv2
             if (x0 >= x1) continue;
             // Exponent of the weight for every x of the row, feature by feature.
             for (int x = x0; x < x1; ++x) ep[x] = spatial;
-            for (int k = 0; k < K; ++k) {
-                const float* fi = fs.planes[k]->data() + size_t(y) * W;
-                const float* fj = fs.planes[k]->data() + size_t(yy) * W + dx;
-                for (int x = x0; x < x1; ++x) {
-                    const float d = fi[x] - fj[x];
-                    ep[x] += d * d;
-                }
-            }
+            add_feature_distances(ep, fs, size_t(y) * W, size_t(yy) * W + dx, x0, x1);
             for (int x = x0; x < x1; ++x) ep[x] = fast_exp_neg(-ep[x]);
             for (int c = 0; c <= C; ++c) {
                 const float* src = c ? color.row(c - 1, yy) + dx : nullptr;

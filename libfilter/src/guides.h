@@ -37,6 +37,19 @@ struct FeatureStack {
     int width = 0, height = 0;
     std::vector<std::shared_ptr<const Buffer>> planes;
 };
+/// e[x] += sum_k (f_k[ri + x] - f_k[rj + x])^2 for x in [x0, x1): the feature part of a weight's
+/// exponent between the centre pixels at plane offset ri and the taps at offset rj.
+inline void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, size_t rj, int x0, int x1) {
+    for (const auto& plane : fs.planes) {
+        const float* fi = plane->data() + ri;
+        const float* fj = plane->data() + rj;
+        for (int x = x0; x < x1; ++x) {
+            const float d = fi[x] - fj[x];
+            e[x] += d * d;
+        }
+    }
+}
+
 /// Albedo, normal and depth planes.
 FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height);
 /// `guide` plus the colour plane of this illumination.

@@ -14,7 +14,6 @@ LF_ROW_KERNEL
 void pass_row(const std::vector<const float*>& in, std::vector<float*>& out, int C, int W, int H,
               const FeatureStack& fs, int r, float inv2sd2, bool horizontal, bool normalise, int y,
               float* e, float* acc) {
-    const int K = int(fs.planes.size());
     std::fill(acc, acc + size_t(W) * (C + 2), 0.0f);
     float* wsum = acc + size_t(W) * (C + 1);
     for (int d = -r; d <= r; ++d) {
@@ -23,14 +22,7 @@ void pass_row(const std::vector<const float*>& in, std::vector<float*>& out, int
         const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
         const float spatial = float(d * d) * inv2sd2;
         for (int x = x0; x < x1; ++x) e[x] = spatial;
-        for (int k = 0; k < K; ++k) {
-            const float* fi = fs.planes[k]->data() + size_t(y) * W;
-            const float* fj = fs.planes[k]->data() + size_t(yy) * W + dx;
-            for (int x = x0; x < x1; ++x) {
-                const float t = fi[x] - fj[x];
-                e[x] += t * t;
-            }
-        }
+        add_feature_distances(e, fs, size_t(y) * W, size_t(yy) * W + dx, x0, x1);
         for (int x = x0; x < x1; ++x) e[x] = fast_exp_neg(-e[x]);
         for (int x = x0; x < x1; ++x) wsum[x] += e[x];
         for (int c = 0; c <= C; ++c) {

@@ -13,6 +13,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -52,32 +53,31 @@ struct Options {
     std::vector<std::pair<std::string, std::string>> params;  // filter parameters given, as text
 };
 
+// Parses all of `text` as a T (int or float); throws a usage error naming the option otherwise.
+template <class T>
+T parse_all(const std::string& name, const std::string& text) {
+    size_t used = 0;
+    T v{};
+    try {
+        if constexpr (std::is_same_v<T, int>) v = std::stoi(text, &used);
+        else v = std::stof(text, &used);
+    } catch (...) {
+        used = 0;
+    }
+    if (used == 0 || used != text.size())
+        throw lf::Exception(LF_ERROR_INVALID_ARGUMENT, ("--" + name + ": '" + text + "' is not a valid value").c_str());
+    return v;
+}
+
 // Sets a parameter given as text with the type the filter expects (asked through the API).
 void set_param(lf::Filter& f, const std::string& name, const std::string& text) {
-    auto fail = [&] {
-        throw lf::Exception(LF_ERROR_INVALID_ARGUMENT,
-                            ("--" + name + ": '" + text + "' is not a valid value").c_str());
-    };
     lfGetFilterInt(f.handle(), name.c_str());
     const char* msg = nullptr;
     const LFError e = lfGetError(&msg);
-    if (e == LF_ERROR_NONE) {
-        size_t used = 0;
-        int v = 0;
-        try { v = std::stoi(text, &used); } catch (...) { fail(); }
-        if (used != text.size()) fail();
-        f.set(name.c_str(), v);
-    } else if (std::string(msg).find("is float") != std::string::npos) {
-        size_t used = 0;
-        float v = 0;
-        try { v = std::stof(text, &used); } catch (...) { fail(); }
-        if (used != text.size()) fail();
-        f.set(name.c_str(), v);
-    } else if (std::string(msg).find("is string") != std::string::npos) {
-        f.set(name.c_str(), text);
-    } else {
-        throw lf::Exception(e, msg);
-    }
+    if (e == LF_ERROR_NONE) f.set(name.c_str(), parse_all<int>(name, text));
+    else if (std::string(msg).find("is float") != std::string::npos) f.set(name.c_str(), parse_all<float>(name, text));
+    else if (std::string(msg).find("is string") != std::string::npos) f.set(name.c_str(), text);
+    else throw lf::Exception(e, msg);
 }
 
 struct ProgressBar {
