@@ -146,6 +146,31 @@ class Addon(unittest.TestCase):
         self.assertIn("REPORTED Error: cycles-filter: /no/such.exr: no such file", r.stdout, r.stdout + r.stderr)
 
 
+    def test_from_the_ui(self):
+        # Blender with its window (on Xvfb), the add-on enabled, a still rendered as the Render
+        # menu does it: written to the output path itself, denoised once, beside it.
+        ui = (
+            "import bpy, os\n"
+            "def step():\n"
+            "    s = bpy.context.scene\n"
+            "    s.render.engine = 'CYCLES'; s.cycles.samples = 4\n"
+            "    s.render.resolution_x = s.render.resolution_y = 64\n"
+            "    s.render.resolution_percentage = 100\n"
+            f"    s.render.filepath = {w('ui_still.exr')!r}\n"
+            "    print('PANEL', hasattr(bpy.types, 'RENDER_PT_cycles_filter'))\n"
+            "    bpy.ops.render.render(write_still=True)\n"
+            "    bpy.ops.wm.quit_blender()\n"
+            "bpy.app.timers.register(step, first_interval=1.0)\n")
+        with open(w("ui.py"), "w") as f:
+            f.write(ui)
+        r = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1280x800x24", "blender", "--factory-startup",
+                            "--addons", "cycles_filter", "--python", w("ui.py")], capture_output=True, text=True,
+                           timeout=300, env=dict(os.environ, BLENDER_USER_SCRIPTS=SCRIPTS))
+        self.assertIn("PANEL True", r.stdout, r.stdout + r.stderr)
+        self.assertTrue(os.path.exists(w("ui_still.exr")), r.stdout + r.stderr)
+        self.assertTrue(os.path.exists(w("ui_still.denoised.exr")), r.stdout + r.stderr)
+        self.assertEqual(r.stdout.count("cycles-filter: denoised"), 1, r.stdout)
+
     def test_bad_files_give_a_clear_error_and_no_output(self):
         bad = {"empty.exr": b"", "text.exr": b"not an exr\n"}
         with open(w("ref_0001.exr"), "rb") as f:  # a real render, cut short

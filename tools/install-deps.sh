@@ -5,7 +5,7 @@ packages=(
   cmake g++ make pkg-config python3
   libopenimageio-dev openimageio-tools libopenexr-dev libopencolorio-dev libtbb-dev
   nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev
-  blender blender-data librsvg2-bin clang libclang-rt-14-dev
+  blender blender-data librsvg2-bin clang libclang-rt-14-dev xvfb xauth libgl1-mesa-dri
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -24,6 +24,7 @@ bl_info = {
 
 import os
 import sys
+import time
 
 import bpy
 from bpy.app.handlers import persistent
@@ -103,8 +104,25 @@ def denoise_file(scene, src):
     return dst
 
 
+_render_started = [0.0]
+
+
+def written_frame(scene):
+    """The file Blender just wrote for this frame. frame_path() is right for animations and
+    for -f renders; a still written by the UI's render (write_still) goes to the output path
+    itself, with the extension added. The newest one written since the render began wins."""
+    r = scene.render
+    base = bpy.path.abspath(r.filepath)
+    candidates = [r.frame_path(frame=scene.frame_current), base]
+    if r.use_file_extension and not base.lower().endswith(".exr"):
+        candidates.append(base + ".exr")
+    fresh = [p for p in candidates if os.path.isfile(p) and os.path.getmtime(p) >= _render_started[0] - 1.0]
+    return max(fresh, key=os.path.getmtime) if fresh else candidates[0]
+
+
 @persistent
 def on_render_init(scene, *args):
+    _render_started[0] = time.time()
     try:
         if scene.cycles_filter.enabled:
             scene_passes.configure(scene, log)
@@ -116,7 +134,7 @@ def on_render_init(scene, *args):
 def on_render_write(scene, *args):
     if not scene.cycles_filter.enabled:
         return
-    src = scene.render.frame_path(frame=scene.frame_current)
+    src = written_frame(scene)
     try:
         denoise_file(scene, src)
     except binding.LibFilterError as e:
@@ -204,8 +222,11 @@ def register():
         bpy.utils.register_class(cls)
     bpy.types.Scene.cycles_filter = bpy.props.PointerProperty(type=CyclesFilterSettings)
     for handlers, fn in HANDLERS:
-        if fn not in handlers:
-            handlers.append(fn)
+        # An add-on enabled twice (a reload) must not denoise every frame twice.
+        for old in [h for h in handlers if getattr(h, "__name__", "") == fn.__name__
+                    and getattr(h, "__module__", "") == fn.__module__]:
+            handlers.remove(old)
+        handlers.append(fn)
     try:  # say now, not at the first render, if the library cannot be found
         prefs = preferences()
         lib = binding.load(prefs.library_path if prefs else "")
@@ -216,8 +237,9 @@ def register():
 
 def unregister():
     for handlers, fn in HANDLERS:
-        if fn in handlers:
-            handlers.remove(fn)
+        for old in [h for h in handlers if getattr(h, "__name__", "") == fn.__name__
+                    and getattr(h, "__module__", "") == fn.__module__]:
+            handlers.remove(old)
     del bpy.types.Scene.cycles_filter
     for cls in reversed(CLASSES):
         bpy.utils.unregister_class(cls)
