@@ -68,31 +68,31 @@ void atrous_row(const Level& lv, int y, float* e, float* acc) {
             const float h = kB3[tx + 2] * kB3[ty + 2];
             const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
             float* ep = e;
-            const size_t ri = size_t(y) * W, rj = size_t(yy) * W + dx;
+            const size_t ri = size_t(y) * W, rj = size_t(yy) * W;
             for (int x = x0; x < x1; ++x) ep[x] = 0.0f;
-            add_feature_distances(ep, fs, ri, rj, x0, x1);
+            add_feature_distances(ep, fs, ri, rj, dx, x0, x1);
             if (!inv_z.empty()) {
                 const float* zi = ld.data() + ri;
                 const float* zj = ld.data() + rj;
                 const float* iz = inv_z.data() + ri;
-                for (int x = x0; x < x1; ++x) ep[x] += std::abs(zi[x] - zj[x]) * iz[x] * inv_dist;
+                for (int x = x0; x < x1; ++x) ep[x] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
             }
             {
                 const float* li = l.data() + ri;
                 const float* lj = l.data() + rj;
                 const float* il = inv_l.data() + ri;
-                for (int x = x0; x < x1; ++x) ep[x] += std::abs(li[x] - lj[x]) * il[x];
+                for (int x = x0; x < x1; ++x) ep[x] += std::abs(li[x] - lj[x + dx]) * il[x];
             }
             for (int x = x0; x < x1; ++x) ep[x] = h * fast_exp_neg(-ep[x]);
             const float* vj = var.data() + rj;
             for (int x = x0; x < x1; ++x) {
                 wsum[x] += ep[x];
-                vsum[x] += ep[x] * ep[x] * vj[x];
+                vsum[x] += ep[x] * ep[x] * vj[x + dx];
             }
             for (int c = 0; c < C; ++c) {
                 const float* src = cur.plane(c) + rj;
                 float* a = acc + size_t(W) * c;
-                for (int x = x0; x < x1; ++x) a[x] += ep[x] * src[x];
+                for (int x = x0; x < x1; ++x) a[x] += ep[x] * src[x + dx];
             }
         }
     }
@@ -133,15 +133,15 @@ Buffer estimate_luminance_variance(const Image& rgb, const FeatureStack& fs) {
                 if (yy < 0 || yy >= H) continue;
                 for (int dx = -1; dx <= 1; ++dx) {
                     const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
-                    const size_t ri = size_t(y) * W, rj = size_t(yy) * W + dx;
+                    const size_t ri = size_t(y) * W, rj = size_t(yy) * W;
                     for (int x = x0; x < x1; ++x) e[x] = 0.0f;
-                    add_feature_distances(e.data(), fs, ri, rj, x0, x1);
+                    add_feature_distances(e.data(), fs, ri, rj, dx, x0, x1);
                     const float* lj = l.data() + rj;
                     for (int x = x0; x < x1; ++x) {
                         const float w = fast_exp_neg(-e[x]);
                         sw[x] += w;
-                        s1[x] += w * lj[x];
-                        s2[x] += w * lj[x] * lj[x];
+                        s1[x] += w * lj[x + dx];
+                        s2[x] += w * lj[x + dx] * lj[x + dx];
                     }
                 }
             }

@@ -29,14 +29,14 @@ void bilateral_row(const Image& color, const FeatureStack& fs, int r, float inv2
             if (x0 >= x1) continue;
             // Exponent of the weight for every x of the row, feature by feature.
             for (int x = x0; x < x1; ++x) ep[x] = spatial;
-            add_feature_distances(ep, fs, size_t(y) * W, size_t(yy) * W + dx, x0, x1);
+            add_feature_distances(ep, fs, size_t(y) * W, size_t(yy) * W, dx, x0, x1);
             for (int x = x0; x < x1; ++x) ep[x] = fast_exp_neg(-ep[x]);
             for (int c = 0; c <= C; ++c) {
-                const float* src = c ? color.row(c - 1, yy) + dx : nullptr;
+                const float* src = c ? color.row(c - 1, yy) : nullptr;
                 float* a = acc.data() + size_t(W) * c;
                 float* k = comp.data() + size_t(W) * c;
                 for (int x = x0; x < x1; ++x) {
-                    const float v = (src ? ep[x] * src[x] : ep[x]) - k[x];
+                    const float v = (src ? ep[x] * src[x + dx] : ep[x]) - k[x];
                     const float t = a[x] + v;
                     k[x] = (t - a[x]) - v;
                     a[x] = t;

@@ -21,17 +21,21 @@ FireflyStats suppress_fireflies(Image& im, const FireflyParams& p) {
     }
     if (total <= 0) return st;
     // The floor is relative to a trimmed mean (the brightest 0.1% left out), so that one pixel
-    // at 1e30 cannot lift the floor above itself.
-    Buffer sorted(l);
-    const size_t drop = std::max<size_t>(1, n / 1000);
+    // at 1e30 cannot lift the floor above itself; estimated on every 7th pixel (plenty for a
+    // mean, and 7 is prime to any row length that matters).
+    std::vector<float> sample;
+    for (size_t i = 0; i < n; i += 7) sample.push_back(l[i]);
+    const size_t drop = std::max<size_t>(1, sample.size() / 1000);
     double trimmed = 0;
-    if (n > drop) {
-        std::nth_element(sorted.begin(), sorted.end() - long(drop), sorted.end());
-        for (size_t i = 0; i + drop < n; ++i) trimmed += sorted[i];
-        trimmed /= double(n - drop);
+    if (sample.size() > drop) {
+        std::nth_element(sample.begin(), sample.end() - long(drop), sample.end());
+        for (size_t i = 0; i + drop < sample.size(); ++i) trimmed += sample[i];
+        trimmed /= double(sample.size() - drop);
     }
     const float floor = float(p.floor * (trimmed > 0 ? trimmed : total / double(n)));
-    Image delta(W, H, 3);  // what is added to each pixel (negative at fireflies)
+    // Fireflies are rare: find them all first (detection reads the input only), then apply.
+    struct Hit { int x, y; float cut[3]; };
+    std::vector<Hit> hits;
     double removed = 0;
     float nb[8], dev[8];
     for (int y = 0; y < H; ++y)
@@ -62,25 +66,25 @@ FireflyStats suppress_fireflies(Image& im, const FireflyParams& p) {
             const float t = std::max(floor, med + p.k * 1.4826f * mad);
             if (li <= t) continue;
             const float keep = t / li;
-            ++st.pixels;
             removed += li - t;
-            for (int c = 0; c < 3; ++c) {
-                const float v = im.plane(c)[i], cut = v * (1.0f - keep);
-                delta.plane(c)[i] -= cut;
-                if (p.mode != FireflyMode::Spread) continue;
-                // Spread over the neighbours inside the image, in equal parts.
-                int cnt = 0;
-                for (int dy = -1; dy <= 1; ++dy)
-                    for (int dx = -1; dx <= 1; ++dx)
-                        cnt += (dx || dy) && x + dx >= 0 && x + dx < W && y + dy >= 0 && y + dy < H;
-                for (int dy = -1; dy <= 1; ++dy)
-                    for (int dx = -1; dx <= 1; ++dx)
-                        if ((dx || dy) && x + dx >= 0 && x + dx < W && y + dy >= 0 && y + dy < H)
-                            delta.at(c, x + dx, y + dy) += cut / float(cnt);
-            }
+            Hit h{x, y, {}};
+            for (int c = 0; c < 3; ++c) h.cut[c] = im.plane(c)[i] * (1.0f - keep);
+            hits.push_back(h);
         }
-    for (int c = 0; c < 3; ++c)
-        for (size_t i = 0; i < n; ++i) im.plane(c)[i] += delta.plane(c)[i];
+    st.pixels = (long long)hits.size();
+    for (const Hit& h : hits) {
+        for (int c = 0; c < 3; ++c) im.at(c, h.x, h.y) -= h.cut[c];
+        if (p.mode != FireflyMode::Spread) continue;
+        // Spread over the neighbours inside the image, in equal parts.
+        int cnt = 0;
+        for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx)
+                cnt += (dx || dy) && h.x + dx >= 0 && h.x + dx < W && h.y + dy >= 0 && h.y + dy < H;
+        for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx)
+                if ((dx || dy) && h.x + dx >= 0 && h.x + dx < W && h.y + dy >= 0 && h.y + dy < H)
+                    for (int c = 0; c < 3; ++c) im.at(c, h.x + dx, h.y + dy) += h.cut[c] / float(cnt);
+    }
     st.energy_removed = p.mode == FireflyMode::Spread ? 0.0 : removed / total;
     return st;
 }

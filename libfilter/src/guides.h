@@ -37,14 +37,15 @@ struct FeatureStack {
     int width = 0, height = 0;
     std::vector<std::shared_ptr<const Buffer>> planes;
 };
-/// e[x] += sum_k (f_k[ri + x] - f_k[rj + x])^2 for x in [x0, x1): the feature part of a weight's
-/// exponent between the centre pixels at plane offset ri and the taps at offset rj.
-inline void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, size_t rj, int x0, int x1) {
+/// e[x] += sum_k (f_k[ri + x] - f_k[rj + x + dx])^2 for x in [x0, x1): the feature part of a
+/// weight's exponent between the centre row at plane offset ri and the tap row at rj, shifted
+/// by dx (x0, x1 keep x + dx inside the row; the row pointers stay inside the plane).
+inline void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, size_t rj, int dx, int x0, int x1) {
     for (const auto& plane : fs.planes) {
         const float* fi = plane->data() + ri;
         const float* fj = plane->data() + rj;
         for (int x = x0; x < x1; ++x) {
-            const float d = fi[x] - fj[x];
+            const float d = fi[x] - fj[x + dx];
             e[x] += d * d;
         }
     }

@@ -22,13 +22,13 @@ void pass_row(const std::vector<const float*>& in, std::vector<float*>& out, int
         const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
         const float spatial = float(d * d) * inv2sd2;
         for (int x = x0; x < x1; ++x) e[x] = spatial;
-        add_feature_distances(e, fs, size_t(y) * W, size_t(yy) * W + dx, x0, x1);
+        add_feature_distances(e, fs, size_t(y) * W, size_t(yy) * W, dx, x0, x1);
         for (int x = x0; x < x1; ++x) e[x] = fast_exp_neg(-e[x]);
         for (int x = x0; x < x1; ++x) wsum[x] += e[x];
         for (int c = 0; c <= C; ++c) {
-            const float* src = in[c] + size_t(yy) * W + dx;
+            const float* src = in[c] + size_t(yy) * W;
             float* a = acc + size_t(W) * c;
-            for (int x = x0; x < x1; ++x) a[x] += e[x] * src[x];
+            for (int x = x0; x < x1; ++x) a[x] += e[x] * src[x + dx];
         }
     }
     for (int c = 0; c <= C; ++c) {
