@@ -135,8 +135,8 @@ std::map<std::string, LFFilterImpl::Value> default_params(const std::string& typ
         p["sigma_albedo"] = b.sigmas.albedo;
         p["sigma_normal"] = b.sigmas.normal;
         p["sigma_color"] = b.sigmas.color;
-        if (type != "manifold") p["sigma_depth"] = b.sigmas.depth;
-        else p["layers"] = d.manifold_layers;
+        p["sigma_depth"] = b.sigmas.depth;
+        if (type == "manifold") p["layers"] = d.manifold_layers;
     }
     if (type == "atrous" || type == "auto") {
         p["sigma_luminance"] = a.sigma_luminance;

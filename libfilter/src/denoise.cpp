@@ -87,7 +87,8 @@ Image load_pass(const ExrFile& file, const LayerPasses& layer, Pass p, int chann
 SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W, int H) {
     SharedGuides sg;
     const std::string& t = s.type;
-    if (t == "bilateral" || t == "separable") sg.full = make_guide_features(g, s.bilateral.sigmas, W, H);
+    if (t == "bilateral" || t == "separable" || t == "manifold")
+        sg.full = make_guide_features(g, s.bilateral.sigmas, W, H);
     if (t == "atrous" || t == "auto") {
         FeatureSigmas a{s.atrous.sigma_albedo, s.atrous.sigma_normal, 0.0f, 0.0f};
         sg.surface = make_guide_features(g, a, W, H);
@@ -98,12 +99,7 @@ SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W,
         sg.flat = flat_pixels(t == "atrous" || t == "auto" ? sg.surface : make_guide_features(g, a, W, H),
                               sg.log_depth.empty() ? log_depth_plane(g.depth) : sg.log_depth, W, H);
     }
-    if (t == "manifold") {
-        FeatureSigmas m = s.bilateral.sigmas;
-        m.depth = 0.0f;  // depth is what the layers separate
-        sg.surface_bilat = make_guide_features(g, m, W, H);
-        sg.depth = g.depth;
-    }
+    if (t == "manifold") sg.depth = g.depth;
     return sg;
 }
 
@@ -119,7 +115,8 @@ Image run_filter(const FilterSettings& s, Pass light, const Image& illum, const 
         atrous(illum, g.surface, g.log_depth, s.atrous, out, progress);
     } else if (t == "manifold") {
         ManifoldParams mp{s.manifold_layers, s.bilateral};
-        manifold(illum, add_color_feature(g.surface_bilat, illum, s.bilateral.sigmas.color), g.depth, mp, out, progress);
+        // The per-layer weights keep the depth term too: a layer still spans a range of depths.
+        manifold(illum, add_color_feature(g.full, illum, s.bilateral.sigmas.color), g.depth, mp, out, progress);
     } else if (t == "auto") {
         const AutoChoice c = choose_auto(light, noise >= 0 ? noise : relative_noise(illum, g.flat), s.strength);
         if (choice) *choice = c.why;

@@ -26,9 +26,8 @@ struct FilterSettings {
 
 /// The guide planes of a render, computed once and shared by all its light layers.
 struct SharedGuides {
-    FeatureStack full;            // albedo, normal, depth: bilateral and separable
+    FeatureStack full;            // albedo, normal, depth: bilateral, separable, manifold
     FeatureStack surface;         // albedo, normal (a-trous sigmas): atrous
-    FeatureStack surface_bilat;   // albedo, normal (bilateral sigmas): manifold
     Buffer log_depth; // atrous
     Image depth;                  // manifold
     std::vector<unsigned char> flat;  // where the guides are flat: noise estimation

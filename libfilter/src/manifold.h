@@ -15,7 +15,7 @@ struct ManifoldParams {
 
 /// out(p) = sum_k a_k(p) * [sum_q w(p,q) a_k(q) c(q) / sum_q w(p,q) a_k(q)], with a_k the
 /// soft assignment to layer k (sum_k a_k = 1; misses form a layer of their own) and w the
-/// separable cross-bilateral weight on albedo, normal and colour. A pixel only gathers from
+/// separable cross-bilateral weight on albedo, normal, depth and colour. A pixel only gathers from
 /// its own layers, so a foreground edge never bleeds into the background behind it.
 void manifold(const Image& color, const FeatureStack& features, const Image& depth,
               const ManifoldParams& p, Image& dst, const ProgressSink& progress = {});

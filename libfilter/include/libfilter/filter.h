@@ -19,20 +19,39 @@
  * Functions that return a handle or a string return NULL on error. Handles may be used from
  * several threads, but one handle by one thread at a time.
  *
- * Filter types
+ * Filter types (every one guided by albedo, normal and depth, on demodulated illumination)
+ *   "auto"       per light pass, a-trous sized to the noise measured in it; noise-free passes
+ *                are left as they are (the report says what was chosen and why). The default.
  *   "bilateral"  full cross-bilateral filter (lecture 15, slides 22-24; Eisemann & Durand 2004).
+ *   "separable"  the same weights as a horizontal then a vertical pass (an approximation).
+ *   "atrous"     edge-avoiding a-trous wavelet (Dammertz et al. 2010) with the variance-guided
+ *                luminance term of SVGF (Schied et al. 2017, eqs. 3-5).
+ *   "manifold"   soft depth layers filtered one by one and composited (Bauszat et al. 2014).
  *
- * Filter parameters (set before commit; each has a default)
- *   int    radius         6     half width of the (2r+1)^2 window, pixels (0..64)
+ * Filter parameters (set before commit; each has a default; a type rejects those it lacks)
+ *   all:
+ *   int    threads        0     worker threads; 0 uses every core. Results do not depend on it.
+ *   int    passes         0     1: keep each denoised light pass, written as "Denoised <Pass>"
+ *   string layer          ""    the view layer to denoise; "" denoises every layer
+ *   int    fireflies      1     0 off, 1 clamp, 2 clamp and spread the removed energy over the
+ *                               8 neighbours (the total is kept)
+ *   float  firefly_k      8     a firefly exceeds median + k * 1.4826 * MAD of its neighbours
+ *   bilateral, separable, manifold:
+ *   int    radius         6     half width of the window, pixels (0..64)
  *   float  sigma_spatial  0     spatial standard deviation, pixels; 0 means radius/2
  *   float  sigma_albedo   0.1   bandwidth on albedo RGB differences; 0 turns the term off
  *   float  sigma_normal   0.3   bandwidth on |n_i - n_j|
  *   float  sigma_depth    0.05  bandwidth on relative depth differences |log d_i - log d_j|
  *   float  sigma_color    0.8   bandwidth on relative luminance differences of the
  *                               (3x3 prefiltered) noisy illumination
- *   int    threads        0     worker threads; 0 uses every core. Results do not depend on it.
- *   int    passes         0     1: keep each denoised light pass, written as "Denoised <Pass>"
- *   string layer          ""    the view layer to denoise; "" denoises every layer
+ *   int    layers         4     manifold: depth layers (1..16)
+ *   atrous, auto:
+ *   int    levels         5     atrous: iterations, kernel reach 2^levels (1..10)
+ *   float  sigma_luminance 4    SVGF s_l: luminance difference over the noise's std. deviation
+ *   float  sigma_albedo   0.1   Gaussian on albedo differences
+ *   float  sigma_normal   0.3   Gaussian on |n_i - n_j|
+ *   float  sigma_depth    1     SVGF s_z: depth difference over the local depth gradient
+ *   float  strength       1     auto: scales the measured noise the filter is sized to
  *
  * Images (set with lfSetFilterImage, interleaved float, rows packed)
  *   "color"   3 or 4 channels, required unless a pass set is given
