@@ -89,16 +89,12 @@ SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W,
     const std::string& t = s.type;
     if (t == "bilateral" || t == "separable" || t == "manifold")
         sg.full = make_guide_features(g, s.bilateral.sigmas, W, H);
-    if (t == "atrous" || t == "auto") {
-        FeatureSigmas a{s.atrous.sigma_albedo, s.atrous.sigma_normal, 0.0f, 0.0f};
-        sg.surface = make_guide_features(g, a, W, H);
-        sg.log_depth = log_depth_plane(g.depth);
-    }
-    {
-        FeatureSigmas a{s.atrous.sigma_albedo, s.atrous.sigma_normal, 0.0f, 0.0f};
-        sg.flat = flat_pixels(t == "atrous" || t == "auto" ? sg.surface : make_guide_features(g, a, W, H),
-                              sg.log_depth.empty() ? log_depth_plane(g.depth) : sg.log_depth, W, H);
-    }
+    // Albedo/normal planes and log depth: atrous and auto filter with them, and every filter's
+    // noise estimate (the flat-pixel mask) reads them, so they are made once, for all.
+    const FeatureSigmas a{s.atrous.sigma_albedo, s.atrous.sigma_normal, 0.0f, 0.0f};
+    sg.surface = make_guide_features(g, a, W, H);
+    sg.log_depth = log_depth_plane(g.depth);
+    sg.flat = flat_pixels(sg.surface, sg.log_depth, W, H);
     if (t == "manifold") sg.depth = g.depth;
     return sg;
 }

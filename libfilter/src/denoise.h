@@ -27,8 +27,8 @@ struct FilterSettings {
 /// The guide planes of a render, computed once and shared by all its light layers.
 struct SharedGuides {
     FeatureStack full;            // albedo, normal, depth: bilateral, separable, manifold
-    FeatureStack surface;         // albedo, normal (a-trous sigmas): atrous
-    Buffer log_depth; // atrous
+    FeatureStack surface;         // albedo, normal (a-trous sigmas): atrous, noise estimation
+    Buffer log_depth; // atrous, noise estimation
     Image depth;                  // manifold
     std::vector<unsigned char> flat;  // where the guides are flat: noise estimation
 };
