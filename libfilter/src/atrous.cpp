@@ -12,97 +12,106 @@ namespace {
 constexpr float kB3[5] = {1.0f / 16, 4.0f / 16, 6.0f / 16, 4.0f / 16, 1.0f / 16};
 constexpr float kMiss = -1e3f;
 
-Buffer luminance(const Image& c) {
-    Buffer l(c.pixels());
-    for (size_t i = 0; i < l.size(); ++i)
-        l[i] = 0.2126f * c.plane(0)[i] + 0.7152f * c.plane(1)[i] + 0.0722f * c.plane(2)[i];
-    return l;
-}
-
 // 3x3 Gaussian (1 2 1) of a plane, clamped borders (SVGF prefilters the variance so).
 Buffer blur3(const Buffer& v, int W, int H) {
-    Buffer t(v.size()), o(v.size());
-    for (int y = 0; y < H; ++y)
+    Buffer o(v.size());
+    tbb::parallel_for(0, H, [&](int y) {
+        const float* rows[3] = {v.data() + size_t(std::max(0, y - 1)) * W, v.data() + size_t(y) * W,
+                                v.data() + size_t(std::min(H - 1, y + 1)) * W};
+        float* out = o.data() + size_t(y) * W;
         for (int x = 0; x < W; ++x) {
-            const float* r = v.data() + size_t(y) * W;
-            t[size_t(y) * W + x] = 0.25f * r[std::max(0, x - 1)] + 0.5f * r[x] + 0.25f * r[std::min(W - 1, x + 1)];
+            const int xl = std::max(0, x - 1), xr = std::min(W - 1, x + 1);
+            float s = 0.0f;
+            for (int k = 0; k < 3; ++k) {
+                const float wy = k == 1 ? 0.5f : 0.25f;
+                s += wy * (0.25f * rows[k][xl] + 0.5f * rows[k][x] + 0.25f * rows[k][xr]);
+            }
+            out[x] = s;
         }
-    for (int y = 0; y < H; ++y) {
-        const float* a = t.data() + size_t(std::max(0, y - 1)) * W;
-        const float* b = t.data() + size_t(y) * W;
-        const float* c = t.data() + size_t(std::min(H - 1, y + 1)) * W;
-        for (int x = 0; x < W; ++x) o[size_t(y) * W + x] = 0.25f * a[x] + 0.5f * b[x] + 0.25f * c[x];
-    }
+    });
     return o;
 }
 
-// The planes one a-trous level reads, and the planes it writes.
+// The planes one a-trous level reads, and the planes it writes. Per layer k of the stack:
+// its luminance l[k], the luminance term's 1 / (s_l sqrt(g(Var)) + e) inv_l[k], its variance.
 struct Level {
     const Image* cur;
     Image* next;
     const FeatureStack* fs;
-    const Buffer *ld, *inv_z, *l, *inv_l, *var;
-    Buffer* var_next;
+    const Buffer *ld, *inv_z;
+    const std::vector<Buffer> *l, *inv_l, *var;
+    std::vector<Buffer>* var_next;
+    const std::vector<int>* layers;  // the layers still being filtered at this level
     int step;
 };
 
-// One output row of one level: 25 taps of the dilated B3 kernel, each a loop over the row.
+// One output row of one level: 25 taps of the dilated B3 kernel, each a loop over the row. The
+// feature and depth part of a tap's exponent is computed once for every layer of the stack.
 LF_ROW_KERNEL
-void atrous_row(const Level& lv, int y, float* e, float* acc) {
+void atrous_row(const Level& lv, int y, float* e, float* w, float* acc) {
     const Image& cur = *lv.cur;
     Image& next = *lv.next;
     const FeatureStack& fs = *lv.fs;
-    const Buffer &ld = *lv.ld, &inv_z = *lv.inv_z, &l = *lv.l, &inv_l = *lv.inv_l, &var = *lv.var;
-    Buffer& var_next = *lv.var_next;
+    const Buffer &ld = *lv.ld, &inv_z = *lv.inv_z;
     const int W = cur.width, H = cur.height, C = cur.channels, step = lv.step;
-    std::fill(acc, acc + size_t(W) * (C + 2), 0.0f);
-    float* wsum = acc + size_t(W) * C;
-    float* vsum = wsum + W;
+    const std::vector<int>& layers = *lv.layers;
+    const int A = int(layers.size());
+    // acc: 3 colour sums, the weight sum and the variance sum, per active layer.
+    std::fill(acc, acc + size_t(W) * 5 * A, 0.0f);
+    const size_t ri = size_t(y) * W;
     for (int ty = -2; ty <= 2; ++ty) {
         const int yy = y + ty * step;
         if (yy < 0 || yy >= H) continue;
+        const size_t rj = size_t(yy) * W;
         for (int tx = -2; tx <= 2; ++tx) {
             const int dx = tx * step;
             const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
             if (x0 >= x1) continue;
             const float h = kB3[tx + 2] * kB3[ty + 2];
             const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
-            float* ep = e;
-            const size_t ri = size_t(y) * W, rj = size_t(yy) * W;
-            for (int x = x0; x < x1; ++x) ep[x] = 0.0f;
-            add_feature_distances(ep, fs, ri, rj, dx, x0, x1);
+            for (int x = x0; x < x1; ++x) e[x] = 0.0f;
+            add_feature_distances(e, fs, ri, rj, dx, x0, x1);
             if (!inv_z.empty()) {
                 const float* zi = ld.data() + ri;
                 const float* zj = ld.data() + rj;
                 const float* iz = inv_z.data() + ri;
-                for (int x = x0; x < x1; ++x) ep[x] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
+                for (int x = x0; x < x1; ++x) e[x] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
             }
-            {
-                const float* li = l.data() + ri;
-                const float* lj = l.data() + rj;
-                const float* il = inv_l.data() + ri;
-                for (int x = x0; x < x1; ++x) ep[x] += std::abs(li[x] - lj[x + dx]) * il[x];
-            }
-            for (int x = x0; x < x1; ++x) ep[x] = h * fast_exp_neg(-ep[x]);
-            const float* vj = var.data() + rj;
-            for (int x = x0; x < x1; ++x) {
-                wsum[x] += ep[x];
-                vsum[x] += ep[x] * ep[x] * vj[x + dx];
-            }
-            for (int c = 0; c < C; ++c) {
-                const float* src = cur.plane(c) + rj;
-                float* a = acc + size_t(W) * c;
-                for (int x = x0; x < x1; ++x) a[x] += ep[x] * src[x + dx];
+            for (int j = 0; j < A; ++j) {
+                const int k = layers[size_t(j)];
+                const float* li = (*lv.l)[size_t(k)].data() + ri;
+                const float* lj = (*lv.l)[size_t(k)].data() + rj;
+                const float* il = (*lv.inv_l)[size_t(k)].data() + ri;
+                for (int x = x0; x < x1; ++x) w[x] = h * fast_exp_neg(-(e[x] + std::abs(li[x] - lj[x + dx]) * il[x]));
+                float* a = acc + size_t(W) * 5 * j;
+                float* wsum = a + 3 * size_t(W);
+                float* vsum = a + 4 * size_t(W);
+                const float* vj = (*lv.var)[size_t(k)].data() + rj;
+                for (int x = x0; x < x1; ++x) {
+                    wsum[x] += w[x];
+                    vsum[x] += w[x] * w[x] * vj[x + dx];
+                }
+                for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
+                    const float* src = cur.plane(c) + rj;
+                    float* s = a + size_t(W) * (c - 3 * k);
+                    for (int x = x0; x < x1; ++x) s[x] += w[x] * src[x + dx];
+                }
             }
         }
     }
-    for (int c = 0; c < C; ++c) {
-        const float* a = acc + size_t(W) * c;
-        float* o = next.row(c, y);
-        for (int x = 0; x < W; ++x) o[x] = a[x] / wsum[x];
+    for (int j = 0; j < A; ++j) {
+        const int k = layers[size_t(j)];
+        const float* a = acc + size_t(W) * 5 * j;
+        const float* wsum = a + 3 * size_t(W);
+        const float* vsum = a + 4 * size_t(W);
+        for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
+            const float* s = a + size_t(W) * (c - 3 * k);
+            float* o = next.row(c, y);
+            for (int x = 0; x < W; ++x) o[x] = s[x] / wsum[x];
+        }
+        float* vo = (*lv.var_next)[size_t(k)].data() + ri;
+        for (int x = 0; x < W; ++x) vo[x] = vsum[x] / (wsum[x] * wsum[x]);
     }
-    float* vo = var_next.data() + size_t(y) * W;
-    for (int x = 0; x < W; ++x) vo[x] = vsum[x] / (wsum[x] * wsum[x]);
 }
 
 }  // namespace
@@ -117,17 +126,15 @@ Buffer log_depth_plane(const Image& depth) {
     return ld;
 }
 
-Buffer estimate_luminance_variance(const Image& rgb, const FeatureStack& fs) {
-    const int W = rgb.width, H = rgb.height;
-    const Buffer l = luminance(rgb);
-    Buffer var(l.size());
+std::vector<Buffer> estimate_luminance_variance(const Image& stack, const FeatureStack& fs) {
+    const int W = stack.width, H = stack.height, L = stack_layers(stack);
+    std::vector<Buffer> l, var;
+    for (int k = 0; k < L; ++k) l.push_back(layer_luminance(stack, k)), var.emplace_back(l.back().size());
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-        Buffer e(static_cast<size_t>(W)), sw(static_cast<size_t>(W)), s1(static_cast<size_t>(W)),
-            s2(static_cast<size_t>(W));
+        Buffer e(static_cast<size_t>(W)), sw(static_cast<size_t>(W)), s(size_t(W) * 2 * L);
         for (int y = rg.begin(); y < rg.end(); ++y) {
             std::fill(sw.begin(), sw.end(), 0.0f);
-            std::fill(s1.begin(), s1.end(), 0.0f);
-            std::fill(s2.begin(), s2.end(), 0.0f);
+            std::fill(s.begin(), s.end(), 0.0f);
             for (int dy = -1; dy <= 1; ++dy) {
                 const int yy = y + dy;
                 if (yy < 0 || yy >= H) continue;
@@ -136,19 +143,29 @@ Buffer estimate_luminance_variance(const Image& rgb, const FeatureStack& fs) {
                     const size_t ri = size_t(y) * W, rj = size_t(yy) * W;
                     for (int x = x0; x < x1; ++x) e[x] = 0.0f;
                     add_feature_distances(e.data(), fs, ri, rj, dx, x0, x1);
-                    const float* lj = l.data() + rj;
                     for (int x = x0; x < x1; ++x) {
-                        const float w = fast_exp_neg(-e[x]);
-                        sw[x] += w;
-                        s1[x] += w * lj[x + dx];
-                        s2[x] += w * lj[x + dx] * lj[x + dx];
+                        e[x] = fast_exp_neg(-e[x]);
+                        sw[x] += e[x];
+                    }
+                    for (int k = 0; k < L; ++k) {
+                        const float* lj = l[size_t(k)].data() + rj;
+                        float* s1 = s.data() + size_t(W) * 2 * k;
+                        float* s2 = s1 + W;
+                        for (int x = x0; x < x1; ++x) {
+                            s1[x] += e[x] * lj[x + dx];
+                            s2[x] += e[x] * lj[x + dx] * lj[x + dx];
+                        }
                     }
                 }
             }
-            float* v = var.data() + size_t(y) * W;
-            for (int x = 0; x < W; ++x) {
-                const float m = s1[x] / sw[x];
-                v[x] = std::max(0.0f, s2[x] / sw[x] - m * m);
+            for (int k = 0; k < L; ++k) {
+                const float* s1 = s.data() + size_t(W) * 2 * k;
+                const float* s2 = s1 + W;
+                float* v = var[size_t(k)].data() + size_t(y) * W;
+                for (int x = 0; x < W; ++x) {
+                    const float m = s1[x] / sw[x];
+                    v[x] = std::max(0.0f, s2[x] / sw[x] - m * m);
+                }
             }
         }
     });
@@ -156,43 +173,63 @@ Buffer estimate_luminance_variance(const Image& rgb, const FeatureStack& fs) {
 }
 
 void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
-            const AtrousParams& p, Image& dst, const ProgressSink& progress) {
-    const int W = color.width, H = color.height, C = color.channels;
+            const AtrousParams& p, Image& dst, const ProgressSink& progress, const std::vector<int>& group_levels) {
+    const int W = color.width, H = color.height, C = color.channels, L = stack_layers(color);
     const size_t n = color.pixels();
     Image cur = color, next(W, H, C);
-    Buffer var = estimate_luminance_variance(color, fs), var_next(n);
+    std::vector<Buffer> var = estimate_luminance_variance(color, fs), var_next(static_cast<size_t>(L), Buffer(n));
 
     // Depth term denominators: s_z * |grad z_p| per pixel (central differences of log depth).
     Buffer inv_z;
     if (!ld.empty() && p.sigma_depth > 0) {
         inv_z.resize(n);
-        for (int y = 0; y < H; ++y)
+        tbb::parallel_for(0, H, [&](int y) {
+            const float* up = ld.data() + size_t(std::max(0, y - 1)) * W;
+            const float* mid = ld.data() + size_t(y) * W;
+            const float* dn = ld.data() + size_t(std::min(H - 1, y + 1)) * W;
             for (int x = 0; x < W; ++x) {
-                const size_t i = size_t(y) * W + x;
-                auto at = [&](int xx, int yy) { return ld[size_t(std::clamp(yy, 0, H - 1)) * W + std::clamp(xx, 0, W - 1)]; };
-                float gx = 0.5f * std::abs(at(x + 1, y) - at(x - 1, y));
-                float gy = 0.5f * std::abs(at(x, y + 1) - at(x, y - 1));
+                float gx = 0.5f * std::abs(mid[std::min(W - 1, x + 1)] - mid[std::max(0, x - 1)]);
+                float gy = 0.5f * std::abs(dn[x] - up[x]);
                 gx = std::min(gx, 10.0f), gy = std::min(gy, 10.0f);  // across a miss
-                inv_z[i] = 1.0f / (p.sigma_depth * std::max(gx, gy) + 1e-3f);
+                inv_z[size_t(y) * W + x] = 1.0f / (p.sigma_depth * std::max(gx, gy) + 1e-3f);
             }
+        });
     }
-    const float lum_eps = 1e-6f * float(std::max(mean_luminance(color), 1e-30));
+    std::vector<float> lum_eps(static_cast<size_t>(L));
+    for (int k = 0; k < L; ++k) lum_eps[size_t(k)] = 1e-6f * float(std::max(mean_abs(layer_luminance(color, k)), 1e-30));
 
-    for (int level = 0; level < p.levels; ++level) {
+    // Levels per layer (the light layers of a stack may stop at different levels).
+    auto levels_of = [&](int k) { return size_t(k) < group_levels.size() ? group_levels[size_t(k)] : p.levels; };
+    int max_levels = 0;
+    for (int k = 0; k < L; ++k) max_levels = std::max(max_levels, levels_of(k));
+    std::vector<Buffer> l(static_cast<size_t>(L)), inv_l(static_cast<size_t>(L));
+    for (int level = 0; level < max_levels; ++level) {
         const int step = 1 << level;
-        const Buffer l = luminance(cur);
-        const Buffer gvar = blur3(var, W, H);
-        Buffer inv_l(n);
-        for (size_t i = 0; i < n; ++i) inv_l[i] = 1.0f / (p.sigma_luminance * std::sqrt(gvar[i]) + lum_eps);
-
-        const Level lv{&cur, &next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, step};
+        std::vector<int> active;
+        for (int k = 0; k < L; ++k) {
+            if (level >= levels_of(k)) {  // done: its planes pass through
+                for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) std::copy(cur.plane(c), cur.plane(c) + n, next.plane(c));
+                continue;
+            }
+            active.push_back(k);
+            l[size_t(k)] = layer_luminance(cur, k);
+            const Buffer gvar = blur3(var[size_t(k)], W, H);
+            Buffer& il = inv_l[size_t(k)];
+            il.resize(n);
+            const float sl = p.sigma_luminance, eps = lum_eps[size_t(k)];
+            parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
+                for (size_t i = b; i < e; ++i) il[i] = 1.0f / (sl * std::sqrt(gvar[i]) + eps);
+            });
+        }
+        const Level lv{&cur, &next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, step};
+        const int A = int(active.size());
         tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-            Buffer e(static_cast<size_t>(W)), acc(size_t(W) * (C + 2));
-            for (int y = rg.begin(); y < rg.end(); ++y) atrous_row(lv, y, e.data(), acc.data());
+            Buffer e(static_cast<size_t>(W)), w(static_cast<size_t>(W)), acc(size_t(W) * 5 * std::max(A, 1));
+            for (int y = rg.begin(); y < rg.end(); ++y) atrous_row(lv, y, e.data(), w.data(), acc.data());
         });
         std::swap(cur, next);
-        std::swap(var, var_next);
-        progress.report(double(level + 1) / p.levels);
+        for (int k : active) std::swap(var[size_t(k)], var_next[size_t(k)]);
+        progress.report(double(level + 1) / max_levels);
     }
     dst = std::move(cur);
 }

@@ -2,6 +2,8 @@
 // edge-stopping (Schied et al. 2017, SVGF, eqs. 3-5).
 #pragma once
 
+#include <vector>
+
 #include "guides.h"
 #include "image.h"
 
@@ -15,10 +17,11 @@ struct AtrousParams {
     float sigma_albedo = 0.1f;    // Gaussian on albedo differences
 };
 
-/// Per-pixel variance of the luminance of `rgb`, estimated from the image itself (Cycles writes
-/// none): the variance over a 3x3 window weighted by how well each pixel's features match the
-/// centre's, as SVGF estimates it spatially where it has no temporal history.
-Buffer estimate_luminance_variance(const Image& rgb, const FeatureStack& guides);
+/// Per-pixel variance of the luminance of each layer of a stack, estimated from the image
+/// itself (Cycles writes none): the variance over a 3x3 window weighted by how well each
+/// pixel's features match the centre's, as SVGF estimates it spatially where it has no
+/// temporal history.
+std::vector<Buffer> estimate_luminance_variance(const Image& stack, const FeatureStack& guides);
 
 /// Filters `color` through `levels` a-trous iterations. Weight of tap q for pixel p at level i:
 ///   w = h(dx) h(dy) * exp(-sum_k (f_kp - f_kq)^2 - |z_p - z_q| / (s_z |grad z_p| |p-q| + e)
@@ -26,8 +29,12 @@ Buffer estimate_luminance_variance(const Image& rgb, const FeatureStack& guides)
 /// h = (1, 4, 6, 4, 1)/16. The variance is carried through the levels with the squared
 /// weights (SVGF eq. 4). `guides` holds the albedo and normal planes (pre-scaled), `log_depth`
 /// the log depth (or empty).
+/// `color` may be a stack of light layers (guides.h): the feature and depth part of a tap's
+/// exponent is computed once for all, and each layer adds its own luminance term and keeps its
+/// own variance. `group_levels[k]`, if given, is layer k's number of levels (0: left as is).
 void atrous(const Image& color, const FeatureStack& guides, const Buffer& log_depth,
-            const AtrousParams& p, Image& dst, const ProgressSink& progress = {});
+            const AtrousParams& p, Image& dst, const ProgressSink& progress = {},
+            const std::vector<int>& group_levels = {});
 
 /// Log depth (misses: a value far from every hit) for the depth terms.
 Buffer log_depth_plane(const Image& depth);

@@ -22,8 +22,10 @@ void bilateral(const Image& color, const Guides& guides, const BilateralParams& 
 Image bilateral(const Image& color, const Guides& guides, const BilateralParams& params,
                 const ProgressSink& progress = {});
 
-/// The same weights over precomputed feature planes (shared across the light layers).
-void bilateral(const Image& color, const FeatureStack& features, const BilateralParams& params,
-               Image& dst, const ProgressSink& progress = {});
+/// The same weights over precomputed guide planes, for a stack of layers (guides.h): the
+/// guide part of each tap's weight is computed once, and layer k adds its colour term from
+/// `lum[k]` (color_features; empty: no colour term).
+void bilateral(const Image& color, const FeatureStack& features, const std::vector<Buffer>& lum,
+               const BilateralParams& params, Image& dst, const ProgressSink& progress = {});
 
 }  // namespace lf

@@ -99,31 +99,48 @@ SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W,
     return sg;
 }
 
-Image run_filter(const FilterSettings& s, Pass light, const Image& illum, const SharedGuides& g,
-                 const ProgressSink& progress, std::string* choice, double noise) {
-    Image out;
+StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
+                       const SharedGuides& g, const ProgressSink& progress) {
+    StackResult r;
+    const size_t L = layers.size();
+    r.filtered.assign(L, 1);
+    r.notes.assign(L, "");
     const std::string& t = s.type;
     if (t == "bilateral") {
-        bilateral(illum, add_color_feature(g.full, illum, s.bilateral.sigmas.color), s.bilateral, out, progress);
+        bilateral(stack, g.full, color_features(stack, s.bilateral.sigmas.color), s.bilateral, r.out, progress);
     } else if (t == "separable") {
-        separable_bilateral(illum, add_color_feature(g.full, illum, s.bilateral.sigmas.color), s.bilateral, out);
+        separable_bilateral(stack, g.full, color_features(stack, s.bilateral.sigmas.color), s.bilateral, r.out);
     } else if (t == "atrous") {
-        atrous(illum, g.surface, g.log_depth, s.atrous, out, progress);
+        atrous(stack, g.surface, g.log_depth, s.atrous, r.out, progress);
     } else if (t == "manifold") {
         ManifoldParams mp{s.manifold_layers, s.bilateral};
         // The per-layer weights keep the depth term too: a layer still spans a range of depths.
-        manifold(illum, add_color_feature(g.full, illum, s.bilateral.sigmas.color), g.depth, mp, out, progress);
+        manifold(stack, g.full, color_features(stack, s.bilateral.sigmas.color), g.depth, mp, r.out, progress);
     } else if (t == "auto") {
-        const AutoChoice c = choose_auto(light, noise >= 0 ? noise : relative_noise(illum, g.flat), s.strength);
-        if (choice) *choice = c.why;
-        if (!c.filter) return Image();
-        AtrousParams ap = s.atrous;
-        ap.levels = c.levels;
-        atrous(illum, g.surface, g.log_depth, ap, out, progress);
+        // Levels per layer from its own noise; a layer left as is gets 0 levels (its planes
+        // pass through).
+        std::vector<int> levels(L, 0);
+        bool any = false;
+        for (size_t k = 0; k < L; ++k) {
+            const double noise = layers[k].noise >= 0 ? layers[k].noise : relative_noise(stack, g.flat, int(3 * k));
+            const AutoChoice c = choose_auto(layers[k].light, noise, s.strength);
+            r.notes[k] = c.why;
+            r.filtered[k] = c.filter;
+            levels[k] = c.filter ? c.levels : 0;
+            any = any || c.filter;
+        }
+        if (any) atrous(stack, g.surface, g.log_depth, s.atrous, r.out, progress, levels);
     } else {
         throw Error(Error::Kind::InvalidArgument, "unknown filter '" + t + "'");
     }
-    return out;
+    return r;
+}
+
+Image run_filter(const FilterSettings& s, Pass light, const Image& illum, const SharedGuides& g,
+                 const ProgressSink& progress, std::string* choice, double noise) {
+    StackResult r = run_filter(s, {StackLayer{light, noise}}, illum, g, progress);
+    if (choice) *choice = r.notes[0];
+    return r.filtered[0] ? std::move(r.out) : Image();
 }
 
 LoadedLayer load_layer(const ExrFile& file, const LayerPasses& lp) {
@@ -179,27 +196,24 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     PassImages& px = in.px;
     const LayerPasses& lp = res.passes;
     const int W = in.width, H = in.height;
-    res.noisy = px.at(res.plan.source);
 
     // Guides: the Denoising passes, else the plain Normal and Depth passes.
     Guides g;
     if (px.count(Pass::DenoisingAlbedo)) g.albedo = px[Pass::DenoisingAlbedo];
-    if (px.count(Pass::DenoisingNormal)) g.normal = px[Pass::DenoisingNormal];
-    else if (px.count(Pass::Normal)) g.normal = px[Pass::Normal];
-    if (px.count(Pass::DenoisingDepth)) g.depth = px[Pass::DenoisingDepth];
-    else if (px.count(Pass::Depth)) g.depth = px[Pass::Depth];
+    if (px.count(Pass::DenoisingNormal)) g.normal = std::move(px[Pass::DenoisingNormal]);
+    else if (px.count(Pass::Normal)) g.normal = std::move(px[Pass::Normal]);
+    if (px.count(Pass::DenoisingDepth)) g.depth = std::move(px[Pass::DenoisingDepth]);
+    else if (px.count(Pass::Depth)) g.depth = std::move(px[Pass::Depth]);
+    for (Pass p : {Pass::DenoisingNormal, Pass::Normal, Pass::DenoisingDepth, Pass::Depth}) px.erase(p);
     sanitize_guides(g);
 
     for (auto& [p, im] : px)
-        if (p != Pass::DenoisingAlbedo && p != Pass::DenoisingNormal && p != Pass::DenoisingDepth)
-            res.nonfinite_repaired += repair_nonfinite(im);
+        if (p != Pass::DenoisingAlbedo) res.nonfinite_repaired += repair_nonfinite(im);
     if (px.count(Pass::DenoisingAlbedo)) px[Pass::DenoisingAlbedo] = g.albedo;
-    Image source_rgb(W, H, 3);
-    std::copy(px.at(res.plan.source).data.begin(),
-              px.at(res.plan.source).data.begin() + long(source_rgb.data.size()), source_rgb.data.begin());
+    const Image& source = px.at(res.plan.source);  // RGBA; the terms read its RGB
 
     if (res.plan.path == Path::LightPasses) {
-        res.recombination_error = recombination_error(res.plan.terms, px, source_rgb);
+        res.recombination_error = recombination_error(res.plan.terms, px, source);
         if (res.recombination_error > kRecombinationTolerance) {
             char buf[64];
             std::snprintf(buf, sizeof buf, "%.2g", res.recombination_error);
@@ -209,49 +223,87 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
                                              "albedo demodulation");
         }
     }
-    if (res.plan.path != Path::LightPasses) px[res.plan.source] = source_rgb;
 
-    // Filter each term that carries signal; the guide planes are computed once for all.
-    const SharedGuides guides = make_shared_guides(g, s, W, H);
-    std::vector<Image> estimates;
-    std::vector<Term> used_terms;
+    // The terms that carry signal; those to filter go into one stack of RGB triples.
     const size_t nterms = res.plan.terms.size();
+    std::vector<size_t> to_filter, as_is;
+    res.terms.resize(nterms);
     for (size_t k = 0; k < nterms; ++k) {
         const Term& t = res.plan.terms[k];
-        TermResult tr;
+        TermResult& tr = res.terms[k];
         tr.term = t;
         tr.name = written(lp, t.light);
         const bool color_empty = t.color != Pass::None && !t.demodulate && !carries_signal(px.at(t.color));
         if (color_empty || !carries_signal(px.at(t.light))) {
             tr.note = color_empty ? "skipped: its colour pass is empty" : "skipped: empty pass";
-            res.terms.push_back(std::move(tr));
             continue;
         }
-        Image illum = term_illumination(t, px);
-        Image est;
-        if (t.filter) {
-            tr.fireflies = suppress_fireflies(illum, s.fireflies);
-            tr.noise = relative_noise(illum, guides.flat);
-            est = run_filter(s, t.light, illum, guides, progress.sub(double(k) / nterms, double(k + 1) / nterms),
-                             &tr.note, tr.noise);
-            tr.filtered = !est.empty();
-            if (est.empty()) est = std::move(illum);  // auto: noise-free, left as is
+        (t.filter ? to_filter : as_is).push_back(k);
+    }
+    const SharedGuides guides = make_shared_guides(g, s, W, H);
+    progress.report(0.05);
+    Image stack(W, H, int(3 * to_filter.size()));
+    std::vector<StackLayer> layers;
+    for (size_t j = 0; j < to_filter.size(); ++j) {
+        const size_t k = to_filter[j];
+        TermResult& tr = res.terms[k];
+        term_illumination(tr.term, px, {stack.plane(int(3 * j)), stack.plane(int(3 * j + 1)), stack.plane(int(3 * j + 2))});
+        tr.fireflies = suppress_fireflies(stack, s.fireflies, int(3 * j));
+        tr.noise = relative_noise(stack, guides.flat, int(3 * j));
+        layers.push_back({tr.term.light, tr.noise});
+    }
+    // Only the colour passes (and the source, for the output) are read from here on.
+    for (size_t k : to_filter) {
+        const Pass light = res.plan.terms[k].light;
+        if (light != res.plan.source) px.erase(light);
+    }
+
+    StackResult filtered;
+    if (!to_filter.empty()) {
+        filtered = run_filter(s, layers, stack, guides, progress.sub(0.1, 0.95));
+        if (filtered.out.empty()) filtered.out = std::move(stack);  // auto: all noise-free
+        else stack = Image();
+        repair_nonfinite(filtered.out);
+    }
+    // Terms left as is (noise-free: Emit, Env) keep their own illumination.
+    std::vector<Image> kept(nterms);
+    for (size_t k : as_is) {
+        kept[k] = term_illumination(res.plan.terms[k], px);
+        res.terms[k].note = "noise-free: left as is";
+    }
+    std::vector<Term> used_terms;
+    std::vector<ConstPlanes3> estimates;
+    for (size_t k = 0; k < nterms; ++k) {
+        TermResult& tr = res.terms[k];
+        const auto j = std::find(to_filter.begin(), to_filter.end(), k);
+        if (j != to_filter.end()) {
+            const int c0 = int(3 * (j - to_filter.begin()));
+            tr.filtered = filtered.filtered[size_t(c0 / 3)];
+            tr.note = filtered.notes[size_t(c0 / 3)];
+            estimates.push_back({filtered.out.plane(c0), filtered.out.plane(c0 + 1), filtered.out.plane(c0 + 2)});
+            if (keep_estimates) {
+                tr.estimate = Image(W, H, 3);
+                for (int c = 0; c < 3; ++c)
+                    std::copy(filtered.out.plane(c0 + c), filtered.out.plane(c0 + c) + tr.estimate.pixels(),
+                              tr.estimate.plane(c));
+            }
+        } else if (!kept[k].empty()) {
+            estimates.push_back({kept[k].plane(0), kept[k].plane(1), kept[k].plane(2)});
+            if (keep_estimates) tr.estimate = kept[k];
         } else {
-            est = std::move(illum);
-            tr.note = "noise-free: left as is";
+            continue;
         }
-        repair_nonfinite(est);
-        if (keep_estimates) tr.estimate = est;
-        res.terms.push_back(std::move(tr));
-        used_terms.push_back(t);
-        estimates.push_back(std::move(est));
+        used_terms.push_back(tr.term);
     }
     if (estimates.empty()) {
-        res.denoised = source_rgb;  // nothing carries signal: a black (or empty) render
+        // Nothing carries signal: a black (or empty) render.
+        res.denoised = Image(W, H, 3);
+        std::copy(source.data.begin(), source.data.begin() + long(res.denoised.data.size()), res.denoised.data.begin());
     } else {
-        res.denoised = recombine(used_terms, estimates, px);
+        res.denoised = recombine(used_terms, estimates, px, W, H);
     }
     repair_nonfinite(res.denoised);
+    res.noisy = std::move(px.at(res.plan.source));
     progress.report(1.0);
     res.filter_ms = ms_since(t0);
     return res;

@@ -79,9 +79,24 @@ LayerResult process_layer(LoadedLayer loaded, const FilterSettings& s, bool keep
 LayerResult denoise_layer(const ExrFile& file, const LayerPasses& layer, const FilterSettings& s,
                           bool keep_estimates, const ProgressSink& progress = {});
 
-/// Runs the filter named in `s` on one light layer's illumination. For `auto`, `choice`
-/// (if not null) receives what was chosen and why; an empty result means "left as is";
-/// `noise` is the layer's relative noise if already measured (negative: measure it).
+/// One light layer of a stack: its pass, and its relative noise (negative: not measured).
+struct StackLayer {
+    Pass light = Pass::None;
+    double noise = -1.0;
+};
+struct StackResult {
+    Image out;                          // the filtered stack (empty if nothing was filtered)
+    std::vector<unsigned char> filtered;  // per layer: 0 where auto left it as is
+    std::vector<std::string> notes;     // per layer: what was chosen and why
+};
+/// Runs the filter named in `s` on a stack of light layers (RGB triple k is layers[k]'s
+/// illumination), all at once: each tap's weight (features, and the luminance of the layers'
+/// sum) is computed once and applied to every layer. `auto` chooses per layer.
+StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
+                       const SharedGuides& guides, const ProgressSink& progress = {});
+
+/// The same on one layer. For `auto`, `choice` (if not null) receives what was chosen and
+/// why; an empty result means "left as is"; `noise` as in StackLayer.
 Image run_filter(const FilterSettings& s, Pass light, const Image& illumination, const SharedGuides& guides,
                  const ProgressSink& progress = {}, std::string* choice = nullptr, double noise = -1.0);
 

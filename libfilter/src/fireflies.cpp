@@ -1,5 +1,7 @@
 #include "fireflies.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -8,17 +10,25 @@
 
 namespace lf {
 
-FireflyStats suppress_fireflies(Image& im, const FireflyParams& p) {
+FireflyStats suppress_fireflies(Image& im, const FireflyParams& p, int c0) {
     FireflyStats st;
-    if (p.mode == FireflyMode::Off || im.channels < 3) return st;
+    if (p.mode == FireflyMode::Off || im.channels < c0 + 3) return st;
     const int W = im.width, H = im.height;
     const size_t n = im.pixels();
+    float* rgb[3] = {im.plane(c0), im.plane(c0 + 1), im.plane(c0 + 2)};
     Buffer l(n);
+    // Per-row sums added in row order: the same total for any thread count.
+    std::vector<double> row_total(size_t(H), 0.0);
+    tbb::parallel_for(0, H, [&](int y) {
+        double t = 0;
+        for (size_t i = size_t(y) * W; i < size_t(y + 1) * W; ++i) {
+            l[i] = std::max(0.0f, 0.2126f * rgb[0][i] + 0.7152f * rgb[1][i] + 0.0722f * rgb[2][i]);
+            t += l[i];
+        }
+        row_total[size_t(y)] = t;
+    });
     double total = 0;
-    for (size_t i = 0; i < n; ++i) {
-        l[i] = std::max(0.0f, 0.2126f * im.plane(0)[i] + 0.7152f * im.plane(1)[i] + 0.0722f * im.plane(2)[i]);
-        total += l[i];
-    }
+    for (double t : row_total) total += t;
     if (total <= 0) return st;
     // The floor is relative to a trimmed mean (the brightest 0.1% left out), so that one pixel
     // at 1e30 cannot lift the floor above itself; estimated on every 7th pixel (plenty for a
@@ -34,11 +44,11 @@ FireflyStats suppress_fireflies(Image& im, const FireflyParams& p) {
     }
     const float floor = float(p.floor * (trimmed > 0 ? trimmed : total / double(n)));
     // Fireflies are rare: find them all first (detection reads the input only), then apply.
-    struct Hit { int x, y; float cut[3]; };
-    std::vector<Hit> hits;
-    double removed = 0;
-    float nb[8], dev[8];
-    for (int y = 0; y < H; ++y)
+    struct Hit { int x, y; float cut[3]; double removed; };
+    std::vector<std::vector<Hit>> row_hits(static_cast<size_t>(H));
+    tbb::parallel_for(0, H, [&](int y) {
+        std::vector<Hit>& hits = row_hits[size_t(y)];
+        float nb[8], dev[8];
         for (int x = 0; x < W; ++x) {
             const size_t i = size_t(y) * W + x;
             const float li = l[i];
@@ -66,14 +76,18 @@ FireflyStats suppress_fireflies(Image& im, const FireflyParams& p) {
             const float t = std::max(floor, med + p.k * 1.4826f * mad);
             if (li <= t) continue;
             const float keep = t / li;
-            removed += li - t;
-            Hit h{x, y, {}};
-            for (int c = 0; c < 3; ++c) h.cut[c] = im.plane(c)[i] * (1.0f - keep);
+            Hit h{x, y, {}, double(li - t)};
+            for (int c = 0; c < 3; ++c) h.cut[c] = rgb[c][i] * (1.0f - keep);
             hits.push_back(h);
         }
+    });
+    std::vector<Hit> hits;
+    double removed = 0;
+    for (const auto& r : row_hits)
+        for (const Hit& h : r) hits.push_back(h), removed += h.removed;
     st.pixels = (long long)hits.size();
     for (const Hit& h : hits) {
-        for (int c = 0; c < 3; ++c) im.at(c, h.x, h.y) -= h.cut[c];
+        for (int c = 0; c < 3; ++c) im.at(c0 + c, h.x, h.y) -= h.cut[c];
         if (p.mode != FireflyMode::Spread) continue;
         // Spread over the neighbours inside the image, in equal parts.
         int cnt = 0;
@@ -83,7 +97,7 @@ FireflyStats suppress_fireflies(Image& im, const FireflyParams& p) {
         for (int dy = -1; dy <= 1; ++dy)
             for (int dx = -1; dx <= 1; ++dx)
                 if ((dx || dy) && h.x + dx >= 0 && h.x + dx < W && h.y + dy >= 0 && h.y + dy < H)
-                    for (int c = 0; c < 3; ++c) im.at(c, h.x + dx, h.y + dy) += h.cut[c] / float(cnt);
+                    for (int c = 0; c < 3; ++c) im.at(c0 + c, h.x + dx, h.y + dy) += h.cut[c] / float(cnt);
     }
     st.energy_removed = p.mode == FireflyMode::Spread ? 0.0 : removed / total;
     return st;

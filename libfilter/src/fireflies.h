@@ -26,6 +26,7 @@ struct FireflyStats {
 /// neighbours in equal parts, so that the layer's total energy is kept (the lecture's "spread
 /// out the removed energy over the neighbourhood"). Deterministic: detection reads the input
 /// only. Noise-free layers (Emit, Env) never come here, so visible emitters are never touched.
-FireflyStats suppress_fireflies(Image& illum, const FireflyParams& p);
+/// `c0` is the first of the three channels (the layer's triple in a stack of layers).
+FireflyStats suppress_fireflies(Image& illum, const FireflyParams& p, int c0 = 0);
 
 }  // namespace lf

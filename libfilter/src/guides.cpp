@@ -8,24 +8,45 @@
 namespace lf {
 
 void sanitize_guides(Guides& g) {
-    for (Image* im : {&g.albedo, &g.normal, &g.depth})
-        for (float& v : im->data)
-            if (!std::isfinite(v)) v = 0.0f;
-    for (float& d : g.depth.data)
-        if (d >= 1e9f || d < 0.0f) d = 0.0f;
+    for (Image* im : {&g.albedo, &g.normal, &g.depth}) {
+        float* d = im->data.data();
+        const bool depth = im == &g.depth;
+        parallel_chunks(im->data.size(), size_t(std::max(1, im->width)), [&](size_t b, size_t e) {
+            for (size_t i = b; i < e; ++i) {
+                if (!std::isfinite(d[i])) d[i] = 0.0f;
+                if (depth && (d[i] >= 1e9f || d[i] < 0.0f)) d[i] = 0.0f;
+            }
+        });
+    }
 }
 
-double mean_luminance(const Image& rgb) {
-    double sum = 0.0;
-    size_t n = 0;
-    for (size_t i = 0; i < rgb.pixels(); ++i) {
-        const double l = 0.2126 * rgb.plane(0)[i] + 0.7152 * rgb.plane(1)[i] + 0.0722 * rgb.plane(2)[i];
-        if (std::isfinite(l)) {
-            sum += std::abs(l);
-            ++n;
+Buffer layer_luminance(const Image& im, int k) {
+    Buffer l(im.pixels(), 0.0f);
+    const int c0 = 3 * k, nc = std::min(3, im.channels - c0);
+    parallel_chunks(l.size(), size_t(im.width), [&](size_t b, size_t e) {
+        if (nc < 3) {
+            if (nc > 0) std::copy(im.plane(c0) + b, im.plane(c0) + e, l.data() + b);
+        } else {
+            const float *r = im.plane(c0), *g = im.plane(c0 + 1), *bl = im.plane(c0 + 2);
+            for (size_t i = b; i < e; ++i) l[i] = 0.2126f * r[i] + 0.7152f * g[i] + 0.0722f * bl[i];
         }
-    }
-    return n ? sum / double(n) : 0.0;
+        for (size_t i = b; i < e; ++i) l[i] = std::isfinite(l[i]) ? l[i] : 0.0f;
+    });
+    return l;
+}
+
+double mean_abs(const Buffer& l) {
+    // Partial sums per fixed block, added in order: the same result for any thread count.
+    const size_t block = size_t(1) << 14, nb = (l.size() + block - 1) / block;
+    std::vector<double> part(nb, 0.0);
+    tbb::parallel_for(size_t(0), nb, [&](size_t k) {
+        double s = 0.0;
+        for (size_t i = k * block; i < std::min(l.size(), (k + 1) * block); ++i) s += std::abs(l[i]);
+        part[k] = s;
+    });
+    double sum = 0.0;
+    for (double s : part) sum += s;
+    return l.empty() ? 0.0 : sum / double(l.size());
 }
 
 FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height) {
@@ -37,7 +58,11 @@ FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int wi
     auto add_scaled = [&](const Image& im, int c, float sigma) {
         auto p = std::make_shared<Buffer>(n);
         const float scale = k / sigma;
-        for (size_t i = 0; i < n; ++i) (*p)[i] = im.plane(c)[i] * scale;
+        const float* src = im.plane(c);
+        float* dst = p->data();
+        parallel_chunks(n, size_t(width), [&](size_t b, size_t e) {
+            for (size_t i = b; i < e; ++i) dst[i] = src[i] * scale;
+        });
         fs.planes.push_back(std::move(p));
     };
     if (s.albedo > 0 && !g.albedo.empty())
@@ -49,49 +74,47 @@ FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int wi
         // to each other, so background and foreground never mix.
         auto p = std::make_shared<Buffer>(n);
         const float scale = k / s.depth;
-        for (size_t i = 0; i < n; ++i) {
-            const float d = g.depth.plane(0)[i];
-            (*p)[i] = d > 0.0f ? std::log(d) * scale : -1e3f;
-        }
+        const float* src = g.depth.plane(0);
+        float* dst = p->data();
+        parallel_chunks(n, size_t(width), [&](size_t b, size_t e) {
+            for (size_t i = b; i < e; ++i) dst[i] = src[i] > 0.0f ? std::log(src[i]) * scale : -1e3f;
+        });
         fs.planes.push_back(std::move(p));
     }
     return fs;
 }
 
-FeatureStack add_color_feature(FeatureStack fs, const Image& illum, float sigma_color) {
-    if (sigma_color <= 0) return fs;
-    // Luminance of the illumination, box-prefiltered 3x3 to tame its own noise, as a log with
-    // an offset of 1% of the mean: relative, and exposure invariant.
-    const int W = illum.width, H = illum.height;
-    const size_t n = illum.pixels();
-    const float k = 1.0f / std::sqrt(2.0f);
-    Buffer lum(n);
-    auto p = std::make_shared<Buffer>(n);
-    for (size_t i = 0; i < n; ++i) {
-        const float l = 0.2126f * illum.plane(0)[i] + 0.7152f * illum.plane(1)[i] +
-                        0.0722f * illum.plane(2)[i];
-        lum[i] = std::isfinite(l) ? std::max(l, 0.0f) : 0.0f;
+std::vector<Buffer> color_features(const Image& stack, float sigma_color) {
+    std::vector<Buffer> planes;
+    if (sigma_color <= 0) return planes;
+    // Each layer's luminance, box-prefiltered 3x3 to tame its own noise, as a log with an
+    // offset of 1% of its mean: relative, and exposure invariant.
+    const int W = stack.width, H = stack.height;
+    const float scale = 1.0f / (std::sqrt(2.0f) * sigma_color);
+    for (int k = 0; k < stack_layers(stack); ++k) {
+        Buffer lum = layer_luminance(stack, k);
+        const float offset = float(std::max(0.01 * mean_abs(lum), 1e-30));
+        parallel_chunks(lum.size(), size_t(W), [&](size_t b, size_t e) {
+            for (size_t i = b; i < e; ++i) lum[i] = std::max(lum[i], 0.0f);
+        });
+        Buffer p(lum.size());
+        tbb::parallel_for(0, H, [&](int y) {
+            const float* up = lum.data() + size_t(std::max(0, y - 1)) * W;
+            const float* mid = lum.data() + size_t(y) * W;
+            const float* dn = lum.data() + size_t(std::min(H - 1, y + 1)) * W;
+            const float rows = float(1 + (y > 0) + (y < H - 1));
+            float* o = p.data() + size_t(y) * W;
+            for (int x = 0; x < W; ++x) {
+                const int xl = std::max(0, x - 1), xr = std::min(W - 1, x + 1);
+                float sum = 0.0f;
+                for (int xx = xl; xx <= xr; ++xx)
+                    sum += (y > 0 ? up[xx] : 0.0f) + mid[xx] + (y < H - 1 ? dn[xx] : 0.0f);
+                o[x] = std::log(sum / (rows * float(xr - xl + 1)) + offset) * scale;
+            }
+        });
+        planes.push_back(std::move(p));
     }
-    const float offset = float(std::max(0.01 * mean_luminance(illum), 1e-30));
-    const float scale = k / sigma_color;
-    tbb::parallel_for(0, H, [&](int y) {
-        for (int x = 0; x < W; ++x) {
-            float sum = 0.0f;
-            int cnt = 0;
-            for (int yy = std::max(0, y - 1); yy <= std::min(H - 1, y + 1); ++yy)
-                for (int xx = std::max(0, x - 1); xx <= std::min(W - 1, x + 1); ++xx) {
-                    sum += lum[size_t(yy) * W + xx];
-                    ++cnt;
-                }
-            (*p)[size_t(y) * W + x] = std::log(sum / float(cnt) + offset) * scale;
-        }
-    });
-    fs.planes.push_back(std::move(p));
-    return fs;
-}
-
-FeatureStack make_features(const Guides& g, const Image& illum, const FeatureSigmas& s) {
-    return add_color_feature(make_guide_features(g, s, illum.width, illum.height), illum, s.color);
+    return planes;
 }
 
 }  // namespace lf

@@ -2,6 +2,10 @@
 // into planes scaled so that a squared difference is directly a Gaussian exponent.
 #pragma once
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
 #include <memory>
 #include <vector>
 
@@ -53,13 +57,25 @@ inline void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, s
 
 /// Albedo, normal and depth planes.
 FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height);
-/// `guide` plus the colour plane of this illumination.
-FeatureStack add_color_feature(FeatureStack guide, const Image& illumination, float sigma_color);
-/// Both of the above.
-FeatureStack make_features(const Guides& g, const Image& illumination, const FeatureSigmas& s);
+/// The colour feature of each layer of a stack, pre-scaled like the guide planes (empty if
+/// sigma_color <= 0).
+std::vector<Buffer> color_features(const Image& stack, float sigma_color);
 
-/// Mean of the luminance over finite pixels (a scale for relative terms).
-double mean_luminance(const Image& rgb);
+/// The light layers of a render are filtered as one stack of RGB triples: the feature part of
+/// every weight is computed once and shared by all layers, and each layer adds its own
+/// luminance term. Layer k is channels [3k, 3k+3) (the last may have fewer).
+inline int stack_layers(const Image& stack) { return (stack.channels + 2) / 3; }
+
+/// Luminance (Rec. 709) of layer k of a stack (a layer of fewer than 3 channels: its first
+/// plane); non-finite values give 0.
+Buffer layer_luminance(const Image& stack, int k);
+
+/// Mean of |v| over the plane, the same for any thread count.
+double mean_abs(const Buffer& v);
+
+/// Runs fn(begin, end) over [0, n) in parallel, in chunks of whole rows of `width` elements.
+template <class Fn>
+void parallel_chunks(size_t n, size_t width, Fn fn);
 
 /// Fast exp(x) for x <= 0, clamped at exp(-87) ~ 1.6e-38 (never a denormal); no branches,
 /// so that loops over it vectorise. exp(x) = 2^i * 2^f with i = trunc(x log2 e) and
@@ -79,6 +95,14 @@ inline float fast_exp_neg(float x) {
     union { int i; float f; } bits;
     bits.i = (i + 127) << 23;
     return p * bits.f;
+}
+
+template <class Fn>
+void parallel_chunks(size_t n, size_t width, Fn fn) {
+    const size_t chunk = std::max<size_t>(width, 1) * 16;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, (n + chunk - 1) / chunk), [&](const tbb::blocked_range<size_t>& r) {
+        fn(r.begin() * chunk, std::min(n, r.end() * chunk));
+    });
 }
 
 }  // namespace lf

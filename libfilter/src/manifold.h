@@ -17,8 +17,9 @@ struct ManifoldParams {
 /// soft assignment to layer k (sum_k a_k = 1; misses form a layer of their own) and w the
 /// separable cross-bilateral weight on albedo, normal, depth and colour. A pixel only gathers from
 /// its own layers, so a foreground edge never bleeds into the background behind it.
-void manifold(const Image& color, const FeatureStack& features, const Image& depth,
-              const ManifoldParams& p, Image& dst, const ProgressSink& progress = {});
+/// `color` is a stack of layers and `lum` their colour features, as in separable_bilateral.
+void manifold(const Image& color, const FeatureStack& features, const std::vector<Buffer>& lum,
+              const Image& depth, const ManifoldParams& p, Image& dst, const ProgressSink& progress = {});
 
 /// The soft assignment planes (one per layer, misses last), exposed for tests.
 std::vector<Buffer> manifold_assignment(const Image& depth, int layers);

@@ -1,5 +1,7 @@
 #include "noise.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -10,7 +12,8 @@ namespace lf {
 
 std::vector<unsigned char> flat_pixels(const FeatureStack& fs, const Buffer& ld, int W, int H) {
     std::vector<unsigned char> flat(size_t(W) * H, 0);
-    for (int y = 1; y < H - 1; y += 2)
+    tbb::parallel_for(0, std::max(0, (H - 1) / 2), [&](int row) {
+        const int y = 1 + 2 * row;
         for (int x = 1; x < W - 1; x += 2) {
             const size_t i = size_t(y) * W + x;
             bool ok = true;
@@ -26,18 +29,21 @@ std::vector<unsigned char> flat_pixels(const FeatureStack& fs, const Buffer& ld,
                 }
             flat[i] = ok;
         }
+    });
     return flat;
 }
 
-double relative_noise(const Image& im, const std::vector<unsigned char>& flat) {
+double relative_noise(const Image& im, const std::vector<unsigned char>& flat, int c0) {
     const int W = im.width, H = im.height;
-    if (W < 3 || H < 3) return 0.0;
-    auto lum = [&](size_t i) {
-        return 0.2126f * im.plane(0)[i] + 0.7152f * im.plane(1)[i] + 0.0722f * im.plane(2)[i];
-    };
-    std::vector<float> r;
-    double mean = 0;
-    for (int y = 1; y < H - 1; y += 2)
+    if (W < 3 || H < 3 || im.channels < c0 + 3) return 0.0;
+    const float *pr = im.plane(c0), *pg = im.plane(c0 + 1), *pb = im.plane(c0 + 2);
+    auto lum = [&](size_t i) { return 0.2126f * pr[i] + 0.7152f * pg[i] + 0.0722f * pb[i]; };
+    // Residuals row by row (every second row), joined in row order: thread-count independent.
+    const int rows = (H - 1) / 2;
+    std::vector<std::vector<float>> row_r(static_cast<size_t>(rows));
+    std::vector<double> row_mean(size_t(rows), 0.0);
+    tbb::parallel_for(0, rows, [&](int k) {
+        const int y = 1 + 2 * k;
         for (int x = 1; x < W - 1; x += 2) {
             const size_t i = size_t(y) * W + x;
             if (!flat.empty() && !flat[i]) continue;
@@ -46,9 +52,16 @@ double relative_noise(const Image& im, const std::vector<unsigned char>& flat) {
                 for (int dx = -1; dx <= 1; ++dx)
                     if (dx || dy) s += lum(size_t(long(i) + dy * W + dx));
             const float c = lum(i);
-            r.push_back(std::abs(c - s / 8.0f));
-            mean += std::abs(c);
+            row_r[size_t(k)].push_back(std::abs(c - s / 8.0f));
+            row_mean[size_t(k)] += std::abs(c);
         }
+    });
+    std::vector<float> r;
+    double mean = 0;
+    for (int k = 0; k < rows; ++k) {
+        r.insert(r.end(), row_r[size_t(k)].begin(), row_r[size_t(k)].end());
+        mean += row_mean[size_t(k)];
+    }
     if (r.size() < 16) return 0.0;
     double mean_r = 0;
     for (float v : r) mean_r += v;

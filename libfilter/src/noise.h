@@ -13,7 +13,8 @@ namespace lf {
 /// sqrt(8/9) for an i.i.d. pixel noise), over the mean luminance. Only pixels whose 3x3
 /// neighbourhood is flat in the guides (`features`, pre-scaled planes, and `log_depth`) count,
 /// so geometric and texture edges are not taken for noise. 0 for an empty or constant image.
-double relative_noise(const Image& illum, const std::vector<unsigned char>& flat = {});
+/// `c0`: the first channel of the layer's RGB triple.
+double relative_noise(const Image& illum, const std::vector<unsigned char>& flat = {}, int c0 = 0);
 
 /// Pixels (every second one in x and y: plenty for a median) whose 3x3 neighbourhood is flat
 /// in the guides: the pixels relative_noise looks at. Computed once per render.

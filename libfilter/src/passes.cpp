@@ -1,6 +1,11 @@
 #include "passes.h"
 
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
 #include <cmath>
+
+#include "guides.h"
 
 namespace lf {
 namespace {
@@ -208,61 +213,94 @@ Plan plan_decomposition(const LayerPasses& lp) {
     return fallback_plan(lp, why);
 }
 
+void term_illumination(const Term& t, const PassImages& px, const Planes3& out) {
+    const Image& light = px.at(t.light);
+    const size_t n = light.pixels();
+    parallel_chunks(n, size_t(light.width), [&](size_t b, size_t e) {
+        for (int c = 0; c < 3; ++c) {
+            const float* l = light.plane(c);
+            float* o = out[size_t(c)];
+            if (t.demodulate) {
+                const float* a = px.at(t.color).plane(c);
+                for (size_t i = b; i < e; ++i) o[i] = a[i] > kAlbedoEpsilon ? l[i] / a[i] : l[i];
+            } else {
+                std::copy(l + b, l + e, o + b);
+            }
+        }
+    });
+}
+
 Image term_illumination(const Term& t, const PassImages& px) {
     const Image& light = px.at(t.light);
     Image out(light.width, light.height, 3);
-    for (int c = 0; c < 3; ++c) {
-        const float* l = light.plane(c);
-        float* o = out.plane(c);
-        if (t.demodulate) {
-            const float* a = px.at(t.color).plane(c);
-            for (size_t i = 0; i < out.pixels(); ++i)
-                o[i] = a[i] > kAlbedoEpsilon ? l[i] / a[i] : l[i];
-        } else {
-            for (size_t i = 0; i < out.pixels(); ++i) o[i] = l[i];
+    term_illumination(t, px, {out.plane(0), out.plane(1), out.plane(2)});
+    return out;
+}
+
+Image recombine(const std::vector<Term>& terms, const std::vector<ConstPlanes3>& illumination,
+                const PassImages& px, int width, int height) {
+    Image out(width, height, 3);
+    parallel_chunks(out.pixels(), size_t(width), [&](size_t b, size_t e) {
+        for (size_t k = 0; k < terms.size(); ++k) {
+            const Term& t = terms[k];
+            for (int c = 0; c < 3; ++c) {
+                const float* l = illumination[k][size_t(c)];
+                float* o = out.plane(c);
+                if (t.color == Pass::None) {
+                    for (size_t i = b; i < e; ++i) o[i] += l[i];
+                } else {
+                    const float* a = px.at(t.color).plane(c);
+                    if (t.demodulate)  // undo exactly what term_illumination divided
+                        for (size_t i = b; i < e; ++i) o[i] += a[i] > kAlbedoEpsilon ? l[i] * a[i] : l[i];
+                    else
+                        for (size_t i = b; i < e; ++i) o[i] += l[i] * a[i];
+                }
+            }
         }
-    }
+    });
     return out;
 }
 
 Image recombine(const std::vector<Term>& terms, const std::vector<Image>& illumination,
                 const PassImages& px) {
+    std::vector<ConstPlanes3> planes;
+    for (const Image& im : illumination) planes.push_back({im.plane(0), im.plane(1), im.plane(2)});
     const Image& first = illumination.at(0);
-    Image out(first.width, first.height, 3);
-    for (size_t k = 0; k < terms.size(); ++k) {
-        const Term& t = terms[k];
-        for (int c = 0; c < 3; ++c) {
-            const float* l = illumination[k].plane(c);
-            float* o = out.plane(c);
-            if (t.color == Pass::None) {
-                for (size_t i = 0; i < out.pixels(); ++i) o[i] += l[i];
-            } else {
-                const float* a = px.at(t.color).plane(c);
-                if (t.demodulate)  // undo exactly what term_illumination divided
-                    for (size_t i = 0; i < out.pixels(); ++i)
-                        o[i] += a[i] > kAlbedoEpsilon ? l[i] * a[i] : l[i];
-                else
-                    for (size_t i = 0; i < out.pixels(); ++i) o[i] += l[i] * a[i];
-            }
-        }
-    }
-    return out;
+    return recombine(terms, planes, px, first.width, first.height);
 }
 
 double recombination_error(const std::vector<Term>& terms, const PassImages& px,
                            const Image& reference) {
-    std::vector<Image> raw;
-    for (const Term& t : terms) raw.push_back(term_illumination(t, px));
-    Image sum = recombine(terms, raw, px);
-    double diff = 0.0, norm = 0.0;
-    for (int c = 0; c < 3; ++c)
-        for (size_t i = 0; i < sum.pixels(); ++i) {
-            const double r = reference.plane(c)[i];
-            if (!std::isfinite(r) || !std::isfinite(sum.plane(c)[i])) continue;
-            diff += std::abs(sum.plane(c)[i] - r);
-            norm += std::abs(r);
+    // The noisy terms recombined, pixel block by pixel block: colour * light (a demodulated
+    // term gives its light back), against the reference; sums per block, added in order.
+    const size_t n = reference.pixels(), block = size_t(1) << 14, nb = (n + block - 1) / block;
+    std::vector<double> diff(nb, 0.0), norm(nb, 0.0);
+    tbb::parallel_for(size_t(0), nb, [&](size_t k) {
+        const size_t b = k * block, e = std::min(n, b + block);
+        std::vector<float> sum(e - b);
+        for (int c = 0; c < 3; ++c) {
+            std::fill(sum.begin(), sum.end(), 0.0f);
+            for (const Term& t : terms) {
+                const float* l = px.at(t.light).plane(c);
+                const float* a = t.color == Pass::None ? nullptr : px.at(t.color).plane(c);
+                for (size_t i = b; i < e; ++i) {
+                    float v = l[i];
+                    if (a && t.demodulate) v = a[i] > kAlbedoEpsilon ? (l[i] / a[i]) * a[i] : l[i];
+                    else if (a) v = l[i] * a[i];
+                    sum[i - b] += v;
+                }
+            }
+            const float* r = reference.plane(c);
+            for (size_t i = b; i < e; ++i) {
+                if (!std::isfinite(r[i]) || !std::isfinite(sum[i - b])) continue;
+                diff[k] += std::abs(double(sum[i - b]) - r[i]);
+                norm[k] += std::abs(double(r[i]));
+            }
         }
-    return norm > 0.0 ? diff / norm : diff;
+    });
+    double d = 0.0, m = 0.0;
+    for (size_t k = 0; k < nb; ++k) d += diff[k], m += norm[k];
+    return m > 0.0 ? d / m : d;
 }
 
 bool carries_signal(const Image& im) {

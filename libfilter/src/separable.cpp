@@ -8,74 +8,145 @@
 namespace lf {
 namespace {
 
-// One row of a 1-D pass along x (horizontal) or y, over channels [0, C) and the weight channel
-// C. in: C+1 planes (colour * mask, mask); out: the same, summed with the weights of the pass.
+// The x range [begin, end) of a row where a pass's output is needed; the rest is written 0.
+struct Span {
+    int begin, end;
+};
+
+// The planes of one 1-D pass over a stack of L layers (C channels): colour (times the mask),
+// and the mask, shared (1 plane) or per layer (L planes); out: C colour planes, L mask planes.
+struct PassPlanes {
+    std::vector<const float*> color, mask;
+    std::vector<float*> out_color, out_mask;
+    const std::vector<Buffer>* lum;  // per-layer colour features, or empty
+};
+
+// One row of a 1-D pass along x (horizontal) or y. Each tap's feature exponent is computed
+// once; each layer adds its colour term. Horizontal: sums relative to the layer's weight sum
+// (values stay in range); vertical (normalise): colour over the filtered mask.
 LF_ROW_KERNEL
-void pass_row(const std::vector<const float*>& in, std::vector<float*>& out, int C, int W, int H,
-              const FeatureStack& fs, int r, float inv2sd2, bool horizontal, bool normalise, int y,
-              float* e, float* acc) {
-    std::fill(acc, acc + size_t(W) * (C + 2), 0.0f);
-    float* wsum = acc + size_t(W) * (C + 1);
+void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int r, float inv2sd2,
+              bool horizontal, bool normalise, int y, Span span, float* ef, float* w, float* acc) {
+    const int L = (C + 2) / 3, xs = span.begin, xe = span.end;
+    const bool per_layer = !pp.lum->empty();
+    const size_t row = size_t(y) * W;
+    for (float* o : pp.out_color) std::fill(o + row, o + row + xs, 0.0f), std::fill(o + row + std::max(xs, xe), o + row + W, 0.0f);
+    for (float* o : pp.out_mask) std::fill(o + row, o + row + xs, 0.0f), std::fill(o + row + std::max(xs, xe), o + row + W, 0.0f);
+    if (xs >= xe) return;
+    // acc: C colour sums, then L mask sums, then L weight sums.
+    std::fill(acc, acc + size_t(W) * (C + 2 * L), 0.0f);
     for (int d = -r; d <= r; ++d) {
         const int dx = horizontal ? d : 0, yy = horizontal ? y : y + d;
         if (yy < 0 || yy >= H) continue;
-        const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
+        const int x0 = std::max(xs, -dx), x1 = std::min(xe, W - dx);
+        if (x0 >= x1) continue;
+        const size_t ri = row, rj = size_t(yy) * W;
         const float spatial = float(d * d) * inv2sd2;
-        for (int x = x0; x < x1; ++x) e[x] = spatial;
-        add_feature_distances(e, fs, size_t(y) * W, size_t(yy) * W, dx, x0, x1);
-        for (int x = x0; x < x1; ++x) e[x] = fast_exp_neg(-e[x]);
-        for (int x = x0; x < x1; ++x) wsum[x] += e[x];
-        for (int c = 0; c <= C; ++c) {
-            const float* src = in[c] + size_t(yy) * W;
-            float* a = acc + size_t(W) * c;
-            for (int x = x0; x < x1; ++x) a[x] += e[x] * src[x + dx];
+        for (int x = x0; x < x1; ++x) ef[x] = spatial;
+        add_feature_distances(ef, fs, ri, rj, dx, x0, x1);
+        if (!per_layer)
+            for (int x = x0; x < x1; ++x) w[x] = fast_exp_neg(-ef[x]);
+        for (int k = 0; k < L; ++k) {
+            if (per_layer) {
+                const float* li = (*pp.lum)[size_t(k)].data() + ri;
+                const float* lj = (*pp.lum)[size_t(k)].data() + rj;
+                for (int x = x0; x < x1; ++x) {
+                    const float t = li[x] - lj[x + dx];
+                    w[x] = fast_exp_neg(-(ef[x] + t * t));
+                }
+            }
+            float* wsum = acc + size_t(W) * (C + L + k);
+            float* msum = acc + size_t(W) * (C + k);
+            const float* m = pp.mask[std::min(size_t(k), pp.mask.size() - 1)] + rj;
+            for (int x = x0; x < x1; ++x) {
+                wsum[x] += w[x];
+                msum[x] += w[x] * m[x + dx];
+            }
+            for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
+                const float* src = pp.color[size_t(c)] + rj;
+                float* a = acc + size_t(W) * c;
+                for (int x = x0; x < x1; ++x) a[x] += w[x] * src[x + dx];
+            }
         }
     }
-    for (int c = 0; c <= C; ++c) {
-        const float* a = acc + size_t(W) * c;
-        float* o = out[c] + size_t(y) * W;
-        if (normalise && c < C) {
-            const float* m = acc + size_t(W) * C;
-            for (int x = 0; x < W; ++x) o[x] = m[x] > 1e-30f ? a[x] / m[x] : 0.0f;
-        } else {
-            // Keep sums relative to the pass's weight so that values stay in range.
-            for (int x = 0; x < W; ++x) o[x] = a[x] / wsum[x];
+    for (int k = 0; k < L; ++k) {
+        const float* wsum = acc + size_t(W) * (C + L + k);
+        const float* msum = acc + size_t(W) * (C + k);
+        for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
+            const float* a = acc + size_t(W) * c;
+            float* o = pp.out_color[size_t(c)] + row;
+            if (normalise)
+                for (int x = xs; x < xe; ++x) o[x] = msum[x] > 1e-30f ? a[x] / msum[x] : 0.0f;
+            else
+                for (int x = xs; x < xe; ++x) o[x] = a[x] / wsum[x];
         }
+        float* om = pp.out_mask[size_t(k)] + row;
+        for (int x = xs; x < xe; ++x) om[x] = msum[x] / wsum[x];
     }
 }
 
-void pass(const std::vector<const float*>& in, std::vector<float*>& out, int C, int W, int H,
-          const FeatureStack& fs, int r, float inv2sd2, bool horizontal, bool normalise) {
+void pass(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int r, float inv2sd2,
+          bool horizontal, bool normalise, const std::vector<Span>& spans) {
+    const int L = (C + 2) / 3;
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-        Buffer e(static_cast<size_t>(W)), acc(size_t(W) * (C + 2));
+        Buffer ef(static_cast<size_t>(W)), w(static_cast<size_t>(W)), acc(size_t(W) * (C + 2 * L));
         for (int y = rg.begin(); y < rg.end(); ++y)
-            pass_row(in, out, C, W, H, fs, r, inv2sd2, horizontal, normalise, y, e.data(), acc.data());
+            pass_row(pp, C, W, H, fs, r, inv2sd2, horizontal, normalise, y,
+                     spans.empty() ? Span{0, W} : spans[size_t(y)], ef.data(), w.data(), acc.data());
     });
 }
 
 }  // namespace
 
-void separable_bilateral(const Image& color, const FeatureStack& fs, const BilateralParams& p, Image& dst,
-                         const float* mask, Buffer* mask_out) {
-    const int W = color.width, H = color.height, C = color.channels;
+void separable_bilateral(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum,
+                         const BilateralParams& p, Image& dst, const float* mask, Image* mask_out) {
+    const int W = color.width, H = color.height, C = color.channels, L = stack_layers(color);
     const int r = std::max(0, p.radius);
     const float sd = p.sigma_spatial > 0 ? p.sigma_spatial : std::max(0.5f, 0.5f * float(r));
     const float inv2sd2 = 1.0f / (2.0f * sd * sd);
-    const size_t n = color.pixels();
-    // Planes: colour * mask, then the mask (all ones without one).
-    Image a(W, H, C + 1), b(W, H, C + 1);
-    for (int c = 0; c < C; ++c)
-        for (size_t i = 0; i < n; ++i) a.plane(c)[i] = color.plane(c)[i] * (mask ? mask[i] : 1.0f);
-    for (size_t i = 0; i < n; ++i) a.plane(C)[i] = mask ? mask[i] : 1.0f;
-    std::vector<const float*> in(C + 1), in2(C + 1);
-    std::vector<float*> out(C + 1), out2(C + 1);
-    for (int c = 0; c <= C; ++c) in[c] = a.plane(c), out[c] = b.plane(c);
-    pass(in, out, C, W, H, fs, r, inv2sd2, true, false);
-    for (int c = 0; c <= C; ++c) in2[c] = b.plane(c), out2[c] = a.plane(c);
-    pass(in2, out2, C, W, H, fs, r, inv2sd2, false, true);
-    dst = Image(W, H, C);
-    std::copy(a.data.begin(), a.data.begin() + long(dst.data.size()), dst.data.begin());
-    if (mask_out) mask_out->assign(a.plane(C), a.plane(C) + n);
+    // Input planes: colour * mask, then the mask (all ones without one).
+    Image a(W, H, mask ? C + 1 : 1), b(W, H, C + L);
+    // A mask of zeros outside a part of the image (a manifold layer) leaves rows, or the ends
+    // of rows, without output: the horizontal pass is needed within r of the mask, the
+    // vertical one on the mask only.
+    std::vector<Span> hspans, vspans;
+    PassPlanes h{{}, {}, {}, {}, &lum};
+    if (mask) {
+        hspans.resize(size_t(H));
+        vspans.resize(size_t(H));
+        tbb::parallel_for(0, H, [&](int y) {
+            const float* m = mask + size_t(y) * W;
+            int lo = W, hi = 0;
+            for (int x = 0; x < W; ++x)
+                if (m[x] != 0.0f) lo = std::min(lo, x), hi = x + 1;
+            vspans[size_t(y)] = {lo, hi};
+            hspans[size_t(y)] = lo < hi ? Span{std::max(0, lo - r), std::min(W, hi + r)} : Span{0, 0};
+            for (int c = 0; c < C; ++c) {
+                const float* src = color.row(c, y);
+                float* dst_row = a.row(c, y);
+                for (int x = 0; x < W; ++x) dst_row[x] = src[x] * m[x];
+            }
+            std::copy(m, m + W, a.row(C, y));
+        });
+        for (int c = 0; c < C; ++c) h.color.push_back(a.plane(c));
+        h.mask.push_back(a.plane(C));
+    } else {
+        for (int c = 0; c < C; ++c) h.color.push_back(color.plane(c));
+        std::fill(a.data.begin(), a.data.end(), 1.0f);
+        h.mask.push_back(a.plane(0));
+    }
+    for (int c = 0; c < C; ++c) h.out_color.push_back(b.plane(c));
+    for (int k = 0; k < L; ++k) h.out_mask.push_back(b.plane(C + k));
+    pass(h, C, W, H, fs, r, inv2sd2, true, false, hspans);
+    a = Image();
+    // The vertical pass reads the horizontal sums and the per-layer filtered masks.
+    Image res(W, H, C), m_out(W, H, L);
+    PassPlanes v{{}, {}, {}, {}, &lum};
+    for (int c = 0; c < C; ++c) v.color.push_back(b.plane(c)), v.out_color.push_back(res.plane(c));
+    for (int k = 0; k < L; ++k) v.mask.push_back(b.plane(C + k)), v.out_mask.push_back(m_out.plane(k));
+    pass(v, C, W, H, fs, r, inv2sd2, false, true, vspans);
+    dst = std::move(res);
+    if (mask_out) *mask_out = std::move(m_out);
 }
 
 }  // namespace lf

@@ -7,10 +7,14 @@
 
 namespace lf {
 
-/// Horizontal then vertical pass over `features` (which include the colour plane).
+/// Horizontal then vertical pass over a stack of layers (guides.h): the weight of a tap is
+/// exp(-spatial - features) from the shared `features`, times exp(-(c_ki - c_kj)^2) from
+/// layer k's colour feature `lum[k]` (color_features; empty: no colour term, one weight for all).
 /// `mask`, if not null, multiplies every tap's weight (normalised convolution: the manifold
-/// filter passes its soft layer assignment here); `mask_out` then receives the filtered mask.
-void separable_bilateral(const Image& color, const FeatureStack& features, const BilateralParams& p,
-                         Image& dst, const float* mask = nullptr, Buffer* mask_out = nullptr);
+/// filter passes its soft layer assignment here); `mask_out` then receives the filtered mask,
+/// one plane per layer.
+void separable_bilateral(const Image& color, const FeatureStack& features, const std::vector<Buffer>& lum,
+                         const BilateralParams& p, Image& dst, const float* mask = nullptr,
+                         Image* mask_out = nullptr);
 
 }  // namespace lf
