@@ -45,10 +45,32 @@ struct Level {
     int step;
 };
 
-// One output row of one level: 25 taps of the dilated B3 kernel, each a loop over the row. The
-// feature and depth part of a tap's exponent is computed once for every layer of the stack.
+// One tap of one RGB layer over n pixels: its weight h exp(-(e + |l_i - l_j| / sigma_i)),
+// the weight and squared-weight-variance sums, the colour sums. A function of its own so that
+// __restrict on its arguments (distinct planes) lets it vectorise as one loop.
+__attribute__((always_inline)) inline void accumulate_tap(
+    float* __restrict wsum, float* __restrict vsum, float* __restrict a0, float* __restrict a1,
+    float* __restrict a2, const float* __restrict e, const float* __restrict li, const float* __restrict lj,
+    const float* __restrict il, const float* __restrict vj, const float* __restrict s0,
+    const float* __restrict s1, const float* __restrict s2, int n, float h) {
+    for (int i = 0; i < n; ++i) {
+        const float w = h * fast_exp_neg(-(e[i] + std::abs(li[i] - lj[i]) * il[i]));
+        wsum[i] += w;
+        vsum[i] += w * w * vj[i];
+        a0[i] += w * s0[i];
+        a1[i] += w * s1[i];
+        a2[i] += w * s2[i];
+    }
+}
+
+// Row segments short enough that a segment's sums for every layer stay in the L1/L2 cache.
+constexpr int kSegment = 256;
+
+// One output row of one level: 25 taps of the dilated B3 kernel, each a loop over a segment of
+// the row. The feature and depth part of a tap's exponent is computed once for every layer of
+// the stack; each layer's weight, sums and variance are then one fused loop.
 LF_ROW_KERNEL
-void atrous_row(const Level& lv, int y, float* e, float* w, float* acc) {
+void atrous_row(const Level& lv, int y, float* e, float* acc) {
     const Image& cur = *lv.cur;
     Image& next = *lv.next;
     const FeatureStack& fs = *lv.fs;
@@ -56,61 +78,69 @@ void atrous_row(const Level& lv, int y, float* e, float* w, float* acc) {
     const int W = cur.width, H = cur.height, C = cur.channels, step = lv.step;
     const std::vector<int>& layers = *lv.layers;
     const int A = int(layers.size());
-    // acc: 3 colour sums, the weight sum and the variance sum, per active layer.
-    std::fill(acc, acc + size_t(W) * 5 * A, 0.0f);
     const size_t ri = size_t(y) * W;
-    for (int ty = -2; ty <= 2; ++ty) {
-        const int yy = y + ty * step;
-        if (yy < 0 || yy >= H) continue;
-        const size_t rj = size_t(yy) * W;
-        for (int tx = -2; tx <= 2; ++tx) {
-            const int dx = tx * step;
-            const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
-            if (x0 >= x1) continue;
-            const float h = kB3[tx + 2] * kB3[ty + 2];
-            const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
-            for (int x = x0; x < x1; ++x) e[x] = 0.0f;
-            add_feature_distances(e, fs, ri, rj, dx, x0, x1);
-            if (!inv_z.empty()) {
-                const float* zi = ld.data() + ri;
-                const float* zj = ld.data() + rj;
-                const float* iz = inv_z.data() + ri;
-                for (int x = x0; x < x1; ++x) e[x] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
-            }
-            for (int j = 0; j < A; ++j) {
-                const int k = layers[size_t(j)];
-                const float* li = (*lv.l)[size_t(k)].data() + ri;
-                const float* lj = (*lv.l)[size_t(k)].data() + rj;
-                const float* il = (*lv.inv_l)[size_t(k)].data() + ri;
-                for (int x = x0; x < x1; ++x) w[x] = h * fast_exp_neg(-(e[x] + std::abs(li[x] - lj[x + dx]) * il[x]));
-                float* a = acc + size_t(W) * 5 * j;
-                float* wsum = a + 3 * size_t(W);
-                float* vsum = a + 4 * size_t(W);
-                const float* vj = (*lv.var)[size_t(k)].data() + rj;
-                for (int x = x0; x < x1; ++x) {
-                    wsum[x] += w[x];
-                    vsum[x] += w[x] * w[x] * vj[x + dx];
+    for (int xb = 0; xb < W; xb += kSegment) {
+        const int xe = std::min(W, xb + kSegment), S = xe - xb;
+        // acc, per active layer: 3 colour sums, the weight sum, the variance sum (S each).
+        std::fill(acc, acc + size_t(S) * 5 * A, 0.0f);
+        for (int ty = -2; ty <= 2; ++ty) {
+            const int yy = y + ty * step;
+            if (yy < 0 || yy >= H) continue;
+            const size_t rj = size_t(yy) * W;
+            for (int tx = -2; tx <= 2; ++tx) {
+                const int dx = tx * step;
+                const int x0 = std::max(xb, -dx), x1 = std::min(xe, W - dx);
+                if (x0 >= x1) continue;
+                const float h = kB3[tx + 2] * kB3[ty + 2];
+                const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
+                for (int x = x0; x < x1; ++x) e[x] = 0.0f;
+                add_feature_distances(e, fs, ri, rj, dx, x0, x1);
+                if (!inv_z.empty()) {
+                    const float* zi = ld.data() + ri;
+                    const float* zj = ld.data() + rj;
+                    const float* iz = inv_z.data() + ri;
+                    for (int x = x0; x < x1; ++x) e[x] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
                 }
-                for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
-                    const float* src = cur.plane(c) + rj;
-                    float* s = a + size_t(W) * (c - 3 * k);
-                    for (int x = x0; x < x1; ++x) s[x] += w[x] * src[x + dx];
+                for (int j = 0; j < A; ++j) {
+                    const int k = layers[size_t(j)];
+                    const float* li = (*lv.l)[size_t(k)].data() + ri;
+                    const float* lj = (*lv.l)[size_t(k)].data() + rj;
+                    const float* il = (*lv.inv_l)[size_t(k)].data() + ri;
+                    const float* vj = (*lv.var)[size_t(k)].data() + rj;
+                    const int nc = std::min(3, C - 3 * k), n = x1 - x0;
+                    float* a = acc + size_t(S) * 5 * j + (x0 - xb);  // the sums at x0
+                    float* wsum = a + 3 * size_t(S);
+                    float* vsum = a + 4 * size_t(S);
+                    const float* ei = e + x0;
+                    const float *lci = li + x0, *lcj = lj + x0 + dx, *ili = il + x0, *vjj = vj + x0 + dx;
+                    if (nc == 3) {
+                        const size_t o = rj + size_t(x0 + dx);
+                        accumulate_tap(wsum, vsum, a, a + S, a + 2 * size_t(S), ei, lci, lcj, ili, vjj,
+                                       cur.plane(3 * k) + o, cur.plane(3 * k + 1) + o, cur.plane(3 * k + 2) + o, n, h);
+                    } else {  // a layer of fewer channels (a stack that is not RGB)
+                        for (int i = 0; i < n; ++i) {
+                            const float w = h * fast_exp_neg(-(ei[i] + std::abs(lci[i] - lcj[i]) * ili[i]));
+                            wsum[i] += w;
+                            vsum[i] += w * w * vjj[i];
+                            for (int c = 0; c < nc; ++c) a[size_t(S) * c + i] += w * cur.plane(3 * k + c)[rj + x0 + dx + i];
+                        }
+                    }
                 }
             }
         }
-    }
-    for (int j = 0; j < A; ++j) {
-        const int k = layers[size_t(j)];
-        const float* a = acc + size_t(W) * 5 * j;
-        const float* wsum = a + 3 * size_t(W);
-        const float* vsum = a + 4 * size_t(W);
-        for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
-            const float* s = a + size_t(W) * (c - 3 * k);
-            float* o = next.row(c, y);
-            for (int x = 0; x < W; ++x) o[x] = s[x] / wsum[x];
+        for (int j = 0; j < A; ++j) {
+            const int k = layers[size_t(j)];
+            const float* a = acc + size_t(S) * 5 * j;
+            const float* wsum = a + 3 * size_t(S);
+            const float* vsum = a + 4 * size_t(S);
+            for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
+                const float* sum = a + size_t(S) * (c - 3 * k);
+                float* o = next.row(c, y) + xb;
+                for (int x = 0; x < S; ++x) o[x] = sum[x] / wsum[x];
+            }
+            float* vo = (*lv.var_next)[size_t(k)].data() + ri + xb;
+            for (int x = 0; x < S; ++x) vo[x] = vsum[x] / (wsum[x] * wsum[x]);
         }
-        float* vo = (*lv.var_next)[size_t(k)].data() + ri;
-        for (int x = 0; x < W; ++x) vo[x] = vsum[x] / (wsum[x] * wsum[x]);
     }
 }
 
@@ -224,8 +254,8 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
         const Level lv{&cur, &next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, step};
         const int A = int(active.size());
         tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-            Buffer e(static_cast<size_t>(W)), w(static_cast<size_t>(W)), acc(size_t(W) * 5 * std::max(A, 1));
-            for (int y = rg.begin(); y < rg.end(); ++y) atrous_row(lv, y, e.data(), w.data(), acc.data());
+            Buffer e(static_cast<size_t>(W)), acc(size_t(kSegment) * 5 * std::max(A, 1));
+            for (int y = rg.begin(); y < rg.end(); ++y) atrous_row(lv, y, e.data(), acc.data());
         });
         std::swap(cur, next);
         for (int k : active) std::swap(var[size_t(k)], var_next[size_t(k)]);

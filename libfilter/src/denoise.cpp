@@ -40,21 +40,21 @@ std::string written(const LayerPasses& lp, Pass p) {
 long long repair_nonfinite(Image& im) {
     const int W = im.width, H = im.height;
     std::atomic<long long> n{0};
-    for (int c = 0; c < im.channels; ++c) {
-        float* p = im.plane(c);
-        tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-            long long bad = 0;
-            for (int y = rg.begin(); y < rg.end(); ++y) {
-                float* row = p + size_t(y) * W;
-                for (int x = 0; x < W; ++x) {
-                    // Denormals carry no visible light and make every later multiply slow.
-                    if (std::abs(row[x]) < std::numeric_limits<float>::min()) row[x] = 0.0f;
-                    bad += !std::isfinite(row[x]);
-                }
-            }
-            n += bad;
-        });
-    }
+    // Read first, write only where needed: almost every plane is clean.
+    parallel_chunks(im.data.size(), size_t(std::max(1, W)), [&](size_t b, size_t e) {
+        float* p = im.data.data();
+        int bad = 0, tiny = 0;
+        for (size_t i = b; i < e; ++i) {
+            const float a = std::abs(p[i]);
+            bad += !(a <= std::numeric_limits<float>::max());
+            tiny += a < std::numeric_limits<float>::min() && a != 0.0f;
+        }
+        // Denormals carry no visible light and make every later multiply slow.
+        if (tiny)
+            for (size_t i = b; i < e; ++i)
+                if (std::abs(p[i]) < std::numeric_limits<float>::min()) p[i] = 0.0f;
+        if (bad) n += bad;
+    });
     if (n == 0) return 0;
     // Rare: repair from the finite neighbours, serially (a repaired value is never a source).
     Image src = im;

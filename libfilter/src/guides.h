@@ -6,6 +6,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <bit>
 #include <memory>
 #include <vector>
 
@@ -92,9 +93,7 @@ inline float fast_exp_neg(float x) {
     p = p * f + 2.4022651e-1f;
     p = p * f + 6.9314718e-1f;
     p = p * f + 1.0f;
-    union { int i; float f; } bits;
-    bits.i = (i + 127) << 23;
-    return p * bits.f;
+    return p * std::bit_cast<float>((i + 127) << 23);
 }
 
 template <class Fn>

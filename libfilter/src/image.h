@@ -14,7 +14,7 @@
 /// the ifunc resolver runs before the sanitizer's runtime is up.
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_THREAD__) && \
     !defined(__SANITIZE_ADDRESS__)
-#define LF_ROW_KERNEL __attribute__((target_clones("arch=x86-64-v3", "default")))
+#define LF_ROW_KERNEL __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #else
 #define LF_ROW_KERNEL
 #endif

@@ -21,6 +21,35 @@ struct PassPlanes {
     const std::vector<Buffer>* lum;  // per-layer colour features, or empty
 };
 
+// One tap of one RGB layer over n pixels: the weight exp(-(e + (l_i - l_j)^2)) (or the shared
+// weight w when there is no colour term, li == nullptr), the weight and mask sums, the colour
+// sums. A function of its own so that __restrict (distinct planes) lets it vectorise as one loop.
+__attribute__((always_inline)) inline void accumulate_tap(
+    float* __restrict wsum, float* __restrict msum, float* __restrict a0, float* __restrict a1,
+    float* __restrict a2, const float* __restrict e, const float* __restrict w, const float* __restrict li,
+    const float* __restrict lj, const float* __restrict m, const float* __restrict s0,
+    const float* __restrict s1, const float* __restrict s2, int n) {
+    if (li) {
+        for (int i = 0; i < n; ++i) {
+            const float t = li[i] - lj[i];
+            const float wi = fast_exp_neg(-(e[i] + t * t));
+            wsum[i] += wi;
+            msum[i] += wi * m[i];
+            a0[i] += wi * s0[i];
+            a1[i] += wi * s1[i];
+            a2[i] += wi * s2[i];
+        }
+    } else {
+        for (int i = 0; i < n; ++i) {
+            wsum[i] += w[i];
+            msum[i] += w[i] * m[i];
+            a0[i] += w[i] * s0[i];
+            a1[i] += w[i] * s1[i];
+            a2[i] += w[i] * s2[i];
+        }
+    }
+}
+
 // One row of a 1-D pass along x (horizontal) or y. Each tap's feature exponent is computed
 // once; each layer adds its colour term. Horizontal: sums relative to the layer's weight sum
 // (values stay in range); vertical (normalise): colour over the filtered mask.
@@ -47,6 +76,21 @@ void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs,
         if (!per_layer)
             for (int x = x0; x < x1; ++x) w[x] = fast_exp_neg(-ef[x]);
         for (int k = 0; k < L; ++k) {
+            float* wsum = acc + size_t(W) * (C + L + k);
+            float* msum = acc + size_t(W) * (C + k);
+            const float* m = pp.mask[std::min(size_t(k), pp.mask.size() - 1)] + rj;
+            const int nc = std::min(3, C - 3 * k), n = x1 - x0;
+            if (nc == 3) {
+                const float* lc = per_layer ? (*pp.lum)[size_t(k)].data() : nullptr;
+                const size_t o = rj + size_t(x0 + dx);
+                float* a = acc + size_t(W) * 3 * k + x0;
+                accumulate_tap(wsum + x0, msum + x0, a, a + W, a + 2 * size_t(W), ef + x0, w + x0,
+                               lc ? lc + ri + x0 : nullptr, lc ? lc + o : nullptr, m + x0 + dx,
+                               pp.color[size_t(3 * k)] + o, pp.color[size_t(3 * k + 1)] + o,
+                               pp.color[size_t(3 * k + 2)] + o, n);
+                continue;
+            }
+            // A layer of fewer channels (a stack that is not RGB).
             if (per_layer) {
                 const float* li = (*pp.lum)[size_t(k)].data() + ri;
                 const float* lj = (*pp.lum)[size_t(k)].data() + rj;
@@ -55,14 +99,11 @@ void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs,
                     w[x] = fast_exp_neg(-(ef[x] + t * t));
                 }
             }
-            float* wsum = acc + size_t(W) * (C + L + k);
-            float* msum = acc + size_t(W) * (C + k);
-            const float* m = pp.mask[std::min(size_t(k), pp.mask.size() - 1)] + rj;
             for (int x = x0; x < x1; ++x) {
                 wsum[x] += w[x];
                 msum[x] += w[x] * m[x + dx];
             }
-            for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
+            for (int c = 3 * k; c < C; ++c) {
                 const float* src = pp.color[size_t(c)] + rj;
                 float* a = acc + size_t(W) * c;
                 for (int x = x0; x < x1; ++x) a[x] += w[x] * src[x + dx];
