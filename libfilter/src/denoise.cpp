@@ -95,6 +95,7 @@ SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W,
     sg.surface = make_guide_features(g, a, W, H);
     sg.log_depth = log_depth_plane(g.depth);
     sg.flat = flat_pixels(sg.surface, sg.log_depth, W, H);
+    if (t != "atrous" && t != "auto") sg.surface = FeatureStack();  // only the mask needed them
     if (t == "manifold") sg.depth = g.depth;
     return sg;
 }
@@ -165,22 +166,19 @@ LoadedLayer load_layer(const ExrFile& file, const LayerPasses& lp) {
         for (Pass p : {t.light, t.color})
             if (p != Pass::None && std::find(wanted.begin(), wanted.end(), p) == wanted.end())
                 wanted.push_back(p);
+    // Straight into each pass's own planes: no second copy of the decoded channels.
     std::vector<int> idx;
-    std::vector<int> nch;
+    std::vector<float*> planes;
+    PassImages& px = res.px;
     for (Pass p : wanted) {
         const int n = p == res.plan.source ? 4 : int(std::string(pass_channels(p)).size() >= 3 ? 3 : 1);
         auto i = pass_indices(lp, p, n);
         idx.insert(idx.end(), i.begin(), i.end());
-        nch.push_back(n);
+        Image& im = px[p] = Image(file.width, file.height, n);
+        for (int c = 0; c < n; ++c) planes.push_back(im.plane(c));
+        res.passes_used.push_back(written(lp, p));
     }
-    Image all = read_channels(file, idx);
-    PassImages& px = res.px;
-    for (size_t k = 0, c0 = 0; k < wanted.size(); c0 += nch[k], ++k) {
-        Image im(file.width, file.height, nch[k]);
-        std::copy(all.plane(int(c0)), all.plane(int(c0)) + im.data.size(), im.data.begin());
-        px[wanted[k]] = std::move(im);
-        res.passes_used.push_back(written(lp, wanted[k]));
-    }
+    read_channels(file, idx, planes);
     res.load_ms = ms_since(t0);
     return res;
 }
@@ -241,6 +239,7 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
         (t.filter ? to_filter : as_is).push_back(k);
     }
     const SharedGuides guides = make_shared_guides(g, s, W, H);
+    g = Guides();  // the shared guides hold all that the filters read of them
     progress.report(0.05);
     Image stack(W, H, int(3 * to_filter.size()));
     std::vector<StackLayer> layers;

@@ -133,6 +133,13 @@ ExrFile open_exr(const std::string& path, long long max_pixels) {
 
 Image read_channels(const ExrFile& file, const std::vector<int>& indices) {
     Image out(file.width, file.height, int(indices.size()));
+    std::vector<float*> planes;
+    for (int k = 0; k < out.channels; ++k) planes.push_back(out.plane(k));
+    read_channels(file, indices, planes);
+    return out;
+}
+
+void read_channels(const ExrFile& file, const std::vector<int>& indices, const std::vector<float*>& planes) {
     auto in = open_input(file.path);
     // OpenEXR decompresses whole blocks of scanlines, every channel at once: decode each part
     // once, over the range of channels that covers the wanted ones, in strips of rows (so the
@@ -162,12 +169,11 @@ Image read_channels(const ExrFile& file, const std::vector<int>& indices) {
             for (size_t k = 0; k < indices.size(); ++k) {
                 if (indices[k] < 0 || file.channels[size_t(indices[k])].subimage != int(sub)) continue;
                 const int c = file.channels[size_t(indices[k])].index - cb;
-                float* dst = out.plane(int(k)) + size_t(y0) * W;
+                float* dst = planes[k] + size_t(y0) * W;
                 for (size_t i = 0; i < count; ++i) dst[i] = buf[i * nc + c];
             }
         }
     }
-    return out;
 }
 
 bool same_file(const std::string& a, const std::string& b) {

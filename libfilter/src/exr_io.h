@@ -43,6 +43,9 @@ ExrFile open_exr(const std::string& path, long long max_pixels = kDefaultMaxPixe
 /// Decodes the channels with these indices (into ExrFile::channels) as planar floats; channel
 /// k of the result is indices[k]. An index of -1 gives a plane of zeros.
 Image read_channels(const ExrFile& file, const std::vector<int>& indices);
+/// The same into planes of width x height floats (planes[k] receives indices[k]; a plane for
+/// an index of -1 is left as it is).
+void read_channels(const ExrFile& file, const std::vector<int>& indices, const std::vector<float*>& planes);
 
 /// A plane to write, replacing the input channel of the same name or added after the others.
 struct OutChannel {

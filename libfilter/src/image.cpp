@@ -1,6 +1,9 @@
 #include "image.h"
 
 #include <sys/mman.h>
+#include <unistd.h>
+
+#include <algorithm>
 
 #include <cstdlib>
 #include <map>
@@ -10,11 +13,21 @@ namespace lf {
 namespace {
 
 constexpr size_t kHuge = size_t(2) << 20;
-constexpr size_t kPoolCap = size_t(2) << 30;  // at most 2 GiB kept between uses
+// At most a quarter of the machine's memory (2 GiB at least) is kept between uses: a 4K render
+// with all its passes cycles more than 2 GiB of planes through one denoise.
+size_t pool_cap() {
+    static const size_t cap = [] {
+        const long pages = sysconf(_SC_PHYS_PAGES), size = sysconf(_SC_PAGESIZE);
+        const size_t quarter = pages > 0 && size > 0 ? size_t(pages) * size_t(size) / 4 : 0;
+        return std::max(size_t(2) << 30, quarter);
+    }();
+    return cap;
+}
 
 struct Pool {
     std::mutex mutex;
-    std::multimap<size_t, void*> free;  // rounded size -> block
+    std::multimap<size_t, void*> free;      // block size -> block
+    std::map<void*, size_t> size_of;        // every live or kept block -> its size
     size_t kept = 0;
 };
 Pool& pool() {
@@ -27,33 +40,38 @@ size_t rounded(size_t bytes) { return (bytes + kHuge - 1) / kHuge * kHuge; }
 
 void* pool_allocate(size_t bytes) {
     const size_t size = rounded(bytes);
+    Pool& p = pool();
     {
-        Pool& p = pool();
         std::lock_guard<std::mutex> lock(p.mutex);
-        auto it = p.free.find(size);
-        if (it != p.free.end()) {
+        // A kept block up to a quarter larger serves too (a plane more or less), so that
+        // freed planes are reused rather than kept beside new ones.
+        auto it = p.free.lower_bound(size);
+        if (it != p.free.end() && it->first <= size + size / 4) {
             void* block = it->second;
+            p.kept -= it->first;
             p.free.erase(it);
-            p.kept -= size;
             return block;
         }
     }
     void* block = std::aligned_alloc(kHuge, size);
     if (!block) throw std::bad_alloc();
     madvise(block, size, MADV_HUGEPAGE);
+    std::lock_guard<std::mutex> lock(p.mutex);
+    p.size_of[block] = size;
     return block;
 }
 
-void pool_release(void* block, size_t bytes) {
-    const size_t size = rounded(bytes);
+void pool_release(void* block, size_t) {
     Pool& p = pool();
     {
         std::lock_guard<std::mutex> lock(p.mutex);
-        if (p.kept + size <= kPoolCap) {
+        const size_t size = p.size_of.at(block);
+        if (p.kept + size <= pool_cap()) {
             p.free.emplace(size, block);
             p.kept += size;
             return;
         }
+        p.size_of.erase(block);
     }
     std::free(block);
 }
@@ -61,7 +79,10 @@ void pool_release(void* block, size_t bytes) {
 void trim_buffer_pool() {
     Pool& p = pool();
     std::lock_guard<std::mutex> lock(p.mutex);
-    for (auto& [size, block] : p.free) std::free(block);
+    for (auto& [size, block] : p.free) {
+        p.size_of.erase(block);
+        std::free(block);
+    }
     p.free.clear();
     p.kept = 0;
 }
