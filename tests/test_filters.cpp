@@ -53,6 +53,34 @@ TEST_P(EveryFilter, ConstantImageIsUnchanged) {
     for (size_t i = 0; i < c.data.size(); ++i) ASSERT_NEAR(out.data[i], c.data[i], 1e-5f * c.data[i]);
 }
 
+TEST_P(EveryFilter, StackOfLayersEqualsEachLayerAlone) {
+    // The light layers are filtered as one stack (one feature weight per tap for all); each
+    // layer must come out as if it had been filtered on its own. A second layer 100x brighter
+    // and of other noise would change the first if their weights or sums were mixed.
+    // Guides of small variations, so that auto finds flat pixels to measure the noise on.
+    Guides g = random_guides(53, 37, 11, 0.5f, 0.55f, 0.02f);
+    for (size_t i = 0; i < g.normal.pixels(); ++i) {
+        g.normal.plane(0)[i] *= 0.05f, g.normal.plane(1)[i] *= 0.05f;
+        g.normal.plane(2)[i] = 1.0f;
+    }
+    const Image a = noise_image(53, 37, 12), b = noise_image(53, 37, 13, 100.0f);
+    Image stack(53, 37, 6);
+    std::copy(a.data.begin(), a.data.end(), stack.data.begin());
+    std::copy(b.data.begin(), b.data.end(), stack.data.begin() + long(a.data.size()));
+    FilterSettings s;
+    s.type = GetParam();
+    const SharedGuides sg = make_shared_guides(g, s, 53, 37);
+    const StackResult r = run_filter(s, {StackLayer{Pass::DiffInd}, StackLayer{Pass::GlossInd}}, stack, sg);
+    ASSERT_EQ(r.out.channels, 6);
+    const Image fa = run_filter(s, Pass::DiffInd, a, sg), fb = run_filter(s, Pass::GlossInd, b, sg);
+    ASSERT_FALSE(fa.empty());
+    ASSERT_FALSE(fb.empty());
+    for (size_t i = 0; i < fa.data.size(); ++i) {
+        ASSERT_NEAR(r.out.data[i], fa.data[i], 1e-5f * (std::abs(fa.data[i]) + 1e-3f)) << i;
+        ASSERT_NEAR(r.out.data[fa.data.size() + i], fb.data[i], 1e-5f * (std::abs(fb.data[i]) + 1e-1f)) << i;
+    }
+}
+
 TEST_P(EveryFilter, ExposureInvariant) {
     const Guides g = random_guides(48, 40, 5);
     const Image in = noise_image(48, 40, 6);
