@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <map>
 #include <string>
 
 #include "denoise.h"
@@ -32,6 +33,7 @@ void BM_Filter(benchmark::State& state) {
     s.type = kTypes[state.range(0)];
     if (s.type == "bilateral") s.bilateral.radius = 8;
     tbb::task_arena arena(int(state.range(1)));
+    std::map<std::string, double> stage_ms;
     for (auto _ : state) {
         state.PauseTiming();
         lf::LoadedLayer copy = in;  // process_layer consumes its input; the copy is not timed
@@ -39,7 +41,10 @@ void BM_Filter(benchmark::State& state) {
         lf::LayerResult r;
         arena.execute([&] { r = lf::process_layer(std::move(copy), s, false); });
         benchmark::DoNotOptimize(r.denoised.data.data());
+        for (const auto& [stage, ms] : r.stage_ms) stage_ms[stage] += ms;
     }
+    // Where the time goes (mean per run): prepare, stack, filter, recombine.
+    for (const auto& [stage, ms] : stage_ms) state.counters[stage + "_ms"] = ms / double(state.iterations());
     state.SetLabel(s.type + " " + std::to_string(in.width) + "x" + std::to_string(in.height));
     state.counters["Mpix/s"] = benchmark::Counter(double(in.width) * in.height * state.iterations() / 1e6,
                                                   benchmark::Counter::kIsRate);

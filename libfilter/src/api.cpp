@@ -325,13 +325,15 @@ void execute_pass_set(LFFilterImpl* f, const lf::ProgressSink& progress, json& r
                 jt["fireflies"] = {{"pixels", t.fireflies.pixels}, {"energy_removed", t.fireflies.energy_removed}};
             terms.push_back(jt);
         }
+        json stages = json::object();
+        for (const auto& [name, ms] : r.stage_ms) stages[name] = ms;
         json jl = {{"name", ps->layers[todo[k]].display_name()},
                    {"path", lf::path_name(r.plan.path)},
                    {"passes_used", r.passes_used},
                    {"terms", terms},
                    {"warnings", r.plan.warnings},
                    {"nonfinite_repaired", r.nonfinite_repaired},
-                   {"timings_ms", {{"load", r.load_ms}, {"filter", r.filter_ms}}}};
+                   {"timings_ms", {{"load", r.load_ms}, {"filter", r.filter_ms}, {"filter_stages", stages}}}};
         if (r.recombination_error >= 0) jl["recombination_error"] = r.recombination_error;
         layers.push_back(jl);
         ps->results[todo[k]] = std::move(r);

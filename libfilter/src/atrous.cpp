@@ -206,7 +206,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
             const AtrousParams& p, Image& dst, const ProgressSink& progress, const std::vector<int>& group_levels) {
     const int W = color.width, H = color.height, C = color.channels, L = stack_layers(color);
     const size_t n = color.pixels();
-    Image cur = color, next(W, H, C);
+    Image cur = color, next = Image::uninitialized(W, H, C);
     std::vector<Buffer> var = estimate_luminance_variance(color, fs), var_next(static_cast<size_t>(L), Buffer(n));
 
     // Depth term denominators: s_z * |grad z_p| per pixel (central differences of log depth).

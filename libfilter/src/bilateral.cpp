@@ -82,7 +82,7 @@ void bilateral(const Image& color, const FeatureStack& fs, const std::vector<Buf
     const int r = std::max(0, p.radius);
     const float sd = p.sigma_spatial > 0 ? p.sigma_spatial : std::max(0.5f, 0.5f * float(r));
     const float inv2sd2 = 1.0f / (2.0f * sd * sd);
-    Image out(W, H, C);
+    Image out = Image::uninitialized(W, H, C);
 
     // Bands of rows between progress reports; the rows of a band run in parallel.
     const int band = std::max(16, H / 32);

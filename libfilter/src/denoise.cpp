@@ -187,6 +187,12 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
                           const ProgressSink& progress) {
     const auto t0 = std::chrono::steady_clock::now();
     LayerResult res;
+    auto mark = t0;
+    auto stage = [&](const char* name) {
+        const auto now = std::chrono::steady_clock::now();
+        res.stage_ms.emplace_back(name, std::chrono::duration<double, std::milli>(now - mark).count());
+        mark = now;
+    };
     res.passes = std::move(in.passes);
     res.plan = std::move(in.plan);
     res.passes_used = std::move(in.passes_used);
@@ -241,7 +247,8 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     const SharedGuides guides = make_shared_guides(g, s, W, H);
     g = Guides();  // the shared guides hold all that the filters read of them
     progress.report(0.05);
-    Image stack(W, H, int(3 * to_filter.size()));
+    stage("prepare");
+    Image stack = Image::uninitialized(W, H, int(3 * to_filter.size()));
     std::vector<StackLayer> layers;
     for (size_t j = 0; j < to_filter.size(); ++j) {
         const size_t k = to_filter[j];
@@ -257,6 +264,7 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
         if (light != res.plan.source) px.erase(light);
     }
 
+    stage("stack");
     StackResult filtered;
     if (!to_filter.empty()) {
         filtered = run_filter(s, layers, stack, guides, progress.sub(0.1, 0.95));
@@ -264,6 +272,7 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
         else stack = Image();
         repair_nonfinite(filtered.out);
     }
+    stage("filter");
     // Terms left as is (noise-free: Emit, Env) keep their own illumination.
     std::vector<Image> kept(nterms);
     for (size_t k : as_is) {
@@ -303,6 +312,7 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     }
     repair_nonfinite(res.denoised);
     res.noisy = std::move(px.at(res.plan.source));
+    stage("recombine");
     progress.report(1.0);
     res.filter_ms = ms_since(t0);
     return res;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "atrous.h"
@@ -54,6 +55,9 @@ struct LayerResult {
     std::vector<std::string> passes_used;
     long long nonfinite_repaired = 0;
     double load_ms = 0.0, filter_ms = 0.0;
+    /// filter_ms by stage, in order: prepare (guides, repair, recombination check), stack
+    /// (illumination, fireflies, noise), filter, recombine.
+    std::vector<std::pair<std::string, double>> stage_ms;
 };
 
 /// Relative error above which light passes are taken not to add up to Combined (half-float

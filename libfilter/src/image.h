@@ -6,6 +6,7 @@
 #include <new>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 /// The row kernels of the filters are compiled twice, for x86-64-v3 (AVX2) and for baseline
@@ -47,6 +48,13 @@ struct PageAllocator {
         if (n * sizeof(T) < kLarge) ::operator delete(p);
         else pool_release(p, n * sizeof(T));
     }
+    /// Elements made without a value are left uninitialised (Buffer(n), resize(n)): every
+    /// plane is written in full before it is read, and zero-filling 8 MiB planes only to
+    /// overwrite them costs memory bandwidth. Buffer(n, 0.0f) fills.
+    template <class U>
+    void construct(U* p) noexcept { ::new (static_cast<void*>(p)) U; }
+    template <class U, class... A>
+    void construct(U* p, A&&... a) { ::new (static_cast<void*>(p)) U(std::forward<A>(a)...); }
     template <class U>
     bool operator==(const PageAllocator<U>&) const { return true; }
 };
@@ -70,6 +78,13 @@ struct Image {
     Image() = default;
     Image(int w, int h, int c, float fill = 0.0f)
         : width(w), height(h), channels(c), data(size_t(w) * h * c, fill) {}
+    /// An image whose planes the caller writes in full before reading them.
+    static Image uninitialized(int w, int h, int c) {
+        Image im;
+        im.width = w, im.height = h, im.channels = c;
+        im.data = Buffer(size_t(w) * h * c);
+        return im;
+    }
 
     size_t pixels() const { return size_t(width) * height; }
     bool empty() const { return data.empty(); }

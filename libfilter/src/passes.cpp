@@ -232,7 +232,7 @@ void term_illumination(const Term& t, const PassImages& px, const Planes3& out) 
 
 Image term_illumination(const Term& t, const PassImages& px) {
     const Image& light = px.at(t.light);
-    Image out(light.width, light.height, 3);
+    Image out = Image::uninitialized(light.width, light.height, 3);
     term_illumination(t, px, {out.plane(0), out.plane(1), out.plane(2)});
     return out;
 }

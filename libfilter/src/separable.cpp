@@ -146,7 +146,7 @@ void separable_bilateral(const Image& color, const FeatureStack& fs, const std::
     const float sd = p.sigma_spatial > 0 ? p.sigma_spatial : std::max(0.5f, 0.5f * float(r));
     const float inv2sd2 = 1.0f / (2.0f * sd * sd);
     // Input planes: colour * mask, then the mask (all ones without one).
-    Image a(W, H, mask ? C + 1 : 1), b(W, H, C + L);
+    Image a = Image::uninitialized(W, H, mask ? C + 1 : 1), b = Image::uninitialized(W, H, C + L);
     // A mask of zeros outside a part of the image (a manifold layer) leaves rows, or the ends
     // of rows, without output: the horizontal pass is needed within r of the mask, the
     // vertical one on the mask only.
@@ -181,7 +181,7 @@ void separable_bilateral(const Image& color, const FeatureStack& fs, const std::
     pass(h, C, W, H, fs, r, inv2sd2, true, false, hspans);
     a = Image();
     // The vertical pass reads the horizontal sums and the per-layer filtered masks.
-    Image res(W, H, C), m_out(W, H, L);
+    Image res = Image::uninitialized(W, H, C), m_out = Image::uninitialized(W, H, L);
     PassPlanes v{{}, {}, {}, {}, &lum};
     for (int c = 0; c < C; ++c) v.color.push_back(b.plane(c)), v.out_color.push_back(res.plane(c));
     for (int k = 0; k < L; ++k) v.mask.push_back(b.plane(C + k)), v.out_mask.push_back(m_out.plane(k));
