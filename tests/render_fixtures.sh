@@ -19,7 +19,11 @@ r box_reference.exr --scene box --res 96 --spp 1024
 r box_1spp.exr --scene box --res 96 --spp 1
 r box_64spp.exr --scene box --res 96 --spp 64
 r textured_4spp.exr --scene textured --res 96 --spp 4
+r textured_16spp.exr --scene textured --res 96 --spp 16
 r textured_reference.exr --scene textured --res 96 --spp 1024
+r dof_4spp.exr --scene dof --res 96 --spp 4
+r dof_16spp.exr --scene dof --res 96 --spp 16
+r dof_reference.exr --scene dof --res 96 --spp 1024
 r box_half_albedo.exr --scene box --res 96 --spp 4 --half --no-light-passes
 r glass_4spp.exr --scene glossy_glass --res 64 --spp 4
 r two_layers.exr --scene box --res 64 --spp 4 --second-layer "Back Layer"

@@ -130,14 +130,16 @@ TEST_P(EveryFilter, SameBitsWithOneAndTwoThreads) {
 }
 
 TEST_P(EveryFilter, NeverWorseThanTheNoisyRender) {
-    for (const char* spp : {"4", "16"}) {
-        const Scores s = score(GetParam(), std::string("box_") + spp + "spp.exr", "box_reference.exr");
-        EXPECT_LT(s.out, s.in) << spp;
-        EXPECT_GT(s.ssim_out, s.ssim_in) << spp;
-    }
-    const Scores t = score(GetParam(), "textured_4spp.exr", "textured_reference.exr");
-    EXPECT_LT(t.out, t.in);
-    EXPECT_GT(t.ssim_out, t.ssim_in);
+    // At 4 and 16 spp on the diffuse box, the textured scene and the depth-of-field scene: the
+    // last two are where a fixed-strength filter over-blurs real detail once the noise is low
+    // (with a fixed colour bandwidth, dof at 16 spp came out at 0.64x the input's relMSE).
+    for (const char* scene : {"box", "textured", "dof"})
+        for (const char* spp : {"4", "16"}) {
+            const Scores s = score(GetParam(), std::string(scene) + "_" + spp + "spp.exr",
+                                   std::string(scene) + "_reference.exr");
+            EXPECT_LT(s.out, 0.9 * s.in) << scene << " " << spp;
+            EXPECT_GT(s.ssim_out, s.ssim_in) << scene << " " << spp;
+        }
 }
 
 TEST(Accuracy, FastFiltersOnTheDiffuseBox) {

@@ -140,6 +140,7 @@ std::map<std::string, LFFilterImpl::Value> default_params(const std::string& typ
     }
     if (type == "atrous" || type == "auto") {
         p["sigma_luminance"] = a.sigma_luminance;
+        p["variance_cap"] = a.variance_cap;
         p["sigma_albedo"] = a.sigma_albedo;
         p["sigma_normal"] = a.sigma_normal;
         p["sigma_depth"] = a.sigma_depth;
@@ -189,6 +190,7 @@ lf::FilterSettings settings_of(const LFFilterImpl& f) {
     I("layers", s.manifold_layers);
     I("levels", s.atrous.levels);
     F("sigma_luminance", s.atrous.sigma_luminance);
+    F("variance_cap", s.atrous.variance_cap);
     F("strength", s.strength);
     F("firefly_k", s.fireflies.k);
     int ff = int(s.fireflies.mode);

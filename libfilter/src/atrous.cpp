@@ -156,7 +156,8 @@ Buffer log_depth_plane(const Image& depth) {
     return ld;
 }
 
-std::vector<Buffer> estimate_luminance_variance(const Image& stack, const FeatureStack& fs) {
+std::vector<Buffer> estimate_luminance_variance(const Image& stack, const FeatureStack& fs,
+                                                const std::vector<float>& noise_cap) {
     const int W = stack.width, H = stack.height, L = stack_layers(stack);
     std::vector<Buffer> l, var;
     for (int k = 0; k < L; ++k) l.push_back(layer_luminance(stack, k)), var.emplace_back(l.back().size());
@@ -192,9 +193,13 @@ std::vector<Buffer> estimate_luminance_variance(const Image& stack, const Featur
                 const float* s1 = s.data() + size_t(W) * 2 * k;
                 const float* s2 = s1 + W;
                 float* v = var[size_t(k)].data() + size_t(y) * W;
+                const float cap = size_t(k) < noise_cap.size() ? noise_cap[size_t(k)] : 0.0f;
                 for (int x = 0; x < W; ++x) {
                     const float m = s1[x] / sw[x];
                     v[x] = std::max(0.0f, s2[x] / sw[x] - m * m);
+                    // No more than the noise measured in the layer, at this pixel's level: the
+                    // window's variance also holds the signal's own variation.
+                    if (cap > 0) v[x] = std::min(v[x], cap * cap * m * m);
                 }
             }
         }
@@ -203,11 +208,14 @@ std::vector<Buffer> estimate_luminance_variance(const Image& stack, const Featur
 }
 
 void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
-            const AtrousParams& p, Image& dst, const ProgressSink& progress, const std::vector<int>& group_levels) {
+            const AtrousParams& p, Image& dst, const ProgressSink& progress, const std::vector<int>& group_levels,
+            const std::vector<float>& layer_noise) {
     const int W = color.width, H = color.height, C = color.channels, L = stack_layers(color);
     const size_t n = color.pixels();
     Image cur = color, next = Image::uninitialized(W, H, C);
-    std::vector<Buffer> var = estimate_luminance_variance(color, fs), var_next(static_cast<size_t>(L), Buffer(n));
+    std::vector<float> cap;
+    for (float noise : layer_noise) cap.push_back(p.variance_cap > 0 && noise > 0 ? p.variance_cap * noise : 0.0f);
+    std::vector<Buffer> var = estimate_luminance_variance(color, fs, cap), var_next(static_cast<size_t>(L), Buffer(n));
 
     // Depth term denominators: s_z * |grad z_p| per pixel (central differences of log depth).
     Buffer inv_z;

@@ -15,13 +15,18 @@ struct AtrousParams {
     float sigma_normal = 0.3f;    // Gaussian on |n_p - n_q|
     float sigma_depth = 1.0f;     // SVGF s_z: |z_p-z_q| / (s_z |grad z_p . (p-q)|), z = log depth
     float sigma_albedo = 0.1f;    // Gaussian on albedo differences
+    /// The variance estimate is capped at (variance_cap * relative noise of the layer * local
+    /// mean)^2, so that a clean render's real detail is not taken for noise (0: no cap).
+    float variance_cap = 8.0f;
 };
 
 /// Per-pixel variance of the luminance of each layer of a stack, estimated from the image
 /// itself (Cycles writes none): the variance over a 3x3 window weighted by how well each
 /// pixel's features match the centre's, as SVGF estimates it spatially where it has no
 /// temporal history.
-std::vector<Buffer> estimate_luminance_variance(const Image& stack, const FeatureStack& guides);
+/// `noise_cap[k]` > 0 caps layer k's variance at (noise_cap[k] * local mean)^2.
+std::vector<Buffer> estimate_luminance_variance(const Image& stack, const FeatureStack& guides,
+                                                const std::vector<float>& noise_cap = {});
 
 /// Filters `color` through `levels` a-trous iterations. Weight of tap q for pixel p at level i:
 ///   w = h(dx) h(dy) * exp(-sum_k (f_kp - f_kq)^2 - |z_p - z_q| / (s_z |grad z_p| |p-q| + e)
@@ -34,7 +39,7 @@ std::vector<Buffer> estimate_luminance_variance(const Image& stack, const Featur
 /// own variance. `group_levels[k]`, if given, is layer k's number of levels (0: left as is).
 void atrous(const Image& color, const FeatureStack& guides, const Buffer& log_depth,
             const AtrousParams& p, Image& dst, const ProgressSink& progress = {},
-            const std::vector<int>& group_levels = {});
+            const std::vector<int>& group_levels = {}, const std::vector<float>& layer_noise = {});
 
 /// Log depth (misses: a value far from every hit) for the depth terms.
 Buffer log_depth_plane(const Image& depth);

@@ -100,6 +100,28 @@ SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W,
     return sg;
 }
 
+namespace {
+// The colour bandwidth of each layer scales with the noise measured in it (relative noise, as
+// relative as the log-luminance feature): a noisy layer needs a wide colour term not to take
+// its own noise for edges, a clean one a narrow term to keep the detail it has. A fixed
+// bandwidth over-blurs the high-sample renders (dof at 16 spp: 0.64x the input's relMSE).
+// Each layer's relative noise: as measured, or measured now.
+std::vector<float> layer_noise(const std::vector<StackLayer>& layers, const Image& stack, const SharedGuides& g) {
+    std::vector<float> noise;
+    for (size_t k = 0; k < layers.size(); ++k)
+        noise.push_back(float(layers[k].noise >= 0 ? layers[k].noise : relative_noise(stack, g.flat, int(3 * k))));
+    return noise;
+}
+
+std::vector<float> color_sigmas(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
+                                const SharedGuides& g) {
+    std::vector<float> sigma;
+    for (float noise : layer_noise(layers, stack, g))
+        sigma.push_back(s.bilateral.sigmas.color * std::max(noise, float(kMinColorNoise)));
+    return sigma;
+}
+}  // namespace
+
 StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
                        const SharedGuides& g, const ProgressSink& progress) {
     StackResult r;
@@ -108,15 +130,15 @@ StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& l
     r.notes.assign(L, "");
     const std::string& t = s.type;
     if (t == "bilateral") {
-        bilateral(stack, g.full, color_features(stack, s.bilateral.sigmas.color), s.bilateral, r.out, progress);
+        bilateral(stack, g.full, color_features(stack, color_sigmas(s, layers, stack, g)), s.bilateral, r.out, progress);
     } else if (t == "separable") {
-        separable_bilateral(stack, g.full, color_features(stack, s.bilateral.sigmas.color), s.bilateral, r.out);
+        separable_bilateral(stack, g.full, color_features(stack, color_sigmas(s, layers, stack, g)), s.bilateral, r.out);
     } else if (t == "atrous") {
-        atrous(stack, g.surface, g.log_depth, s.atrous, r.out, progress);
+        atrous(stack, g.surface, g.log_depth, s.atrous, r.out, progress, {}, layer_noise(layers, stack, g));
     } else if (t == "manifold") {
         ManifoldParams mp{s.manifold_layers, s.bilateral};
         // The per-layer weights keep the depth term too: a layer still spans a range of depths.
-        manifold(stack, g.full, color_features(stack, s.bilateral.sigmas.color), g.depth, mp, r.out, progress);
+        manifold(stack, g.full, color_features(stack, color_sigmas(s, layers, stack, g)), g.depth, mp, r.out, progress);
     } else if (t == "auto") {
         // Levels per layer from its own noise; a layer left as is gets 0 levels (its planes
         // pass through).
@@ -130,7 +152,7 @@ StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& l
             levels[k] = c.filter ? c.levels : 0;
             any = any || c.filter;
         }
-        if (any) atrous(stack, g.surface, g.log_depth, s.atrous, r.out, progress, levels);
+        if (any) atrous(stack, g.surface, g.log_depth, s.atrous, r.out, progress, levels, layer_noise(layers, stack, g));
     } else {
         throw Error(Error::Kind::InvalidArgument, "unknown filter '" + t + "'");
     }

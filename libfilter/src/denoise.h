@@ -83,6 +83,10 @@ LayerResult process_layer(LoadedLayer loaded, const FilterSettings& s, bool keep
 LayerResult denoise_layer(const ExrFile& file, const LayerPasses& layer, const FilterSettings& s,
                           bool keep_estimates, const ProgressSink& progress = {});
 
+/// bilateral, separable, manifold: a layer's colour bandwidth is sigma_color times its relative
+/// noise, and at least this much noise is assumed.
+constexpr double kMinColorNoise = 0.01;
+
 /// One light layer of a stack: its pass, and its relative noise (negative: not measured).
 struct StackLayer {
     Pass light = Pass::None;

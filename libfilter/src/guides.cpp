@@ -85,13 +85,22 @@ FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int wi
 }
 
 std::vector<Buffer> color_features(const Image& stack, float sigma_color) {
+    if (sigma_color <= 0) return {};
+    return color_features(stack, std::vector<float>(size_t(stack_layers(stack)), sigma_color));
+}
+
+std::vector<Buffer> color_features(const Image& stack, const std::vector<float>& sigma_color) {
     std::vector<Buffer> planes;
-    if (sigma_color <= 0) return planes;
     // Each layer's luminance, box-prefiltered 3x3 to tame its own noise, as a log with an
     // offset of 1% of its mean: relative, and exposure invariant.
     const int W = stack.width, H = stack.height;
-    const float scale = 1.0f / (std::sqrt(2.0f) * sigma_color);
     for (int k = 0; k < stack_layers(stack); ++k) {
+        const float sigma = size_t(k) < sigma_color.size() ? sigma_color[size_t(k)] : 0.0f;
+        if (sigma <= 0) {
+            planes.emplace_back(stack.pixels(), 0.0f);
+            continue;
+        }
+        const float scale = 1.0f / (std::sqrt(2.0f) * sigma);
         Buffer lum = layer_luminance(stack, k);
         const float offset = float(std::max(0.01 * mean_abs(lum), 1e-30));
         parallel_chunks(lum.size(), size_t(W), [&](size_t b, size_t e) {

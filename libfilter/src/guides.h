@@ -30,7 +30,7 @@ struct FeatureSigmas {
     float albedo = 0.1f;  // on albedo RGB differences
     float normal = 0.3f;  // on |n_i - n_j| (0..2)
     float depth = 0.05f;  // on the relative depth difference, |log d_i - log d_j|
-    float color = 0.8f;   // on the relative luminance difference of the prefiltered illumination
+    float color = 3.0f;   // on the log luminance of the prefiltered illumination, times the layer's relative noise
 };
 
 /// Feature planes f_k pre-divided by sqrt(2) s_k, so that exp(-sum_k (f_ki - f_kj)^2) is the
@@ -61,6 +61,8 @@ FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int wi
 /// The colour feature of each layer of a stack, pre-scaled like the guide planes (empty if
 /// sigma_color <= 0).
 std::vector<Buffer> color_features(const Image& stack, float sigma_color);
+/// The same with a bandwidth per layer (<= 0: that layer's colour term is off, a flat plane).
+std::vector<Buffer> color_features(const Image& stack, const std::vector<float>& sigma_color);
 
 /// The light layers of a render are filtered as one stack of RGB triples: the feature part of
 /// every weight is computed once and shared by all layers, and each layer adds its own

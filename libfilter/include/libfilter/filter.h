@@ -42,12 +42,16 @@
  *   float  sigma_albedo   0.1   bandwidth on albedo RGB differences; 0 turns the term off
  *   float  sigma_normal   0.3   bandwidth on |n_i - n_j|
  *   float  sigma_depth    0.05  bandwidth on relative depth differences |log d_i - log d_j|
- *   float  sigma_color    0.8   bandwidth on relative luminance differences of the
- *                               (3x3 prefiltered) noisy illumination
+ *   float  sigma_color    3     bandwidth on log luminance differences of the (3x3
+ *                               prefiltered) noisy illumination, times the relative noise
+ *                               measured in each light pass (wide where noisy, narrow where
+ *                               clean)
  *   int    layers         4     manifold: depth layers (1..16)
  *   atrous, auto:
  *   int    levels         5     atrous: iterations, kernel reach 2^levels (1..10)
  *   float  sigma_luminance 4    SVGF s_l: luminance difference over the noise's std. deviation
+ *   float  variance_cap   8     the local variance estimate is at most (cap * the pass's
+ *                               measured relative noise * local mean)^2; 0 turns the cap off
  *   float  sigma_albedo   0.1   Gaussian on albedo differences
  *   float  sigma_normal   0.3   Gaussian on |n_i - n_j|
  *   float  sigma_depth    1     SVGF s_z: depth difference over the local depth gradient
