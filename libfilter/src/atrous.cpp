@@ -147,12 +147,12 @@ void atrous_row(const Level& lv, int y, float* e, float* acc) {
 }  // namespace
 
 Buffer log_depth_plane(const Image& depth) {
-    Buffer ld(depth.pixels(), kMiss);
     if (depth.empty()) return {};
-    for (size_t i = 0; i < ld.size(); ++i) {
-        const float d = depth.plane(0)[i];
-        if (d > 0.0f) ld[i] = std::log(d);
-    }
+    Buffer ld(depth.pixels());
+    const float* d = depth.plane(0);
+    parallel_chunks(ld.size(), size_t(depth.width), [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) ld[i] = d[i] > 0.0f ? std::log(d[i]) : kMiss;
+    });
     return ld;
 }
 

@@ -87,12 +87,19 @@ Image load_pass(const ExrFile& file, const LayerPasses& layer, Pass p, int chann
 SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W, int H) {
     SharedGuides sg;
     const std::string& t = s.type;
-    if (t == "bilateral" || t == "separable" || t == "manifold")
-        sg.full = make_guide_features(g, s.bilateral.sigmas, W, H);
     // Albedo/normal planes and log depth: atrous and auto filter with them, and every filter's
     // noise estimate (the flat-pixel mask) reads them, so they are made once, for all.
     const FeatureSigmas a{s.atrous.sigma_albedo, s.atrous.sigma_normal, 0.0f, 0.0f};
     sg.surface = make_guide_features(g, a, W, H);
+    if (t == "bilateral" || t == "separable" || t == "manifold") {
+        const FeatureSigmas& b = s.bilateral.sigmas;
+        if (b.albedo == a.albedo && b.normal == a.normal) {  // the same planes (the defaults)
+            sg.full = make_guide_features(g, FeatureSigmas{0.0f, 0.0f, b.depth, 0.0f}, W, H);
+            sg.full.planes.insert(sg.full.planes.begin(), sg.surface.planes.begin(), sg.surface.planes.end());
+        } else {
+            sg.full = make_guide_features(g, b, W, H);
+        }
+    }
     sg.log_depth = log_depth_plane(g.depth);
     sg.flat = flat_pixels(sg.surface, sg.log_depth, W, H);
     if (t != "atrous" && t != "auto") sg.surface = FeatureStack();  // only the mask needed them

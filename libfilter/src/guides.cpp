@@ -49,7 +49,36 @@ double mean_abs(const Buffer& l) {
     return l.empty() ? 0.0 : sum / double(l.size());
 }
 
+// The albedo a guide reads is prefiltered with a 3x3 binomial kernel: at a few samples per
+// pixel the Denoising Albedo is itself noisy at texture edges, and wherever the lens blurs
+// it, and a noisy guide stops the filter at its own noise. (The demodulation keeps the albedo
+// as rendered, so the recombination is exact.) On the samples this lowers relMSE by 2-10% at
+// 4 spp, except on the flat-walled box, where it costs separable and bilateral 3-4%.
+Image prefilter_albedo(const Image& albedo) {
+    const int W = albedo.width, H = albedo.height;
+    Image out = Image::uninitialized(W, H, albedo.channels);
+    for (int c = 0; c < albedo.channels; ++c) {
+        const float* a = albedo.plane(c);
+        float* o = out.plane(c);
+        tbb::parallel_for(0, H, [&](int y) {
+            const float* rows[3] = {a + size_t(std::max(0, y - 1)) * W, a + size_t(y) * W,
+                                    a + size_t(std::min(H - 1, y + 1)) * W};
+            for (int x = 0; x < W; ++x) {
+                const int xl = std::max(0, x - 1), xr = std::min(W - 1, x + 1);
+                float s = 0.0f;
+                for (int k = 0; k < 3; ++k) {
+                    const float wy = k == 1 ? 0.5f : 0.25f;
+                    s += wy * (0.25f * rows[k][xl] + 0.5f * rows[k][x] + 0.25f * rows[k][xr]);
+                }
+                o[size_t(y) * W + x] = s;
+            }
+        });
+    }
+    return out;
+}
+
 FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height) {
+    const Image albedo_src = s.albedo > 0 && !g.albedo.empty() ? prefilter_albedo(g.albedo) : Image();
     FeatureStack fs;
     fs.width = width;
     fs.height = height;
@@ -66,7 +95,7 @@ FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int wi
         fs.planes.push_back(std::move(p));
     };
     if (s.albedo > 0 && !g.albedo.empty())
-        for (int c = 0; c < 3; ++c) add_scaled(g.albedo, c, s.albedo);
+        for (int c = 0; c < 3; ++c) add_scaled(albedo_src, c, s.albedo);
     if (s.normal > 0 && !g.normal.empty())
         for (int c = 0; c < 3; ++c) add_scaled(g.normal, c, s.normal);
     if (s.depth > 0 && !g.depth.empty()) {

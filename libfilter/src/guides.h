@@ -56,7 +56,10 @@ inline void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, s
     }
 }
 
-/// Albedo, normal and depth planes.
+/// The 3x3 binomial blur of the albedo that the albedo guide planes are made from.
+Image prefilter_albedo(const Image& albedo);
+
+/// Albedo (prefiltered), normal and depth planes.
 FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height);
 /// The colour feature of each layer of a stack, pre-scaled like the guide planes (empty if
 /// sigma_color <= 0).

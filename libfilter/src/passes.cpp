@@ -271,12 +271,13 @@ Image recombine(const std::vector<Term>& terms, const std::vector<Image>& illumi
 
 double recombination_error(const std::vector<Term>& terms, const PassImages& px,
                            const Image& reference) {
-    // The noisy terms recombined, pixel block by pixel block: colour * light (a demodulated
-    // term gives its light back), against the reference; sums per block, added in order.
-    const size_t n = reference.pixels(), block = size_t(1) << 14, nb = (n + block - 1) / block;
+    // The noisy terms recombined, row by row: colour * light (a demodulated term gives its
+    // light back), against the reference; sums per row, added in order. Every 4th row: a
+    // missing pass shows in any of them, at a quarter of the memory traffic.
+    const size_t W = size_t(reference.width), nb = (size_t(reference.height) + 3) / 4;
     std::vector<double> diff(nb, 0.0), norm(nb, 0.0);
     tbb::parallel_for(size_t(0), nb, [&](size_t k) {
-        const size_t b = k * block, e = std::min(n, b + block);
+        const size_t b = 4 * k * W, e = b + W;
         std::vector<float> sum(e - b);
         for (int c = 0; c < 3; ++c) {
             std::fill(sum.begin(), sum.end(), 0.0f);
