@@ -32,6 +32,13 @@ TEST(Bilateral, ReducesNoiseWhereFeaturesAgree) {
     EXPECT_LT(var(out), 0.2 * var(in));
 }
 
+TEST(Bilateral, FastLogMatchesLog) {
+    // Every normal float magnitude, and the mantissas around the sqrt(2) switch.
+    for (float x = 1.2e-38f; x < 3e38f; x *= 1.37f) ASSERT_NEAR(fast_log(x), std::log(x), 2e-6f + 1e-6f * std::abs(std::log(x))) << x;
+    for (float m = 1.40f; m < 1.43f; m += 1e-4f) ASSERT_NEAR(fast_log(m), std::log(m), 3e-7f) << m;
+    for (float m = 0.99f; m < 1.01f; m += 1e-5f) ASSERT_NEAR(fast_log(m), std::log(m), 3e-7f) << m;
+}
+
 TEST(Bilateral, FastExpMatchesExp) {
     for (float x = -90.0f; x <= 0.0f; x += 0.01f) {
         const float e = std::exp(x), f = fast_exp_neg(x);

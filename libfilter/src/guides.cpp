@@ -136,18 +136,23 @@ std::vector<Buffer> color_features(const Image& stack, const std::vector<float>&
             for (size_t i = b; i < e; ++i) lum[i] = std::max(lum[i], 0.0f);
         });
         Buffer p(lum.size());
-        tbb::parallel_for(0, H, [&](int y) {
-            const float* up = lum.data() + size_t(std::max(0, y - 1)) * W;
-            const float* mid = lum.data() + size_t(y) * W;
-            const float* dn = lum.data() + size_t(std::min(H - 1, y + 1)) * W;
-            const float rows = float(1 + (y > 0) + (y < H - 1));
-            float* o = p.data() + size_t(y) * W;
-            for (int x = 0; x < W; ++x) {
-                const int xl = std::max(0, x - 1), xr = std::min(W - 1, x + 1);
-                float sum = 0.0f;
-                for (int xx = xl; xx <= xr; ++xx)
-                    sum += (y > 0 ? up[xx] : 0.0f) + mid[xx] + (y < H - 1 ? dn[xx] : 0.0f);
-                o[x] = std::log(sum / (rows * float(xr - xl + 1)) + offset) * scale;
+        tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+            std::vector<float> col(size_t(W) + 2), box(static_cast<size_t>(W));
+            for (int y = rg.begin(); y < rg.end(); ++y) {
+                // Column sums of the rows inside the image, then the row sums of those: a 3x3
+                // box over the pixels inside, divided by their count.
+                const float* mid = lum.data() + size_t(y) * W;
+                const float* up = y > 0 ? mid - W : nullptr;
+                const float* dn = y < H - 1 ? mid + W : nullptr;
+                const float rows = float(1 + (y > 0) + (y < H - 1));
+                float* c = col.data() + 1;
+                for (int x = 0; x < W; ++x) c[x] = mid[x] + (up ? up[x] : 0.0f) + (dn ? dn[x] : 0.0f);
+                c[-1] = c[W] = 0.0f;
+                for (int x = 0; x < W; ++x) box[size_t(x)] = (c[x - 1] + c[x] + c[x + 1]) / (rows * 3.0f);
+                box[0] *= W > 1 ? 1.5f : 3.0f;  // the end columns have fewer neighbours
+                if (W > 1) box[size_t(W) - 1] *= 1.5f;
+                float* o = p.data() + size_t(y) * W;
+                for (int x = 0; x < W; ++x) o[x] = fast_log(box[size_t(x)] + offset) * scale;
             }
         });
         planes.push_back(std::move(p));

@@ -109,4 +109,23 @@ void parallel_chunks(size_t n, size_t width, Fn fn) {
     });
 }
 
+/// log(x) for normal, finite x > 0, with no branches so that loops over it vectorise:
+/// x = 2^e m with m in [sqrt(1/2), sqrt(2)), log m = 2 atanh(t), t = (m-1)/(m+1), |t| < 0.172,
+/// by its series to t^9: error below 1e-9 before float rounding.
+inline float fast_log(float x) {
+    const int bits = std::bit_cast<int>(x);
+    int e = ((bits >> 23) & 0xff) - 127;
+    float m = std::bit_cast<float>((bits & 0x007fffff) | 0x3f800000);
+    const int big = m > 1.41421356f;
+    m = big ? 0.5f * m : m;
+    e += big;
+    const float t = (m - 1.0f) / (m + 1.0f), t2 = t * t;
+    float p = 1.0f / 9.0f;
+    p = p * t2 + 1.0f / 7.0f;
+    p = p * t2 + 1.0f / 5.0f;
+    p = p * t2 + 1.0f / 3.0f;
+    p = p * t2 + 1.0f;
+    return 2.0f * t * p + float(e) * 0.693147181f;
+}
+
 }  // namespace lf
