@@ -14,39 +14,36 @@ struct Span {
 };
 
 // The planes of one 1-D pass over a stack of L layers (C channels): colour (times the mask),
-// and the mask, shared (1 plane) or per layer (L planes); out: C colour planes, L mask planes.
+// and the mask, shared (1 plane) or per layer (L planes), or none; out: C colour planes, and
+// L mask planes when there is a mask.
 struct PassPlanes {
     std::vector<const float*> color, mask;
     std::vector<float*> out_color, out_mask;
     const std::vector<Buffer>* lum;  // per-layer colour features, or empty
 };
 
-// One tap of one RGB layer over n pixels: the weight exp(-(e + (l_i - l_j)^2)) (or the shared
-// weight w when there is no colour term, li == nullptr), the weight and mask sums, the colour
-// sums. A function of its own so that __restrict (distinct planes) lets it vectorise as one loop.
+// One tap of one RGB layer over n pixels: the weight exp(-(e + (l_i - l_j)^2)) (kColour; else
+// the shared weight w), the weight sums, the mask sums (kMask), the colour sums. A function of
+// its own so that __restrict (distinct planes) lets each variant vectorise as one loop.
+template <bool kColour, bool kMask>
 __attribute__((always_inline)) inline void accumulate_tap(
     float* __restrict wsum, float* __restrict msum, float* __restrict a0, float* __restrict a1,
     float* __restrict a2, const float* __restrict e, const float* __restrict w, const float* __restrict li,
     const float* __restrict lj, const float* __restrict m, const float* __restrict s0,
     const float* __restrict s1, const float* __restrict s2, int n) {
-    if (li) {
-        for (int i = 0; i < n; ++i) {
+    for (int i = 0; i < n; ++i) {
+        float wi;
+        if constexpr (kColour) {
             const float t = li[i] - lj[i];
-            const float wi = fast_exp_neg(-(e[i] + t * t));
-            wsum[i] += wi;
-            msum[i] += wi * m[i];
-            a0[i] += wi * s0[i];
-            a1[i] += wi * s1[i];
-            a2[i] += wi * s2[i];
+            wi = fast_exp_neg(-(e[i] + t * t));
+        } else {
+            wi = w[i];
         }
-    } else {
-        for (int i = 0; i < n; ++i) {
-            wsum[i] += w[i];
-            msum[i] += w[i] * m[i];
-            a0[i] += w[i] * s0[i];
-            a1[i] += w[i] * s1[i];
-            a2[i] += w[i] * s2[i];
-        }
+        wsum[i] += wi;
+        if constexpr (kMask) msum[i] += wi * m[i];
+        a0[i] += wi * s0[i];
+        a1[i] += wi * s1[i];
+        a2[i] += wi * s2[i];
     }
 }
 
@@ -57,7 +54,7 @@ LF_ROW_KERNEL
 void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int r, float inv2sd2,
               bool horizontal, bool normalise, int y, Span span, float* ef, float* w, float* acc) {
     const int L = (C + 2) / 3, xs = span.begin, xe = span.end;
-    const bool per_layer = !pp.lum->empty();
+    const bool per_layer = !pp.lum->empty(), masked = !pp.mask.empty();
     const size_t row = size_t(y) * W;
     for (float* o : pp.out_color) std::fill(o + row, o + row + xs, 0.0f), std::fill(o + row + std::max(xs, xe), o + row + W, 0.0f);
     for (float* o : pp.out_mask) std::fill(o + row, o + row + xs, 0.0f), std::fill(o + row + std::max(xs, xe), o + row + W, 0.0f);
@@ -78,16 +75,25 @@ void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs,
         for (int k = 0; k < L; ++k) {
             float* wsum = acc + size_t(W) * (C + L + k);
             float* msum = acc + size_t(W) * (C + k);
-            const float* m = pp.mask[std::min(size_t(k), pp.mask.size() - 1)] + rj;
+            const float* m = masked ? pp.mask[std::min(size_t(k), pp.mask.size() - 1)] + rj : nullptr;
             const int nc = std::min(3, C - 3 * k), n = x1 - x0;
             if (nc == 3) {
                 const float* lc = per_layer ? (*pp.lum)[size_t(k)].data() : nullptr;
                 const size_t o = rj + size_t(x0 + dx);
                 float* a = acc + size_t(W) * 3 * k + x0;
-                accumulate_tap(wsum + x0, msum + x0, a, a + W, a + 2 * size_t(W), ef + x0, w + x0,
-                               lc ? lc + ri + x0 : nullptr, lc ? lc + o : nullptr, m + x0 + dx,
-                               pp.color[size_t(3 * k)] + o, pp.color[size_t(3 * k + 1)] + o,
-                               pp.color[size_t(3 * k + 2)] + o, n);
+                const float *li = lc ? lc + ri + x0 : nullptr, *lj = lc ? lc + o : nullptr;
+                const float* mj = m ? m + x0 + dx : nullptr;
+                const float *s0 = pp.color[size_t(3 * k)] + o, *s1 = pp.color[size_t(3 * k + 1)] + o,
+                            *s2 = pp.color[size_t(3 * k + 2)] + o;
+                float *ws = wsum + x0, *ms = msum + x0, *a1 = a + W, *a2 = a + 2 * size_t(W);
+                if (per_layer && masked)
+                    accumulate_tap<true, true>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                else if (per_layer)
+                    accumulate_tap<true, false>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                else if (masked)
+                    accumulate_tap<false, true>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                else
+                    accumulate_tap<false, false>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
                 continue;
             }
             // A layer of fewer channels (a stack that is not RGB).
@@ -101,7 +107,7 @@ void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs,
             }
             for (int x = x0; x < x1; ++x) {
                 wsum[x] += w[x];
-                msum[x] += w[x] * m[x + dx];
+                if (m) msum[x] += w[x] * m[x + dx];
             }
             for (int c = 3 * k; c < C; ++c) {
                 const float* src = pp.color[size_t(c)] + rj;
@@ -116,11 +122,12 @@ void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs,
         for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
             const float* a = acc + size_t(W) * c;
             float* o = pp.out_color[size_t(c)] + row;
-            if (normalise)
+            if (normalise && masked)
                 for (int x = xs; x < xe; ++x) o[x] = msum[x] > 1e-30f ? a[x] / msum[x] : 0.0f;
             else
                 for (int x = xs; x < xe; ++x) o[x] = a[x] / wsum[x];
         }
+        if (!masked) continue;
         float* om = pp.out_mask[size_t(k)] + row;
         for (int x = xs; x < xe; ++x) om[x] = msum[x] / wsum[x];
     }
@@ -145,8 +152,9 @@ void separable_bilateral(const Image& color, const FeatureStack& fs, const std::
     const int r = std::max(0, p.radius);
     const float sd = p.sigma_spatial > 0 ? p.sigma_spatial : std::max(0.5f, 0.5f * float(r));
     const float inv2sd2 = 1.0f / (2.0f * sd * sd);
-    // Input planes: colour * mask, then the mask (all ones without one).
-    Image a = Image::uninitialized(W, H, mask ? C + 1 : 1), b = Image::uninitialized(W, H, C + L);
+    // Input planes: colour * mask, then the mask; without a mask, the colour as it is.
+    const int M = mask ? L : 0;  // mask planes of the passes' output
+    Image a = Image::uninitialized(W, H, mask ? C + 1 : 0), b = Image::uninitialized(W, H, C + M);
     // A mask of zeros outside a part of the image (a manifold layer) leaves rows, or the ends
     // of rows, without output: the horizontal pass is needed within r of the mask, the
     // vertical one on the mask only.
@@ -173,18 +181,16 @@ void separable_bilateral(const Image& color, const FeatureStack& fs, const std::
         h.mask.push_back(a.plane(C));
     } else {
         for (int c = 0; c < C; ++c) h.color.push_back(color.plane(c));
-        std::fill(a.data.begin(), a.data.end(), 1.0f);
-        h.mask.push_back(a.plane(0));
     }
     for (int c = 0; c < C; ++c) h.out_color.push_back(b.plane(c));
-    for (int k = 0; k < L; ++k) h.out_mask.push_back(b.plane(C + k));
+    for (int k = 0; k < M; ++k) h.out_mask.push_back(b.plane(C + k));
     pass(h, C, W, H, fs, r, inv2sd2, true, false, hspans);
     a = Image();
     // The vertical pass reads the horizontal sums and the per-layer filtered masks.
-    Image res = Image::uninitialized(W, H, C), m_out = Image::uninitialized(W, H, L);
+    Image res = Image::uninitialized(W, H, C), m_out = Image::uninitialized(W, H, M);
     PassPlanes v{{}, {}, {}, {}, &lum};
     for (int c = 0; c < C; ++c) v.color.push_back(b.plane(c)), v.out_color.push_back(res.plane(c));
-    for (int k = 0; k < L; ++k) v.mask.push_back(b.plane(C + k)), v.out_mask.push_back(m_out.plane(k));
+    for (int k = 0; k < M; ++k) v.mask.push_back(b.plane(C + k)), v.out_mask.push_back(m_out.plane(k));
     pass(v, C, W, H, fs, r, inv2sd2, false, true, vspans);
     dst = std::move(res);
     if (mask_out) *mask_out = std::move(m_out);
