@@ -20,7 +20,7 @@ struct FilterSettings {
     std::string type = "auto";
     BilateralParams bilateral;  // bilateral, separable, and the filter inside manifold's layers
     AtrousParams atrous;        // atrous, and auto
-    int manifold_layers = 4;
+    int manifold_layers = 2;    // 2 and 4 score the same on the samples (bench); 2 costs less
     float strength = 1.0f;      // auto: scales the measured noise the choice is made from
     FireflyParams fireflies;
 };

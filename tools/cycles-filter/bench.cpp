@@ -44,7 +44,7 @@ std::vector<Setting> sweep(const std::string& f, bool quick) {
     else if (f == "atrous") s = {{f, "levels 5", {{"levels", 5}}}, {f, "levels 3", {{"levels", 3}}}};
     else if (f == "separable") s = {{f, "radius 6", {{"radius", 6}}}, {f, "radius 3", {{"radius", 3}}}};
     else if (f == "bilateral") s = {{f, "radius 6", {{"radius", 6}}}, {f, "radius 3", {{"radius", 3}}}};
-    else if (f == "manifold") s = {{f, "layers 4", {{"layers", 4}}}, {f, "layers 2", {{"layers", 2}}}};
+    else if (f == "manifold") s = {{f, "layers 2", {{"layers", 2}}}, {f, "layers 4", {{"layers", 4}}}};
     else s = {{f, "defaults", json::object()}};
     if (quick) s.resize(1);
     return s;

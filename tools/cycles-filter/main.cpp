@@ -269,7 +269,7 @@ int main(int argc, char** argv) {
         {"levels", "atrous: a-trous iterations, kernel reach 2^levels (default 5)"},
         {"sigma-luminance", "atrous, auto: SVGF s_l on luminance over the noise's standard deviation (default 4)"},
         {"variance-cap", "atrous, auto: the local variance estimate at most (cap * measured noise * local mean)^2; 0 = off (default 8)"},
-        {"layers", "manifold: depth layers (default 4)"},
+        {"layers", "manifold: depth layers, besides one of misses (default 2)"},
         {"strength", "auto: scales the measured noise the filter is sized to (default 1)"},
         {"fireflies", "0 off, 1 clamp (default), 2 clamp and spread the removed energy over the neighbours"},
         {"firefly-k", "firefly threshold: median + k * robust spread of the 8 neighbours (default 8)"},

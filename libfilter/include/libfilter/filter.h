@@ -46,7 +46,7 @@
  *                               prefiltered) noisy illumination, times the relative noise
  *                               measured in each light pass (wide where noisy, narrow where
  *                               clean)
- *   int    layers         4     manifold: depth layers (1..16)
+ *   int    layers         2     manifold: depth layers (1..16), besides a layer of misses
  *   atrous, auto:
  *   int    levels         5     atrous: iterations, kernel reach 2^levels (1..10)
  *   float  sigma_luminance 4    SVGF s_l: luminance difference over the noise's std. deviation
