@@ -20,12 +20,14 @@ struct PassPlanes {
     std::vector<const float*> color, mask;
     std::vector<float*> out_color, out_mask;
     const std::vector<Buffer>* lum;  // per-layer colour features, or empty
+    bool premultiply = false;        // colour taps weighted by the mask too (the first pass)
 };
 
 // One tap of one RGB layer over n pixels: the weight exp(-(e + (l_i - l_j)^2)) (kColour; else
-// the shared weight w), the weight sums, the mask sums (kMask), the colour sums. A function of
-// its own so that __restrict (distinct planes) lets each variant vectorise as one loop.
-template <bool kColour, bool kMask>
+// the shared weight w), the weight sums, the mask sums (kMask), the colour sums (times the
+// mask, kPremultiply: the first pass of a masked filter). A function of its own so that
+// __restrict (distinct planes) lets each variant vectorise as one loop.
+template <bool kColour, bool kMask, bool kPremultiply = false>
 __attribute__((always_inline)) inline void accumulate_tap(
     float* __restrict wsum, float* __restrict msum, float* __restrict a0, float* __restrict a1,
     float* __restrict a2, const float* __restrict e, const float* __restrict w, const float* __restrict li,
@@ -41,6 +43,7 @@ __attribute__((always_inline)) inline void accumulate_tap(
         }
         wsum[i] += wi;
         if constexpr (kMask) msum[i] += wi * m[i];
+        if constexpr (kPremultiply) wi *= m[i];
         a0[i] += wi * s0[i];
         a1[i] += wi * s1[i];
         a2[i] += wi * s2[i];
@@ -86,10 +89,14 @@ void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs,
                 const float *s0 = pp.color[size_t(3 * k)] + o, *s1 = pp.color[size_t(3 * k + 1)] + o,
                             *s2 = pp.color[size_t(3 * k + 2)] + o;
                 float *ws = wsum + x0, *ms = msum + x0, *a1 = a + W, *a2 = a + 2 * size_t(W);
-                if (per_layer && masked)
+                if (per_layer && masked && pp.premultiply)
+                    accumulate_tap<true, true, true>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                else if (per_layer && masked)
                     accumulate_tap<true, true>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
                 else if (per_layer)
                     accumulate_tap<true, false>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                else if (masked && pp.premultiply)
+                    accumulate_tap<false, true, true>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
                 else if (masked)
                     accumulate_tap<false, true>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
                 else
@@ -108,6 +115,7 @@ void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs,
             for (int x = x0; x < x1; ++x) {
                 wsum[x] += w[x];
                 if (m) msum[x] += w[x] * m[x + dx];
+                if (m && pp.premultiply) w[x] *= m[x + dx];
             }
             for (int c = 3 * k; c < C; ++c) {
                 const float* src = pp.color[size_t(c)] + rj;
@@ -152,14 +160,16 @@ void separable_bilateral(const Image& color, const FeatureStack& fs, const std::
     const int r = std::max(0, p.radius);
     const float sd = p.sigma_spatial > 0 ? p.sigma_spatial : std::max(0.5f, 0.5f * float(r));
     const float inv2sd2 = 1.0f / (2.0f * sd * sd);
-    // Input planes: colour * mask, then the mask; without a mask, the colour as it is.
+    // The first pass reads the colour and the mask as they are (the mask weights its colour
+    // taps); its output holds colour * mask sums and, per layer, the mask sums.
     const int M = mask ? L : 0;  // mask planes of the passes' output
-    Image a = Image::uninitialized(W, H, mask ? C + 1 : 0), b = Image::uninitialized(W, H, C + M);
+    Image b = Image::uninitialized(W, H, C + M);
     // A mask of zeros outside a part of the image (a manifold layer) leaves rows, or the ends
     // of rows, without output: the horizontal pass is needed within r of the mask, the
     // vertical one on the mask only.
     std::vector<Span> hspans, vspans;
-    PassPlanes h{{}, {}, {}, {}, &lum};
+    PassPlanes h{{}, {}, {}, {}, &lum, true};
+    for (int c = 0; c < C; ++c) h.color.push_back(color.plane(c));
     if (mask) {
         hspans.resize(size_t(H));
         vspans.resize(size_t(H));
@@ -170,22 +180,12 @@ void separable_bilateral(const Image& color, const FeatureStack& fs, const std::
                 if (m[x] != 0.0f) lo = std::min(lo, x), hi = x + 1;
             vspans[size_t(y)] = {lo, hi};
             hspans[size_t(y)] = lo < hi ? Span{std::max(0, lo - r), std::min(W, hi + r)} : Span{0, 0};
-            for (int c = 0; c < C; ++c) {
-                const float* src = color.row(c, y);
-                float* dst_row = a.row(c, y);
-                for (int x = 0; x < W; ++x) dst_row[x] = src[x] * m[x];
-            }
-            std::copy(m, m + W, a.row(C, y));
         });
-        for (int c = 0; c < C; ++c) h.color.push_back(a.plane(c));
-        h.mask.push_back(a.plane(C));
-    } else {
-        for (int c = 0; c < C; ++c) h.color.push_back(color.plane(c));
+        h.mask.push_back(mask);
     }
     for (int c = 0; c < C; ++c) h.out_color.push_back(b.plane(c));
     for (int k = 0; k < M; ++k) h.out_mask.push_back(b.plane(C + k));
     pass(h, C, W, H, fs, r, inv2sd2, true, false, hspans);
-    a = Image();
     // The vertical pass reads the horizontal sums and the per-layer filtered masks.
     Image res = Image::uninitialized(W, H, C), m_out = Image::uninitialized(W, H, M);
     PassPlanes v{{}, {}, {}, {}, &lum};
