@@ -87,18 +87,7 @@ void manifold(const Image& color, const FeatureStack& fs, const std::vector<Buff
     const auto a = manifold_assignment(depth, p.layers);
     Image out(color.width, color.height, C), norm(color.width, color.height, stack_layers(color));
     for (size_t k = 0; k < a.size(); ++k) {
-        Image layer, mask_out;
-        separable_bilateral(color, fs, lum, p.filter, layer, a[k].data(), &mask_out);
-        parallel_chunks(n, size_t(color.width), [&](size_t b, size_t e) {
-            for (int c = 0; c < C; ++c) {
-                const float* m = mask_out.plane(c / 3);
-                for (size_t i = b; i < e; ++i)
-                    if (a[k][i] > 0.0f && m[i] > 1e-20f) out.plane(c)[i] += a[k][i] * layer.plane(c)[i];
-            }
-            for (int l = 0; l < norm.channels; ++l)
-                for (size_t i = b; i < e; ++i)
-                    if (a[k][i] > 0.0f && mask_out.plane(l)[i] > 1e-20f) norm.plane(l)[i] += a[k][i];
-        });
+        separable_composite(color, fs, lum, p.filter, a[k].data(), out, norm);
         progress.report(double(k + 1) / a.size());
     }
     parallel_chunks(n, size_t(color.width), [&](size_t b, size_t e) {

@@ -19,8 +19,12 @@ struct Span {
 struct PassPlanes {
     std::vector<const float*> color, mask;
     std::vector<float*> out_color, out_mask;
-    const std::vector<Buffer>* lum;  // per-layer colour features, or empty
+    const std::vector<Buffer>* lum = nullptr;  // per-layer colour features, or empty
     bool premultiply = false;        // colour taps weighted by the mask too (the first pass)
+    // Composite (the manifold's last pass): instead of writing out_color/out_mask, add
+    // weight * result to comp_color and weight to comp_norm where the filtered mask is not 0.
+    const float* comp_weight = nullptr;
+    std::vector<float*> comp_color, comp_norm;
 };
 
 // One tap of one RGB layer over n pixels: the weight exp(-(e + (l_i - l_j)^2)) (kColour; else
@@ -124,6 +128,22 @@ void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs,
             }
         }
     }
+    if (pp.comp_weight) {  // the manifold's composite (masked, vertical)
+        const float* wk = pp.comp_weight + row;
+        for (int k = 0; k < L; ++k) {
+            const float* wsum = acc + size_t(W) * (C + L + k);
+            const float* msum = acc + size_t(W) * (C + k);
+            float* norm = pp.comp_norm[size_t(k)] + row;
+            for (int x = xs; x < xe; ++x) norm[x] += wk[x] > 0.0f && msum[x] / wsum[x] > 1e-20f ? wk[x] : 0.0f;
+            for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
+                const float* a = acc + size_t(W) * c;
+                float* o = pp.comp_color[size_t(c)] + row;
+                for (int x = xs; x < xe; ++x)
+                    if (wk[x] > 0.0f && msum[x] / wsum[x] > 1e-20f) o[x] += wk[x] * (msum[x] > 1e-30f ? a[x] / msum[x] : 0.0f);
+            }
+        }
+        return;
+    }
     for (int k = 0; k < L; ++k) {
         const float* wsum = acc + size_t(W) * (C + L + k);
         const float* msum = acc + size_t(W) * (C + k);
@@ -154,8 +174,12 @@ void pass(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int
 
 }  // namespace
 
-void separable_bilateral(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum,
-                         const BilateralParams& p, Image& dst, const float* mask, Image* mask_out) {
+namespace {
+
+// Both passes; the second writes dst (and mask_out), or composites into comp_out/comp_norm.
+void separable_passes(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum,
+                      const BilateralParams& p, const float* mask, Image* dst, Image* mask_out,
+                      Image* comp_out, Image* comp_norm) {
     const int W = color.width, H = color.height, C = color.channels, L = stack_layers(color);
     const int r = std::max(0, p.radius);
     const float sd = p.sigma_spatial > 0 ? p.sigma_spatial : std::max(0.5f, 0.5f * float(r));
@@ -168,7 +192,9 @@ void separable_bilateral(const Image& color, const FeatureStack& fs, const std::
     // of rows, without output: the horizontal pass is needed within r of the mask, the
     // vertical one on the mask only.
     std::vector<Span> hspans, vspans;
-    PassPlanes h{{}, {}, {}, {}, &lum, true};
+    PassPlanes h;
+    h.lum = &lum;
+    h.premultiply = true;
     for (int c = 0; c < C; ++c) h.color.push_back(color.plane(c));
     if (mask) {
         hspans.resize(size_t(H));
@@ -187,13 +213,35 @@ void separable_bilateral(const Image& color, const FeatureStack& fs, const std::
     for (int k = 0; k < M; ++k) h.out_mask.push_back(b.plane(C + k));
     pass(h, C, W, H, fs, r, inv2sd2, true, false, hspans);
     // The vertical pass reads the horizontal sums and the per-layer filtered masks.
+    PassPlanes v;
+    v.lum = &lum;
+    for (int c = 0; c < C; ++c) v.color.push_back(b.plane(c));
+    for (int k = 0; k < M; ++k) v.mask.push_back(b.plane(C + k));
+    if (comp_out) {
+        v.comp_weight = mask;
+        for (int c = 0; c < C; ++c) v.comp_color.push_back(comp_out->plane(c));
+        for (int k = 0; k < L; ++k) v.comp_norm.push_back(comp_norm->plane(k));
+        pass(v, C, W, H, fs, r, inv2sd2, false, true, vspans);
+        return;
+    }
     Image res = Image::uninitialized(W, H, C), m_out = Image::uninitialized(W, H, M);
-    PassPlanes v{{}, {}, {}, {}, &lum};
-    for (int c = 0; c < C; ++c) v.color.push_back(b.plane(c)), v.out_color.push_back(res.plane(c));
-    for (int k = 0; k < M; ++k) v.mask.push_back(b.plane(C + k)), v.out_mask.push_back(m_out.plane(k));
+    for (int c = 0; c < C; ++c) v.out_color.push_back(res.plane(c));
+    for (int k = 0; k < M; ++k) v.out_mask.push_back(m_out.plane(k));
     pass(v, C, W, H, fs, r, inv2sd2, false, true, vspans);
-    dst = std::move(res);
+    *dst = std::move(res);
     if (mask_out) *mask_out = std::move(m_out);
+}
+
+}  // namespace
+
+void separable_bilateral(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum,
+                         const BilateralParams& p, Image& dst, const float* mask, Image* mask_out) {
+    separable_passes(color, fs, lum, p, mask, &dst, mask_out, nullptr, nullptr);
+}
+
+void separable_composite(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum,
+                         const BilateralParams& p, const float* mask, Image& out, Image& norm) {
+    separable_passes(color, fs, lum, p, mask, nullptr, nullptr, &out, &norm);
 }
 
 }  // namespace lf

@@ -17,4 +17,10 @@ void separable_bilateral(const Image& color, const FeatureStack& features, const
                          const BilateralParams& p, Image& dst, const float* mask = nullptr,
                          Image* mask_out = nullptr);
 
+/// The same with `mask`, composited: where the filtered mask of layer k is not 0, adds
+/// mask * result to `out` (C planes) and mask to `norm` (one plane per layer), in place of
+/// writing the result (manifold.h composites its depth layers so).
+void separable_composite(const Image& color, const FeatureStack& features, const std::vector<Buffer>& lum,
+                         const BilateralParams& p, const float* mask, Image& out, Image& norm);
+
 }  // namespace lf
