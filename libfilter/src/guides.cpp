@@ -49,36 +49,71 @@ double mean_abs(const Buffer& l) {
     return l.empty() ? 0.0 : sum / double(l.size());
 }
 
-// The albedo a guide reads is prefiltered with a 3x3 binomial kernel: at a few samples per
-// pixel the Denoising Albedo is itself noisy at texture edges, and wherever the lens blurs
-// it, and a noisy guide stops the filter at its own noise. (The demodulation keeps the albedo
-// as rendered, so the recombination is exact.) On the samples this lowers relMSE by 2-10% at
-// 4 spp, except on the flat-walled box, where it costs separable and bilateral 3-4%.
-Image prefilter_albedo(const Image& albedo) {
-    const int W = albedo.width, H = albedo.height;
+// The albedo a guide reads is prefiltered with a 3x3 binomial kernel over the neighbours on
+// the same surface (normals within ~25 degrees, depths within 5%): at a few samples per pixel
+// the Denoising Albedo is itself noisy at texture edges, and wherever the lens blurs it, and a
+// noisy guide stops the filter at its own noise; geometric edges stay sharp. (Demodulation
+// keeps the albedo as rendered, so the recombination is exact.)
+Image prefilter_albedo(const Guides& g) {
+    const Image& albedo = g.albedo;
+    const int W = albedo.width, H = albedo.height, C = std::min(3, albedo.channels);
+    const bool has_n = !g.normal.empty(), has_d = !g.depth.empty();
     Image out = Image::uninitialized(W, H, albedo.channels);
-    for (int c = 0; c < albedo.channels; ++c) {
-        const float* a = albedo.plane(c);
-        float* o = out.plane(c);
-        tbb::parallel_for(0, H, [&](int y) {
-            const float* rows[3] = {a + size_t(std::max(0, y - 1)) * W, a + size_t(y) * W,
-                                    a + size_t(std::min(H - 1, y + 1)) * W};
-            for (int x = 0; x < W; ++x) {
-                const int xl = std::max(0, x - 1), xr = std::min(W - 1, x + 1);
-                float s = 0.0f;
-                for (int k = 0; k < 3; ++k) {
-                    const float wy = k == 1 ? 0.5f : 0.25f;
-                    s += wy * (0.25f * rows[k][xl] + 0.5f * rows[k][x] + 0.25f * rows[k][xr]);
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+        std::vector<float> wsum(static_cast<size_t>(W)), sum(size_t(W) * 3), w(static_cast<size_t>(W));
+        for (int y = rg.begin(); y < rg.end(); ++y) {
+            std::fill(wsum.begin(), wsum.end(), 0.0f);
+            std::fill(sum.begin(), sum.end(), 0.0f);
+            const size_t ri = size_t(y) * W;
+            // Tap by tap, each a branch-free loop over the row.
+            for (int dy = -1; dy <= 1; ++dy) {
+                const int yy = y + dy;
+                if (yy < 0 || yy >= H) continue;
+                const size_t rj = size_t(yy) * W;
+                for (int dx = -1; dx <= 1; ++dx) {
+                    const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
+                    const float wt = float((2 - std::abs(dx)) * (2 - std::abs(dy)));
+                    for (int x = x0; x < x1; ++x) w[size_t(x)] = wt;
+                    if (has_n) {
+                        const float *a0 = g.normal.plane(0), *a1 = g.normal.plane(1), *a2 = g.normal.plane(2);
+                        for (int x = x0; x < x1; ++x) {
+                            const size_t i = ri + size_t(x), j = rj + size_t(x + dx);
+                            const float dot = a0[i] * a0[j] + a1[i] * a1[j] + a2[i] * a2[j];
+                            w[size_t(x)] = dot < 0.9f ? 0.0f : w[size_t(x)];
+                        }
+                    }
+                    if (has_d) {
+                        const float* d = g.depth.plane(0);
+                        for (int x = x0; x < x1; ++x) {
+                            const float di = d[ri + size_t(x)], dj = d[rj + size_t(x + dx)];
+                            w[size_t(x)] = std::abs(di - dj) > 0.05f * std::max(di, dj) ? 0.0f : w[size_t(x)];
+                        }
+                    }
+                    for (int x = x0; x < x1; ++x) wsum[size_t(x)] += w[size_t(x)];
+                    for (int c = 0; c < C; ++c) {
+                        const float* p = albedo.plane(c) + rj + dx;
+                        float* s = sum.data() + size_t(W) * c;
+                        for (int x = x0; x < x1; ++x) s[x] += w[size_t(x)] * p[x];
+                    }
                 }
-                o[size_t(y) * W + x] = s;
             }
-        });
-    }
+            for (int c = 0; c < albedo.channels; ++c) {
+                const float* a = albedo.plane(c) + ri;
+                float* o = out.plane(c) + ri;
+                if (c >= 3) {
+                    std::copy(a, a + W, o);
+                    continue;
+                }
+                const float* s = sum.data() + size_t(W) * c;
+                for (int x = 0; x < W; ++x) o[x] = wsum[size_t(x)] > 0 ? s[x] / wsum[size_t(x)] : a[x];
+            }
+        }
+    });
     return out;
 }
 
 FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height) {
-    const Image albedo_src = s.albedo > 0 && !g.albedo.empty() ? prefilter_albedo(g.albedo) : Image();
+    const Image albedo_src = s.albedo > 0 && !g.albedo.empty() ? prefilter_albedo(g) : Image();
     FeatureStack fs;
     fs.width = width;
     fs.height = height;

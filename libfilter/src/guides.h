@@ -56,8 +56,9 @@ inline void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, s
     }
 }
 
-/// The 3x3 binomial blur of the albedo that the albedo guide planes are made from.
-Image prefilter_albedo(const Image& albedo);
+/// The albedo the albedo guide planes are made from: a 3x3 binomial blur over the neighbours
+/// on the same surface (by normal and depth).
+Image prefilter_albedo(const Guides& g);
 
 /// Albedo (prefiltered), normal and depth planes.
 FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height);
