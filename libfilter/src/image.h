@@ -3,16 +3,17 @@
 
 #include <cstddef>
 #include <cstdlib>
+#include <limits>
 #include <new>
 #include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
 
-/// The row kernels of the filters are compiled twice, for x86-64-v3 (AVX2) and for baseline
-/// x86-64, and the loader picks one for the CPU (GCC target_clones, an ifunc): plain loops,
-/// no -march in the build, 8-wide vectors where the machine has them. Not in sanitizer builds:
-/// the ifunc resolver runs before the sanitizer's runtime is up.
+/// The row kernels of the filters are compiled three times, for x86-64-v4 (AVX-512), x86-64-v3
+/// (AVX2) and baseline x86-64, and the loader picks one for the CPU (GCC target_clones, an
+/// ifunc): plain loops, no -march in the build, 16- or 8-wide vectors where the machine has
+/// them. Not in sanitizer builds: the ifunc resolver runs before the sanitizer's runtime is up.
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_THREAD__) && \
     !defined(__SANITIZE_ADDRESS__)
 #define LF_ROW_KERNEL __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
@@ -52,7 +53,13 @@ struct PageAllocator {
     /// plane is written in full before it is read, and zero-filling 8 MiB planes only to
     /// overwrite them costs memory bandwidth. Buffer(n, 0.0f) fills.
     template <class U>
-    void construct(U* p) noexcept { ::new (static_cast<void*>(p)) U; }
+    void construct(U* p) noexcept {
+#if defined(__SANITIZE_ADDRESS__)
+        ::new (static_cast<void*>(p)) U(std::numeric_limits<U>::quiet_NaN());  // a read before a write shows
+#else
+        ::new (static_cast<void*>(p)) U;
+#endif
+    }
     template <class U, class... A>
     void construct(U* p, A&&... a) { ::new (static_cast<void*>(p)) U(std::forward<A>(a)...); }
     template <class U>
