@@ -156,11 +156,11 @@ Buffer log_depth_plane(const Image& depth) {
     return ld;
 }
 
-std::vector<Buffer> estimate_luminance_variance(const Image& stack, const FeatureStack& fs,
+std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs,
                                                 const std::vector<float>& noise_cap) {
-    const int W = stack.width, H = stack.height, L = stack_layers(stack);
-    std::vector<Buffer> l, var;
-    for (int k = 0; k < L; ++k) l.push_back(layer_luminance(stack, k)), var.emplace_back(l.back().size());
+    const int L = int(l.size());
+    std::vector<Buffer> var;
+    for (int k = 0; k < L; ++k) var.emplace_back(l[size_t(k)].size());
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
         Buffer e(static_cast<size_t>(W)), sw(static_cast<size_t>(W)), s(size_t(W) * 2 * L);
         for (int y = rg.begin(); y < rg.end(); ++y) {
@@ -215,7 +215,10 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
     Image cur = color, next = Image::uninitialized(W, H, C);
     std::vector<float> cap;
     for (float noise : layer_noise) cap.push_back(p.variance_cap > 0 && noise > 0 ? p.variance_cap * noise : 0.0f);
-    std::vector<Buffer> var = estimate_luminance_variance(color, fs, cap), var_next(static_cast<size_t>(L), Buffer(n));
+    // Each layer's luminance: for the variance, the luminance terms' scale, and level 0.
+    std::vector<Buffer> l;
+    for (int k = 0; k < L; ++k) l.push_back(layer_luminance(color, k));
+    std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap), var_next(static_cast<size_t>(L), Buffer(n));
 
     // Depth term denominators: s_z * |grad z_p| per pixel (central differences of log depth).
     Buffer inv_z;
@@ -234,13 +237,13 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
         });
     }
     std::vector<float> lum_eps(static_cast<size_t>(L));
-    for (int k = 0; k < L; ++k) lum_eps[size_t(k)] = 1e-6f * float(std::max(mean_abs(layer_luminance(color, k)), 1e-30));
+    for (int k = 0; k < L; ++k) lum_eps[size_t(k)] = 1e-6f * float(std::max(mean_abs(l[size_t(k)]), 1e-30));
 
     // Levels per layer (the light layers of a stack may stop at different levels).
     auto levels_of = [&](int k) { return size_t(k) < group_levels.size() ? group_levels[size_t(k)] : p.levels; };
     int max_levels = 0;
     for (int k = 0; k < L; ++k) max_levels = std::max(max_levels, levels_of(k));
-    std::vector<Buffer> l(static_cast<size_t>(L)), inv_l(static_cast<size_t>(L));
+    std::vector<Buffer> inv_l(static_cast<size_t>(L));
     for (int level = 0; level < max_levels; ++level) {
         const int step = 1 << level;
         std::vector<int> active;
@@ -250,7 +253,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
                 continue;
             }
             active.push_back(k);
-            l[size_t(k)] = layer_luminance(cur, k);
+            if (level > 0) l[size_t(k)] = layer_luminance(cur, k);
             const Buffer gvar = blur3(var[size_t(k)], W, H);
             Buffer& il = inv_l[size_t(k)];
             il.resize(n);
