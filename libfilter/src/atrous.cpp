@@ -10,7 +10,6 @@ namespace lf {
 namespace {
 
 constexpr float kB3[5] = {1.0f / 16, 4.0f / 16, 6.0f / 16, 4.0f / 16, 1.0f / 16};
-constexpr float kMiss = -1e3f;
 
 // 3x3 Gaussian (1 2 1) of a plane, clamped borders (SVGF prefilters the variance so).
 Buffer blur3(const Buffer& v, int W, int H) {
@@ -145,16 +144,6 @@ void atrous_row(const Level& lv, int y, float* e, float* acc) {
 }
 
 }  // namespace
-
-Buffer log_depth_plane(const Image& depth) {
-    if (depth.empty()) return {};
-    Buffer ld(depth.pixels());
-    const float* d = depth.plane(0);
-    parallel_chunks(ld.size(), size_t(depth.width), [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) ld[i] = d[i] > 0.0f ? std::log(d[i]) : kMiss;
-    });
-    return ld;
-}
 
 std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs,
                                                 const std::vector<float>& noise_cap) {

@@ -41,7 +41,4 @@ void atrous(const Image& color, const FeatureStack& guides, const Buffer& log_de
             const AtrousParams& p, Image& dst, const ProgressSink& progress = {},
             const std::vector<int>& group_levels = {}, const std::vector<float>& layer_noise = {});
 
-/// Log depth (misses: a value far from every hit) for the depth terms.
-Buffer log_depth_plane(const Image& depth);
-
 }  // namespace lf

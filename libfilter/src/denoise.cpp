@@ -91,16 +91,16 @@ SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W,
     // noise estimate (the flat-pixel mask) reads them, so they are made once, for all.
     const FeatureSigmas a{s.atrous.sigma_albedo, s.atrous.sigma_normal, 0.0f, 0.0f};
     sg.surface = make_guide_features(g, a, W, H);
+    sg.log_depth = log_depth_plane(g.depth);
     if (t == "bilateral" || t == "separable" || t == "manifold") {
         const FeatureSigmas& b = s.bilateral.sigmas;
         if (b.albedo == a.albedo && b.normal == a.normal) {  // the same planes (the defaults)
-            sg.full = make_guide_features(g, FeatureSigmas{0.0f, 0.0f, b.depth, 0.0f}, W, H);
+            sg.full = make_guide_features(g, FeatureSigmas{0.0f, 0.0f, b.depth, 0.0f}, W, H, &sg.log_depth);
             sg.full.planes.insert(sg.full.planes.begin(), sg.surface.planes.begin(), sg.surface.planes.end());
         } else {
-            sg.full = make_guide_features(g, b, W, H);
+            sg.full = make_guide_features(g, b, W, H, &sg.log_depth);
         }
     }
-    sg.log_depth = log_depth_plane(g.depth);
     sg.flat = flat_pixels(sg.surface, sg.log_depth, W, H);
     if (t != "atrous" && t != "auto") sg.surface = FeatureStack();  // only the mask needed them
     if (t == "manifold") sg.depth = g.depth;

@@ -112,7 +112,18 @@ Image prefilter_albedo(const Guides& g) {
     return out;
 }
 
-FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height) {
+Buffer log_depth_plane(const Image& depth) {
+    if (depth.empty()) return {};
+    Buffer ld(depth.pixels());
+    const float* d = depth.plane(0);
+    parallel_chunks(ld.size(), size_t(depth.width), [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) ld[i] = d[i] > 0.0f ? std::log(d[i]) : kMissLogDepth;
+    });
+    return ld;
+}
+
+FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height,
+                                 const Buffer* log_depth) {
     const Image albedo_src = s.albedo > 0 && !g.albedo.empty() ? prefilter_albedo(g) : Image();
     FeatureStack fs;
     fs.width = width;
@@ -134,14 +145,14 @@ FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int wi
     if (s.normal > 0 && !g.normal.empty())
         for (int c = 0; c < 3; ++c) add_scaled(g.normal, c, s.normal);
     if (s.depth > 0 && !g.depth.empty()) {
-        // log depth: differences are relative. Misses get a value far from every hit, and equal
-        // to each other, so background and foreground never mix.
+        // log depth: differences are relative; misses stay at kMissLogDepth, unscaled.
+        const Buffer own = log_depth ? Buffer() : log_depth_plane(g.depth);
+        const Buffer& ld = log_depth ? *log_depth : own;
         auto p = std::make_shared<Buffer>(n);
         const float scale = k / s.depth;
-        const float* src = g.depth.plane(0);
         float* dst = p->data();
         parallel_chunks(n, size_t(width), [&](size_t b, size_t e) {
-            for (size_t i = b; i < e; ++i) dst[i] = src[i] > 0.0f ? std::log(src[i]) * scale : -1e3f;
+            for (size_t i = b; i < e; ++i) dst[i] = ld[i] == kMissLogDepth ? kMissLogDepth : ld[i] * scale;
         });
         fs.planes.push_back(std::move(p));
     }

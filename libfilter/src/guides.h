@@ -60,8 +60,15 @@ inline void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, s
 /// on the same surface (by normal and depth).
 Image prefilter_albedo(const Guides& g);
 
-/// Albedo (prefiltered), normal and depth planes.
-FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height);
+/// Log depth for the depth terms; misses (depth 0) get kMissLogDepth, far from every hit and
+/// equal to each other, so background and foreground never mix. Empty without depth.
+constexpr float kMissLogDepth = -1e3f;
+Buffer log_depth_plane(const Image& depth);
+
+/// Albedo (prefiltered), normal and depth planes; the depth plane is made from `log_depth`
+/// (log_depth_plane of g.depth) when it is given.
+FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height,
+                                 const Buffer* log_depth = nullptr);
 /// The colour feature of each layer of a stack, pre-scaled like the guide planes (empty if
 /// sigma_color <= 0).
 std::vector<Buffer> color_features(const Image& stack, float sigma_color);
