@@ -61,6 +61,7 @@ BENCHMARK(BM_Filter)
 // already denormal are flushed on load.) The colour passes stay, so the recombination holds.
 void BM_Denormals(benchmark::State& state) {
     lf::LoadedLayer in = workload();
+    in.scans.clear();  // the passes change below: process_layer scans them again
     const float scale = state.range(0) ? 1e-30f : 1.0f;
     for (auto& [pass, im] : in.px) {
         const std::string name = lf::pass_name(pass);

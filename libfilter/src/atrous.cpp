@@ -41,19 +41,23 @@ struct Level {
     const std::vector<Buffer> *l, *inv_l, *var;
     std::vector<Buffer>* var_next;
     const std::vector<int>* layers;  // the layers still being filtered at this level
+    const std::vector<const unsigned char*>* masks;  // per layer, or null: where it is filtered
     int step;
 };
 
 // One tap of one RGB layer over n pixels: its weight h exp(-(e + |l_i - l_j| / sigma_i)),
 // the weight and squared-weight-variance sums, the colour sums. A function of its own so that
 // __restrict on its arguments (distinct planes) lets it vectorise as one loop.
+// kMask: the tap counts only where the layer's mask mj is set.
+template <bool kMask>
 __attribute__((always_inline)) inline void accumulate_tap(
     float* __restrict wsum, float* __restrict vsum, float* __restrict a0, float* __restrict a1,
     float* __restrict a2, const float* __restrict e, const float* __restrict li, const float* __restrict lj,
     const float* __restrict il, const float* __restrict vj, const float* __restrict s0,
-    const float* __restrict s1, const float* __restrict s2, int n, float h) {
+    const float* __restrict s1, const float* __restrict s2, const unsigned char* __restrict mj, int n, float h) {
     for (int i = 0; i < n; ++i) {
-        const float w = h * fast_exp_neg(-(e[i] + std::abs(li[i] - lj[i]) * il[i]));
+        float w = h * fast_exp_neg(-(e[i] + std::abs(li[i] - lj[i]) * il[i]));
+        if constexpr (kMask) w *= float(mj[i]);
         wsum[i] += w;
         vsum[i] += w * w * vj[i];
         a0[i] += w * s0[i];
@@ -65,9 +69,23 @@ __attribute__((always_inline)) inline void accumulate_tap(
 // Row segments short enough that a segment's sums for every layer stay in the L1/L2 cache.
 constexpr int kSegment = 256;
 
+// The part [begin, end) of the row segment [xb, xe) that holds every pixel of a mask.
+struct Span {
+    int begin, end;
+};
+Span mask_span(const unsigned char* m, int xb, int xe) {
+    if (!m) return {xb, xe};
+    int b = xb, e = xe;
+    while (b < e && !m[b]) ++b;
+    while (e > b && !m[e - 1]) --e;
+    return {b, e};
+}
+
 // One output row of one level: 25 taps of the dilated B3 kernel, each a loop over a segment of
 // the row. The feature and depth part of a tap's exponent is computed once for every layer of
-// the stack; each layer's weight, sums and variance are then one fused loop.
+// the stack; each layer's weight, sums and variance are then one fused loop. A layer with a
+// mask is filtered only where the mask is set, from taps where it is set; elsewhere its values
+// pass through (they are multiplied by a colour of 0 when the terms are recombined).
 LF_ROW_KERNEL
 void atrous_row(const Level& lv, int y, float* e, float* acc) {
     const Image& cur = *lv.cur;
@@ -78,17 +96,26 @@ void atrous_row(const Level& lv, int y, float* e, float* acc) {
     const std::vector<int>& layers = *lv.layers;
     const int A = int(layers.size());
     const size_t ri = size_t(y) * W;
+    std::vector<Span> spans(static_cast<size_t>(A));
+    auto mask_of = [&](int k) { return (*lv.masks)[size_t(k)]; };
     for (int xb = 0; xb < W; xb += kSegment) {
         const int xe = std::min(W, xb + kSegment), S = xe - xb;
+        Span all{xe, xb};  // the union of the layers' spans
+        for (int j = 0; j < A; ++j) {
+            const unsigned char* m = mask_of(layers[size_t(j)]);
+            spans[size_t(j)] = mask_span(m ? m + ri : nullptr, xb, xe);
+            if (spans[size_t(j)].begin < spans[size_t(j)].end)
+                all = {std::min(all.begin, spans[size_t(j)].begin), std::max(all.end, spans[size_t(j)].end)};
+        }
         // acc, per active layer: 3 colour sums, the weight sum, the variance sum (S each).
         std::fill(acc, acc + size_t(S) * 5 * A, 0.0f);
-        for (int ty = -2; ty <= 2; ++ty) {
+        for (int ty = -2; ty <= 2 && all.begin < all.end; ++ty) {
             const int yy = y + ty * step;
             if (yy < 0 || yy >= H) continue;
             const size_t rj = size_t(yy) * W;
             for (int tx = -2; tx <= 2; ++tx) {
                 const int dx = tx * step;
-                const int x0 = std::max(xb, -dx), x1 = std::min(xe, W - dx);
+                const int x0 = std::max(all.begin, -dx), x1 = std::min(all.end, W - dx);
                 if (x0 >= x1) continue;
                 const float h = kB3[tx + 2] * kB3[ty + 2];
                 const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
@@ -102,43 +129,63 @@ void atrous_row(const Level& lv, int y, float* e, float* acc) {
                 }
                 for (int j = 0; j < A; ++j) {
                     const int k = layers[size_t(j)];
+                    const int lx0 = std::max(x0, spans[size_t(j)].begin), lx1 = std::min(x1, spans[size_t(j)].end);
+                    if (lx0 >= lx1) continue;
                     const float* li = (*lv.l)[size_t(k)].data() + ri;
                     const float* lj = (*lv.l)[size_t(k)].data() + rj;
                     const float* il = (*lv.inv_l)[size_t(k)].data() + ri;
                     const float* vj = (*lv.var)[size_t(k)].data() + rj;
-                    const int nc = std::min(3, C - 3 * k), n = x1 - x0;
-                    float* a = acc + size_t(S) * 5 * j + (x0 - xb);  // the sums at x0
+                    const unsigned char* m = mask_of(k);
+                    const unsigned char* mj = m ? m + rj + lx0 + dx : nullptr;
+                    const int nc = std::min(3, C - 3 * k), n = lx1 - lx0;
+                    float* a = acc + size_t(S) * 5 * j + (lx0 - xb);  // the sums at lx0
                     float* wsum = a + 3 * size_t(S);
                     float* vsum = a + 4 * size_t(S);
-                    const float* ei = e + x0;
-                    const float *lci = li + x0, *lcj = lj + x0 + dx, *ili = il + x0, *vjj = vj + x0 + dx;
+                    const float* ei = e + lx0;
+                    const float *lci = li + lx0, *lcj = lj + lx0 + dx, *ili = il + lx0, *vjj = vj + lx0 + dx;
                     if (nc == 3) {
-                        const size_t o = rj + size_t(x0 + dx);
-                        accumulate_tap(wsum, vsum, a, a + S, a + 2 * size_t(S), ei, lci, lcj, ili, vjj,
-                                       cur.plane(3 * k) + o, cur.plane(3 * k + 1) + o, cur.plane(3 * k + 2) + o, n, h);
+                        const size_t o = rj + size_t(lx0 + dx);
+                        const float *s0 = cur.plane(3 * k) + o, *s1 = cur.plane(3 * k + 1) + o, *s2 = cur.plane(3 * k + 2) + o;
+                        if (mj)
+                            accumulate_tap<true>(wsum, vsum, a, a + S, a + 2 * size_t(S), ei, lci, lcj, ili, vjj, s0, s1, s2, mj, n, h);
+                        else
+                            accumulate_tap<false>(wsum, vsum, a, a + S, a + 2 * size_t(S), ei, lci, lcj, ili, vjj, s0, s1, s2, mj, n, h);
                     } else {  // a layer of fewer channels (a stack that is not RGB)
                         for (int i = 0; i < n; ++i) {
-                            const float w = h * fast_exp_neg(-(ei[i] + std::abs(lci[i] - lcj[i]) * ili[i]));
+                            float w = h * fast_exp_neg(-(ei[i] + std::abs(lci[i] - lcj[i]) * ili[i]));
+                            if (mj) w *= float(mj[i]);
                             wsum[i] += w;
                             vsum[i] += w * w * vjj[i];
-                            for (int c = 0; c < nc; ++c) a[size_t(S) * c + i] += w * cur.plane(3 * k + c)[rj + x0 + dx + i];
+                            for (int c = 0; c < nc; ++c) a[size_t(S) * c + i] += w * cur.plane(3 * k + c)[rj + lx0 + dx + i];
                         }
                     }
                 }
             }
         }
+        // Filtered where the layer's mask is set (its own tap always counts there); elsewhere
+        // the level's input passes through.
         for (int j = 0; j < A; ++j) {
             const int k = layers[size_t(j)];
             const float* a = acc + size_t(S) * 5 * j;
             const float* wsum = a + 3 * size_t(S);
             const float* vsum = a + 4 * size_t(S);
+            const unsigned char* m = mask_of(k);
+            const unsigned char* mi = m ? m + ri + xb : nullptr;
             for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
                 const float* sum = a + size_t(S) * (c - 3 * k);
+                const float* in = cur.row(c, y) + xb;
                 float* o = next.row(c, y) + xb;
-                for (int x = 0; x < S; ++x) o[x] = sum[x] / wsum[x];
+                if (mi)
+                    for (int x = 0; x < S; ++x) o[x] = mi[x] && wsum[x] > 0.0f ? sum[x] / wsum[x] : in[x];
+                else
+                    for (int x = 0; x < S; ++x) o[x] = sum[x] / wsum[x];
             }
+            const float* vi = (*lv.var)[size_t(k)].data() + ri + xb;
             float* vo = (*lv.var_next)[size_t(k)].data() + ri + xb;
-            for (int x = 0; x < S; ++x) vo[x] = vsum[x] / (wsum[x] * wsum[x]);
+            if (mi)
+                for (int x = 0; x < S; ++x) vo[x] = mi[x] && wsum[x] > 0.0f ? vsum[x] / (wsum[x] * wsum[x]) : vi[x];
+            else
+                for (int x = 0; x < S; ++x) vo[x] = vsum[x] / (wsum[x] * wsum[x]);
         }
     }
 }
@@ -146,12 +193,15 @@ void atrous_row(const Level& lv, int y, float* e, float* acc) {
 }  // namespace
 
 std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs,
-                                                const std::vector<float>& noise_cap) {
+                                                const std::vector<float>& noise_cap,
+                                                const std::vector<const unsigned char*>& masks) {
     const int L = int(l.size());
     std::vector<Buffer> var;
     for (int k = 0; k < L; ++k) var.emplace_back(l[size_t(k)].size());
+    auto mask_of = [&](int k) { return size_t(k) < masks.size() ? masks[size_t(k)] : nullptr; };
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-        Buffer e(static_cast<size_t>(W)), sw(static_cast<size_t>(W)), s(size_t(W) * 2 * L);
+        // Per layer: the weight sum (of a masked layer; the others share sw), sum, sum of squares.
+        Buffer e(static_cast<size_t>(W)), sw(static_cast<size_t>(W)), s(size_t(W) * 3 * L);
         for (int y = rg.begin(); y < rg.end(); ++y) {
             std::fill(sw.begin(), sw.end(), 0.0f);
             std::fill(s.begin(), s.end(), 0.0f);
@@ -169,23 +219,37 @@ std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, in
                     }
                     for (int k = 0; k < L; ++k) {
                         const float* lj = l[size_t(k)].data() + rj;
-                        float* s1 = s.data() + size_t(W) * 2 * k;
+                        float* s0 = s.data() + size_t(W) * 3 * k;
+                        float* s1 = s0 + W;
                         float* s2 = s1 + W;
-                        for (int x = x0; x < x1; ++x) {
-                            s1[x] += e[x] * lj[x + dx];
-                            s2[x] += e[x] * lj[x + dx] * lj[x + dx];
+                        if (const unsigned char* m = mask_of(k)) {
+                            const unsigned char* mj = m + rj;
+                            for (int x = x0; x < x1; ++x) {
+                                const float w = e[x] * float(mj[x + dx]);
+                                s0[x] += w;
+                                s1[x] += w * lj[x + dx];
+                                s2[x] += w * lj[x + dx] * lj[x + dx];
+                            }
+                        } else {
+                            for (int x = x0; x < x1; ++x) {
+                                s1[x] += e[x] * lj[x + dx];
+                                s2[x] += e[x] * lj[x + dx] * lj[x + dx];
+                            }
                         }
                     }
                 }
             }
             for (int k = 0; k < L; ++k) {
-                const float* s1 = s.data() + size_t(W) * 2 * k;
+                const float* s0 = s.data() + size_t(W) * 3 * k;
+                const float* s1 = s0 + W;
                 const float* s2 = s1 + W;
+                const float* wk = mask_of(k) ? s0 : sw.data();
                 float* v = var[size_t(k)].data() + size_t(y) * W;
                 const float cap = size_t(k) < noise_cap.size() ? noise_cap[size_t(k)] : 0.0f;
                 for (int x = 0; x < W; ++x) {
-                    const float m = s1[x] / sw[x];
-                    v[x] = std::max(0.0f, s2[x] / sw[x] - m * m);
+                    const float inv = wk[x] > 0.0f ? 1.0f / wk[x] : 0.0f;  // 0: a masked-out pixel
+                    const float m = s1[x] * inv;
+                    v[x] = std::max(0.0f, s2[x] * inv - m * m);
                     // No more than the noise measured in the layer, at this pixel's level: the
                     // window's variance also holds the signal's own variation.
                     if (cap > 0) v[x] = std::min(v[x], cap * cap * m * m);
@@ -198,8 +262,10 @@ std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, in
 
 void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
             const AtrousParams& p, Image& dst, const ProgressSink& progress, const std::vector<int>& group_levels,
-            const std::vector<float>& layer_noise) {
+            const std::vector<float>& layer_noise, const std::vector<const unsigned char*>& layer_masks) {
     const int W = color.width, H = color.height, C = color.channels, L = stack_layers(color);
+    std::vector<const unsigned char*> masks(static_cast<size_t>(L), nullptr);
+    for (int k = 0; k < L && size_t(k) < layer_masks.size(); ++k) masks[size_t(k)] = layer_masks[size_t(k)];
     const size_t n = color.pixels();
     Image cur = color, next = Image::uninitialized(W, H, C);
     std::vector<float> cap;
@@ -207,7 +273,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
     // Each layer's luminance: for the variance, the luminance terms' scale, and level 0.
     std::vector<Buffer> l;
     for (int k = 0; k < L; ++k) l.push_back(layer_luminance(color, k));
-    std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap), var_next(static_cast<size_t>(L), Buffer(n));
+    std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap, masks), var_next(static_cast<size_t>(L), Buffer(n));
 
     // Depth term denominators: s_z * |grad z_p| per pixel (central differences of log depth).
     Buffer inv_z;
@@ -251,7 +317,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
                 for (size_t i = b; i < e; ++i) il[i] = 1.0f / (sl * std::sqrt(gvar[i]) + eps);
             });
         }
-        const Level lv{&cur, &next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, step};
+        const Level lv{&cur, &next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, &masks, step};
         const int A = int(active.size());
         tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
             Buffer e(static_cast<size_t>(W)), acc(size_t(kSegment) * 5 * std::max(A, 1));

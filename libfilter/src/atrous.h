@@ -24,9 +24,11 @@ struct AtrousParams {
 /// estimated from the image itself (Cycles writes none): the variance over a 3x3 window
 /// weighted by how well each pixel's features match the centre's, as SVGF estimates it
 /// spatially where it has no temporal history. `noise_cap[k]` > 0 caps layer k's variance at
-/// (noise_cap[k] * local mean)^2.
+/// (noise_cap[k] * local mean)^2. `masks[k]`, if given and not null, limits layer k's window
+/// to the pixels where it is set.
 std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& luminance, int width, int height,
-                                                const FeatureStack& guides, const std::vector<float>& noise_cap = {});
+                                                const FeatureStack& guides, const std::vector<float>& noise_cap = {},
+                                                const std::vector<const unsigned char*>& masks = {});
 
 /// Filters `color` through `levels` a-trous iterations. Weight of tap q for pixel p at level i:
 ///   w = h(dx) h(dy) * exp(-sum_k (f_kp - f_kq)^2 - |z_p - z_q| / (s_z |grad z_p| |p-q| + e)
@@ -37,8 +39,14 @@ std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& lumin
 /// `color` may be a stack of light layers (guides.h): the feature and depth part of a tap's
 /// exponent is computed once for all, and each layer adds its own luminance term and keeps its
 /// own variance. `group_levels[k]`, if given, is layer k's number of levels (0: left as is).
+/// `masks[k]`, if given and not null (width x height, 0 or 1), is where layer k is filtered
+/// and where its taps count: a light term is filtered where its colour pass is not 0, and its
+/// values elsewhere (multiplied by 0 in the recombination) pass through. This skips the
+/// pixels a term does not reach (glass is ~8% of glossy_glass), and keeps the term's zeros
+/// beyond its surface from darkening its edges.
 void atrous(const Image& color, const FeatureStack& guides, const Buffer& log_depth,
             const AtrousParams& p, Image& dst, const ProgressSink& progress = {},
-            const std::vector<int>& group_levels = {}, const std::vector<float>& layer_noise = {});
+            const std::vector<int>& group_levels = {}, const std::vector<float>& layer_noise = {},
+            const std::vector<const unsigned char*>& masks = {});
 
 }  // namespace lf

@@ -5,9 +5,11 @@
 
 #include <algorithm>
 #include <atomic>
+#include <mutex>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <set>
 
 #include "auto.h"
@@ -35,26 +37,55 @@ std::string written(const LayerPasses& lp, Pass p) {
     return it != lp.written_names.end() ? it->second : pass_name(p);
 }
 
+// Whether term t adds less than kNegligibleTerm of the source's mean at every pixel, judged
+// from the peaks of its light and colour passes (their product bounds its largest value).
+bool negligible(const Term& t, const std::map<Pass, std::vector<float>>& peak, const std::vector<double>& source_mean) {
+    if (source_mean.size() < 3 || !peak.count(t.light)) return false;
+    const double mean = (std::abs(source_mean[0]) + std::abs(source_mean[1]) + std::abs(source_mean[2])) / 3.0;
+    const auto& pl = peak.at(t.light);
+    double light = 0.0, color = 1.0;
+    for (float v : pl) light = std::max(light, double(v));
+    if (t.color != Pass::None) {
+        if (!peak.count(t.color)) return false;
+        color = 0.0;
+        for (float v : peak.at(t.color)) color = std::max(color, double(v));
+    }
+    return mean > 0.0 && light * color < kNegligibleTerm * mean;
+}
+
 }  // namespace
 
-long long repair_nonfinite(Image& im) {
-    const int W = im.width, H = im.height;
-    std::atomic<long long> n{0};
+long long repair_nonfinite(Image& im, std::vector<float>* peak) {
+    std::vector<ValueScan> scan = scan_planes(im);
+    if (peak) {
+        peak->clear();
+        for (const ValueScan& v : scan) peak->push_back(v.peak);
+    }
+    long long n = 0;
+    for (const ValueScan& v : scan) n += v.nonfinite;
+    return repair_scanned(im, n);
+}
+
+std::vector<ValueScan> scan_planes(Image& im) {
+    const int C = im.channels;
+    const size_t np = im.pixels();
+    std::vector<ValueScan> scan(size_t(std::max(C, 0)));
+    std::mutex mutex;
     // Read first, write only where needed: almost every plane is clean.
-    parallel_chunks(im.data.size(), size_t(std::max(1, W)), [&](size_t b, size_t e) {
-        float* p = im.data.data();
-        int bad = 0, tiny = 0;
-        for (size_t i = b; i < e; ++i) {
-            const float a = std::abs(p[i]);
-            bad += !(a <= std::numeric_limits<float>::max());
-            tiny += a < std::numeric_limits<float>::min() && a != 0.0f;
+    parallel_chunks(im.data.size(), size_t(std::max(1, im.width)), [&](size_t b, size_t e) {
+        for (size_t s = b; s < e;) {  // the chunk's part of each plane
+            const size_t c = s / np, t = std::min(e, (c + 1) * np);
+            const ValueScan v = scan_values(im.data.data() + s, t - s);
+            std::lock_guard<std::mutex> lock(mutex);  // max and sum: in any order
+            scan[c].add(v);
+            s = t;
         }
-        // Denormals carry no visible light and make every later multiply slow.
-        if (tiny)
-            for (size_t i = b; i < e; ++i)
-                if (std::abs(p[i]) < std::numeric_limits<float>::min()) p[i] = 0.0f;
-        if (bad) n += bad;
     });
+    return scan;
+}
+
+long long repair_scanned(Image& im, long long n) {
+    const int W = im.width, H = im.height;
     if (n == 0) return 0;
     // Rare: repair from the finite neighbours, serially (a repaired value is never a source).
     Image src = im;
@@ -129,8 +160,33 @@ std::vector<float> color_sigmas(const FilterSettings& s, const std::vector<Stack
 }
 }  // namespace
 
+std::vector<unsigned char> term_mask(const Term& t, const PassImages& px) {
+    if (t.color == Pass::None || t.demodulate || !px.count(t.color)) return {};
+    const Image& col = px.at(t.color);
+    const size_t n = col.pixels();
+    const int nc = std::min(3, col.channels);
+    std::vector<unsigned char> m(n);
+    std::atomic<size_t> covered{0};
+    parallel_chunks(n, size_t(std::max(1, col.width)), [&](size_t b, size_t e) {
+        size_t c = 0;
+        const float* p0 = col.plane(0);
+        const float* p1 = col.plane(std::min(1, nc - 1));
+        const float* p2 = col.plane(std::min(2, nc - 1));
+        for (size_t i = b; i < e; ++i) {
+            const unsigned char any = (p0[i] != 0.0f) | (p1[i] != 0.0f) | (p2[i] != 0.0f);
+            m[i] = any;
+            c += any;
+        }
+        covered += c;
+    });
+    if (covered == n) m.clear();
+    return m;
+}
+
 StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
                        const SharedGuides& g, const ProgressSink& progress) {
+    std::vector<const unsigned char*> masks;
+    for (const StackLayer& l : layers) masks.push_back(l.mask);
     StackResult r;
     const size_t L = layers.size();
     r.filtered.assign(L, 1);
@@ -141,7 +197,7 @@ StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& l
     } else if (t == "separable") {
         separable_bilateral(stack, g.full, color_features(stack, color_sigmas(s, layers, stack, g)), s.bilateral, r.out);
     } else if (t == "atrous") {
-        atrous(stack, g.surface, g.log_depth, s.atrous, r.out, progress, {}, layer_noise(layers, stack, g));
+        atrous(stack, g.surface, g.log_depth, s.atrous, r.out, progress, {}, layer_noise(layers, stack, g), masks);
     } else if (t == "manifold") {
         ManifoldParams mp{s.manifold_layers, s.bilateral};
         // The per-layer weights keep the depth term too: a layer still spans a range of depths.
@@ -159,7 +215,7 @@ StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& l
             levels[k] = c.filter ? c.levels : 0;
             any = any || c.filter;
         }
-        if (any) atrous(stack, g.surface, g.log_depth, s.atrous, r.out, progress, levels, layer_noise(layers, stack, g));
+        if (any) atrous(stack, g.surface, g.log_depth, s.atrous, r.out, progress, levels, layer_noise(layers, stack, g), masks);
     } else {
         throw Error(Error::Kind::InvalidArgument, "unknown filter '" + t + "'");
     }
@@ -207,7 +263,14 @@ LoadedLayer load_layer(const ExrFile& file, const LayerPasses& lp) {
         for (int c = 0; c < n; ++c) planes.push_back(im.plane(c));
         res.passes_used.push_back(written(lp, p));
     }
-    read_channels(file, idx, planes);
+    std::vector<ValueScan> scans;
+    read_channels(file, idx, planes, &scans);
+    size_t at = 0;
+    for (Pass p : wanted) {
+        const size_t n = size_t(px.at(p).channels);
+        res.scans[p].assign(scans.begin() + long(at), scans.begin() + long(at + n));
+        at += n;
+    }
     res.load_ms = ms_since(t0);
     return res;
 }
@@ -240,8 +303,19 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     for (Pass p : {Pass::DenoisingNormal, Pass::Normal, Pass::DenoisingDepth, Pass::Depth}) px.erase(p);
     sanitize_guides(g);
 
-    for (auto& [p, im] : px)
-        if (p != Pass::DenoisingAlbedo) res.nonfinite_repaired += repair_nonfinite(im);
+    // The repair scan also gives each pass's peak and the source's mean (negligible terms).
+    std::map<Pass, std::vector<float>> peak;
+    for (auto& [p, im] : px) {
+        if (p == Pass::DenoisingAlbedo) continue;
+        auto sc = in.scans.find(p);
+        const std::vector<ValueScan> scan = sc != in.scans.end() ? sc->second : scan_planes(im);
+        long long bad = 0;
+        for (const ValueScan& v : scan) bad += v.nonfinite, peak[p].push_back(v.peak);
+        res.nonfinite_repaired += repair_scanned(im, bad);
+    }
+    std::vector<double> source_mean;
+    for (int c = 0; c < 3 && c < px.at(res.plan.source).channels; ++c)
+        source_mean.push_back(mean_abs(px.at(res.plan.source).plane(c), size_t(W) * H));
     if (px.count(Pass::DenoisingAlbedo)) px[Pass::DenoisingAlbedo] = g.albedo;
     const Image& source = px.at(res.plan.source);  // RGBA; the terms read its RGB
 
@@ -257,6 +331,14 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
         }
     }
 
+    // A pass carries signal where its scan found a value other than 0 in its RGB.
+    auto has_signal = [&](Pass p) {
+        auto it = peak.find(p);
+        if (it == peak.end()) return carries_signal(px.at(p));
+        for (size_t c = 0; c < std::min<size_t>(3, it->second.size()); ++c)
+            if (it->second[c] > 0.0f) return true;
+        return false;
+    };
     // The terms that carry signal; those to filter go into one stack of RGB triples.
     const size_t nterms = res.plan.terms.size();
     std::vector<size_t> to_filter, as_is;
@@ -266,9 +348,14 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
         TermResult& tr = res.terms[k];
         tr.term = t;
         tr.name = written(lp, t.light);
-        const bool color_empty = t.color != Pass::None && !t.demodulate && !carries_signal(px.at(t.color));
-        if (color_empty || !carries_signal(px.at(t.light))) {
+        const bool color_empty = t.color != Pass::None && !t.demodulate && !has_signal(t.color);
+        if (color_empty || !has_signal(t.light)) {
             tr.note = color_empty ? "skipped: its colour pass is empty" : "skipped: empty pass";
+            continue;
+        }
+        if (t.filter && !t.demodulate && negligible(t, peak, source_mean)) {
+            tr.note = "left as is: it adds less than 1e-4 of the image's mean anywhere";
+            as_is.push_back(k);
             continue;
         }
         (t.filter ? to_filter : as_is).push_back(k);
@@ -278,14 +365,20 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     progress.report(0.05);
     stage("prepare");
     Image stack = Image::uninitialized(W, H, int(3 * to_filter.size()));
-    std::vector<StackLayer> layers;
-    for (size_t j = 0; j < to_filter.size(); ++j) {
-        const size_t k = to_filter[j];
-        TermResult& tr = res.terms[k];
+    // The terms one at a time each, in parallel (their helpers run in parallel inside, but
+    // the noise and firefly statistics end in serial steps): each writes its own planes.
+    std::vector<std::vector<unsigned char>> masks(to_filter.size());
+    tbb::parallel_for(size_t(0), to_filter.size(), [&](size_t j) {
+        TermResult& tr = res.terms[to_filter[j]];
         term_illumination(tr.term, px, {stack.plane(int(3 * j)), stack.plane(int(3 * j + 1)), stack.plane(int(3 * j + 2))});
         tr.fireflies = suppress_fireflies(stack, s.fireflies, int(3 * j));
         tr.noise = relative_noise(stack, guides.flat, int(3 * j));
-        layers.push_back({tr.term.light, tr.noise});
+        masks[j] = term_mask(tr.term, px);
+    });
+    std::vector<StackLayer> layers;
+    for (size_t j = 0; j < to_filter.size(); ++j) {
+        const TermResult& tr = res.terms[to_filter[j]];
+        layers.push_back({tr.term.light, tr.noise, masks[j].empty() ? nullptr : masks[j].data()});
     }
     // Only the colour passes (and the source, for the output) are read from here on.
     for (size_t k : to_filter) {
@@ -306,7 +399,7 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     std::vector<Image> kept(nterms);
     for (size_t k : as_is) {
         kept[k] = term_illumination(res.plan.terms[k], px);
-        res.terms[k].note = "noise-free: left as is";
+        if (res.terms[k].note.empty()) res.terms[k].note = "noise-free: left as is";
     }
     std::vector<Term> used_terms;
     std::vector<ConstPlanes3> estimates;

@@ -2,6 +2,7 @@
 // it uses, filter each light term on the shared guides, and recombine.
 #pragma once
 
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -71,6 +72,9 @@ struct LoadedLayer {
     LayerPasses passes;
     Plan plan;
     PassImages px;
+    /// Per pass, per channel: what the decoder's scan found (the denormals are flushed). A
+    /// pass not here is scanned by process_layer; drop the entry of a pass that is changed.
+    std::map<Pass, std::vector<ValueScan>> scans;
     std::vector<std::string> passes_used;
     double load_ms = 0.0;
 };
@@ -91,7 +95,14 @@ constexpr double kMinColorNoise = 0.01;
 struct StackLayer {
     Pass light = Pass::None;
     double noise = -1.0;
+    /// Where the layer is filtered (width x height, 0 or 1), or null: everywhere. atrous and
+    /// auto skip the rest, and take no taps from it.
+    const unsigned char* mask = nullptr;
 };
+
+/// Where a term reaches the image: its colour pass is not 0 (all channels 0 elsewhere). Empty
+/// when that is everywhere, or the term has no colour pass to multiply by.
+std::vector<unsigned char> term_mask(const Term& t, const PassImages& px);
 struct StackResult {
     Image out;                          // the filtered stack (empty if nothing was filtered)
     std::vector<unsigned char> filtered;  // per layer: 0 where auto left it as is
@@ -109,8 +120,17 @@ Image run_filter(const FilterSettings& s, Pass light, const Image& illumination,
                  const ProgressSink& progress = {}, std::string* choice = nullptr, double noise = -1.0);
 
 /// Replaces NaN/Inf values by the mean of their finite 3x3 neighbours (0 if none), and flushes
-/// denormals to 0; returns how many non-finite values were replaced.
-long long repair_nonfinite(Image& im);
+/// denormals to 0; returns how many non-finite values were replaced. If given, `peak` gets
+/// each channel's largest finite |value| (as read).
+long long repair_nonfinite(Image& im, std::vector<float>* peak = nullptr);
+/// Its two halves: the scan of each plane (flushing denormals), and the repair of the
+/// `nonfinite` values the scan counted (nothing to do if 0).
+std::vector<ValueScan> scan_planes(Image& im);
+long long repair_scanned(Image& im, long long nonfinite);
+
+/// A term adding at most this fraction of the mean of Combined at any pixel is left as is:
+/// its noise cannot be seen (glossy_glass's TransDir peaks at 2e-6 against a mean of 0.46).
+constexpr double kNegligibleTerm = 1e-4;
 
 /// Loads the RGB(A) of `p` in `layer` as planes.
 Image load_pass(const ExrFile& file, const LayerPasses& layer, Pass p, int channels);

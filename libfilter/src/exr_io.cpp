@@ -139,8 +139,10 @@ Image read_channels(const ExrFile& file, const std::vector<int>& indices) {
     return out;
 }
 
-void read_channels(const ExrFile& file, const std::vector<int>& indices, const std::vector<float*>& planes) {
+void read_channels(const ExrFile& file, const std::vector<int>& indices, const std::vector<float*>& planes,
+                   std::vector<ValueScan>* scans) {
     auto in = open_input(file.path);
+    if (scans) scans->assign(indices.size(), ValueScan{});
     // OpenEXR decompresses whole blocks of scanlines, every channel at once: decode each part
     // once, over the range of channels that covers the wanted ones, in strips of rows (so the
     // buffer stays small), and keep only the wanted planes.
@@ -171,6 +173,7 @@ void read_channels(const ExrFile& file, const std::vector<int>& indices, const s
                 const int c = file.channels[size_t(indices[k])].index - cb;
                 float* dst = planes[k] + size_t(y0) * W;
                 for (size_t i = 0; i < count; ++i) dst[i] = buf[i * nc + c];
+                if (scans) (*scans)[k].add(scan_values(dst, count));  // while it is in cache
             }
         }
     }

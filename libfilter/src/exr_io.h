@@ -44,8 +44,10 @@ ExrFile open_exr(const std::string& path, long long max_pixels = kDefaultMaxPixe
 /// k of the result is indices[k]. An index of -1 gives a plane of zeros.
 Image read_channels(const ExrFile& file, const std::vector<int>& indices);
 /// The same into planes of width x height floats (planes[k] receives indices[k]; a plane for
-/// an index of -1 is left as it is).
-void read_channels(const ExrFile& file, const std::vector<int>& indices, const std::vector<float*>& planes);
+/// an index of -1 is left as it is). If `scans` is given, each plane is scanned as it is
+/// decoded (scan_values: NaN/Inf counted, denormals flushed, peak) into (*scans)[k].
+void read_channels(const ExrFile& file, const std::vector<int>& indices, const std::vector<float*>& planes,
+                   std::vector<ValueScan>* scans = nullptr);
 
 /// A plane to write, replacing the input channel of the same name or added after the others.
 struct OutChannel {

@@ -38,9 +38,14 @@ FireflyStats suppress_fireflies(Image& im, const FireflyParams& p, int c0) {
     const size_t drop = std::max<size_t>(1, sample.size() / 1000);
     double trimmed = 0;
     if (sample.size() > drop) {
-        std::nth_element(sample.begin(), sample.end() - long(drop), sample.end());
-        for (size_t i = 0; i + drop < sample.size(); ++i) trimmed += sample[i];
-        trimmed /= double(sample.size() - drop);
+        // The sum of the smallest size - drop: those below the cut, and the cut for the rest.
+        const size_t keep = sample.size() - drop;
+        const float cut = kth_smallest(sample, keep);
+        size_t below = 0;
+        for (float v : sample)
+            if (v < cut) trimmed += v, ++below;
+        trimmed += double(keep - below) * cut;
+        trimmed /= double(keep);
     }
     const float floor = float(p.floor * (trimmed > 0 ? trimmed : total / double(n)));
     // Fireflies are rare: find them all first (detection reads the input only), then apply.

@@ -3,6 +3,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 
 namespace lf {
@@ -35,18 +36,34 @@ Buffer layer_luminance(const Image& im, int k) {
     return l;
 }
 
-double mean_abs(const Buffer& l) {
+float kth_smallest(const std::vector<float>& v, size_t k) {
+    std::vector<unsigned> hist(size_t(1) << 16, 0);
+    for (float x : v) ++hist[std::bit_cast<unsigned>(x) >> 16];
+    unsigned bin = 0;
+    size_t before = 0;
+    while (before + hist[bin] <= k) before += hist[bin++];
+    std::vector<float> in_bin;
+    in_bin.reserve(hist[bin]);
+    for (float x : v)
+        if (std::bit_cast<unsigned>(x) >> 16 == bin) in_bin.push_back(x);
+    std::nth_element(in_bin.begin(), in_bin.begin() + long(k - before), in_bin.end());
+    return in_bin[k - before];
+}
+
+double mean_abs(const Buffer& l) { return mean_abs(l.data(), l.size()); }
+
+double mean_abs(const float* l, size_t n) {
     // Partial sums per fixed block, added in order: the same result for any thread count.
-    const size_t block = size_t(1) << 14, nb = (l.size() + block - 1) / block;
+    const size_t block = size_t(1) << 14, nb = (n + block - 1) / block;
     std::vector<double> part(nb, 0.0);
     tbb::parallel_for(size_t(0), nb, [&](size_t k) {
         double s = 0.0;
-        for (size_t i = k * block; i < std::min(l.size(), (k + 1) * block); ++i) s += std::abs(l[i]);
+        for (size_t i = k * block; i < std::min(n, (k + 1) * block); ++i) s += std::abs(l[i]);
         part[k] = s;
     });
     double sum = 0.0;
     for (double s : part) sum += s;
-    return l.empty() ? 0.0 : sum / double(l.size());
+    return n == 0 ? 0.0 : sum / double(n);
 }
 
 // The albedo a guide reads is prefiltered with a 3x3 binomial kernel over the neighbours on

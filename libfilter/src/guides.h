@@ -84,8 +84,14 @@ inline int stack_layers(const Image& stack) { return (stack.channels + 2) / 3; }
 /// plane); non-finite values give 0.
 Buffer layer_luminance(const Image& stack, int k);
 
+/// The k-th smallest of values >= 0 (not NaN), as std::nth_element would put at v[k], found
+/// by a histogram of the top 16 bits of each float (floats >= 0 order as their bits do) and a
+/// selection within one bin: two passes, where nth_element over 500k values costs ~5 ms.
+float kth_smallest(const std::vector<float>& v, size_t k);
+
 /// Mean of |v| over the plane, the same for any thread count.
 double mean_abs(const Buffer& v);
+double mean_abs(const float* v, size_t n);
 
 /// Runs fn(begin, end) over [0, n) in parallel, in chunks of whole rows of `width` elements.
 template <class Fn>

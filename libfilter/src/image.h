@@ -78,6 +78,20 @@ struct Error : std::runtime_error {
 
 /// A width x height image of `channels` planes, stored plane after plane (planar), so that
 /// loops over one channel of a row are contiguous and vectorise.
+/// What a scan of a plane's values found: how many are NaN or Inf, and the largest finite
+/// |value|. Scans add up over the parts of a plane.
+struct ValueScan {
+    long long nonfinite = 0;
+    float peak = 0.0f;
+    void add(const ValueScan& o) {
+        nonfinite += o.nonfinite;
+        peak = peak > o.peak ? peak : o.peak;
+    }
+};
+/// Scans p[0, n) and flushes its denormals to 0 (they carry no visible light, and make every
+/// later multiply slow). Vectorised; the decoder runs it on each strip while it is in cache.
+ValueScan scan_values(float* p, size_t n);
+
 struct Image {
     int width = 0, height = 0, channels = 0;
     Buffer data;

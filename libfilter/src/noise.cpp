@@ -1,5 +1,6 @@
 #include "noise.h"
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -33,27 +34,46 @@ std::vector<unsigned char> flat_pixels(const FeatureStack& fs, const Buffer& ld,
     return flat;
 }
 
+namespace {
+// One sampled row y of relative_noise: the residual |l - mean of its 8 neighbours| and |l| at
+// every pixel of the row (the caller keeps the odd, flat ones). Whole rows of luminance
+// first, so that both loops vectorise.
+LF_ROW_KERNEL
+void residual_row(const float* const* rgb, int W, int y, float* lum3, float* res, float* absl) {
+    for (int r = 0; r < 3; ++r) {
+        const size_t o = size_t(y - 1 + r) * W;
+        float* l = lum3 + size_t(r) * W;
+        for (int x = 0; x < W; ++x) l[x] = 0.2126f * rgb[0][o + x] + 0.7152f * rgb[1][o + x] + 0.0722f * rgb[2][o + x];
+    }
+    const float *u = lum3, *m = lum3 + W, *d = lum3 + 2 * size_t(W);
+    for (int x = 1; x < W - 1; ++x) {
+        const float s = u[x - 1] + u[x] + u[x + 1] + m[x - 1] + m[x + 1] + d[x - 1] + d[x] + d[x + 1];
+        res[x] = std::abs(m[x] - s / 8.0f);
+        absl[x] = std::abs(m[x]);
+    }
+}
+}  // namespace
+
 double relative_noise(const Image& im, const std::vector<unsigned char>& flat, int c0) {
     const int W = im.width, H = im.height;
     if (W < 3 || H < 3 || im.channels < c0 + 3) return 0.0;
-    const float *pr = im.plane(c0), *pg = im.plane(c0 + 1), *pb = im.plane(c0 + 2);
-    auto lum = [&](size_t i) { return 0.2126f * pr[i] + 0.7152f * pg[i] + 0.0722f * pb[i]; };
+    const float* rgb[3] = {im.plane(c0), im.plane(c0 + 1), im.plane(c0 + 2)};
     // Residuals row by row (every second row), joined in row order: thread-count independent.
     const int rows = (H - 1) / 2;
     std::vector<std::vector<float>> row_r(static_cast<size_t>(rows));
     std::vector<double> row_mean(size_t(rows), 0.0);
-    tbb::parallel_for(0, rows, [&](int k) {
-        const int y = 1 + 2 * k;
-        for (int x = 1; x < W - 1; x += 2) {
-            const size_t i = size_t(y) * W + x;
-            if (!flat.empty() && !flat[i]) continue;
-            float s = 0;
-            for (int dy = -1; dy <= 1; ++dy)
-                for (int dx = -1; dx <= 1; ++dx)
-                    if (dx || dy) s += lum(size_t(long(i) + dy * W + dx));
-            const float c = lum(i);
-            row_r[size_t(k)].push_back(std::abs(c - s / 8.0f));
-            row_mean[size_t(k)] += std::abs(c);
+    tbb::parallel_for(tbb::blocked_range<int>(0, rows), [&](const tbb::blocked_range<int>& rg) {
+        std::vector<float> lum3(size_t(W) * 3), res(static_cast<size_t>(W)), absl(static_cast<size_t>(W));
+        for (int k = rg.begin(); k < rg.end(); ++k) {
+            const int y = 1 + 2 * k;
+            residual_row(rgb, W, y, lum3.data(), res.data(), absl.data());
+            std::vector<float>& out = row_r[size_t(k)];
+            out.reserve(size_t(W / 2));
+            for (int x = 1; x < W - 1; x += 2) {
+                if (!flat.empty() && !flat[size_t(y) * W + x]) continue;
+                out.push_back(res[size_t(x)]);
+                row_mean[size_t(k)] += absl[size_t(x)];
+            }
         }
     });
     std::vector<float> r;
@@ -68,11 +88,10 @@ double relative_noise(const Image& im, const std::vector<unsigned char>& flat, i
     mean_r /= double(r.size());
     mean /= double(r.size());
     if (mean <= 0) return 0.0;
-    std::nth_element(r.begin(), r.begin() + long(r.size() / 2), r.end());
     // Sparse, heavy-tailed noise (1-4 spp indirect light: most pixels 0) has a median residual
     // of 0; half the mean-based estimate (mean |r| = 0.798 sigma for Gaussian noise) keeps it
     // from reading as noise-free.
-    const double robust = 1.4826 * r[r.size() / 2];
+    const double robust = 1.4826 * kth_smallest(r, r.size() / 2);
     const double sigma = std::max(robust, 0.5 * mean_r / 0.798) * std::sqrt(8.0 / 9.0);
     return sigma / mean;
 }
