@@ -5,30 +5,45 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
 
 namespace lf {
 namespace {
 
 constexpr float kB3[5] = {1.0f / 16, 4.0f / 16, 6.0f / 16, 4.0f / 16, 1.0f / 16};
 
-// 3x3 Gaussian (1 2 1) of a plane, clamped borders (SVGF prefilters the variance so).
-Buffer blur3(const Buffer& v, int W, int H) {
-    Buffer o(v.size());
+// One row of inv_luminance_sigma: g = the 3x3 Gaussian (1 2 1) of the variance, clamped
+// borders (SVGF prefilters the variance so), then 1 / (s_l sqrt(g) + eps).
+LF_ROW_KERNEL
+void inv_sigma_row(const float* up, const float* mid, const float* dn, int W, float sl, float eps, float* out) {
+    const float* rows[3] = {up, mid, dn};
+    auto at = [&](int x) {
+        const int xl = std::max(0, x - 1), xr = std::min(W - 1, x + 1);
+        float s = 0.0f;
+        for (int k = 0; k < 3; ++k) s += (k == 1 ? 0.5f : 0.25f) * (0.25f * rows[k][xl] + 0.5f * rows[k][x] + 0.25f * rows[k][xr]);
+        return s;
+    };
+    out[0] = 1.0f / (sl * std::sqrt(at(0)) + eps);
+    for (int x = 1; x < W - 1; ++x) {  // the same sums as at(x), without the clamps
+        float s = 0.0f;
+        s += 0.25f * (0.25f * up[x - 1] + 0.5f * up[x] + 0.25f * up[x + 1]);
+        s += 0.5f * (0.25f * mid[x - 1] + 0.5f * mid[x] + 0.25f * mid[x + 1]);
+        s += 0.25f * (0.25f * dn[x - 1] + 0.5f * dn[x] + 0.25f * dn[x + 1]);
+        out[x] = 1.0f / (sl * std::sqrt(s) + eps);
+    }
+    if (W > 1) out[W - 1] = 1.0f / (sl * std::sqrt(at(W - 1)) + eps);
+}
+
+// The luminance term's 1 / (s_l sqrt(g3x3(Var)) + eps) per pixel (SVGF eq. 5).
+void inv_luminance_sigma(const Buffer& var, int W, int H, float sl, float eps, Buffer& out) {
+    out.resize(var.size());
     tbb::parallel_for(0, H, [&](int y) {
-        const float* rows[3] = {v.data() + size_t(std::max(0, y - 1)) * W, v.data() + size_t(y) * W,
-                                v.data() + size_t(std::min(H - 1, y + 1)) * W};
-        float* out = o.data() + size_t(y) * W;
-        for (int x = 0; x < W; ++x) {
-            const int xl = std::max(0, x - 1), xr = std::min(W - 1, x + 1);
-            float s = 0.0f;
-            for (int k = 0; k < 3; ++k) {
-                const float wy = k == 1 ? 0.5f : 0.25f;
-                s += wy * (0.25f * rows[k][xl] + 0.5f * rows[k][x] + 0.25f * rows[k][xr]);
-            }
-            out[x] = s;
-        }
+        const float* v = var.data();
+        inv_sigma_row(v + size_t(std::max(0, y - 1)) * W, v + size_t(y) * W, v + size_t(std::min(H - 1, y + 1)) * W, W,
+                      sl, eps, out.data() + size_t(y) * W);
     });
-    return o;
 }
 
 // The planes one a-trous level reads, and the planes it writes. Per layer k of the stack:
@@ -66,6 +81,9 @@ __attribute__((always_inline)) inline void accumulate_tap(
     }
 }
 
+// The luminance of a masked layer where its mask is not set (atrous_row).
+constexpr float kOutside = std::numeric_limits<float>::max();
+
 // Row segments short enough that a segment's sums for every layer stay in the L1/L2 cache.
 constexpr int kSegment = 256;
 
@@ -81,13 +99,145 @@ Span mask_span(const unsigned char* m, int xb, int xe) {
     return {b, e};
 }
 
-// One output row of one level: 25 taps of the dilated B3 kernel, each a loop over a segment of
-// the row. The feature and depth part of a tap's exponent is computed once for every layer of
-// the stack; each layer's weight, sums and variance are then one fused loop. A layer with a
+// The vector helpers below are always inlined into the row kernel's clones, so no vector
+// crosses a call (which -Wpsabi warns about).
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+// 16 floats as one value (GCC vector extensions): zmm on AVX-512, two ymm on AVX2, four xmm
+// otherwise. The block kernel keeps its sums in these across all 25 taps, so that a tap costs
+// loads and arithmetic only, with no read-modify-write of the sums in memory.
+constexpr int kBlock = 16;
+using Vf = float __attribute__((vector_size(4 * kBlock)));
+using Vi = std::int32_t __attribute__((vector_size(4 * kBlock)));
+__attribute__((always_inline)) inline Vf vload(const float* p) {
+    Vf v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
+__attribute__((always_inline)) inline void vstore(float* p, const Vf& v) { std::memcpy(p, &v, sizeof v); }
+__attribute__((always_inline)) inline Vf vsplat(float f) { return Vf{} + f; }
+__attribute__((always_inline)) inline Vf vabs(const Vf& v) {
+    Vf x = v;
+    Vi i;
+    std::memcpy(&i, &x, sizeof i);
+    i &= 0x7fffffff;
+    std::memcpy(&x, &i, sizeof x);
+    return x;
+}
+// fast_exp_neg (guides.h), lane by lane, the same operations.
+__attribute__((always_inline)) inline Vf vexp_neg(const Vf& v) {
+    Vf x = v;
+    x = x < vsplat(-87.0f) ? vsplat(-87.0f) : x;
+    const Vf t = x * 1.44269504f;
+    const Vi i = __builtin_convertvector(t, Vi);  // truncation, as int(t)
+    const Vf f = t - __builtin_convertvector(i, Vf);
+    Vf p = vsplat(1.5403530e-4f);
+    p = p * f + 1.3333558e-3f;
+    p = p * f + 9.6181291e-3f;
+    p = p * f + 5.5504109e-2f;
+    p = p * f + 2.4022651e-1f;
+    p = p * f + 6.9314718e-1f;
+    p = p * f + 1.0f;
+    const Vi bits = (i + 127) << 23;
+    Vf scale;
+    std::memcpy(&scale, &bits, sizeof scale);
+    return p * scale;
+}
+
+// The 25 taps of a level, for one output row: each tap's feature and depth exponent over the
+// row segment (e, kSegment each), its kernel weight, offsets, and the x range where it is
+// inside the image.
+struct Taps {
+    int n = 0;
+    size_t rj[25];
+    int dx[25], x0[25], x1[25];
+    float h[25];
+};
+
+// One layer over pixels [b, e) of the segment starting at xb, from the taps' exponents e:
+// 16 pixels at a time with the sums in registers where every tap is inside the image
+// (`inner`: [inner_b, inner_e)); elsewhere (the image's left and right borders, and a block
+// cut short) the same sums one tap at a time over the pixels the tap reaches.
+struct LayerRow {
+    const float *li, *il;           // at ri
+    const float *l, *var, *s0, *s1, *s2;  // whole planes
+    const unsigned char* m;         // whole plane, or null
+    const float *c0, *c1, *c2, *vi;  // the level's input at ri (what passes through)
+    float *o0, *o1, *o2, *vo;       // the level's output at ri
+};
+
+// kMask: the layer's luminance is kOutside where its mask is not set, so that those taps'
+// exponents fall below -87 and their weights are flushed to 0 (no mask is read per tap).
+template <bool kMask>
+__attribute__((always_inline)) inline void block_kernel(const LayerRow& r, const Taps& t, const float* e, int xb,
+                                                        int x) {
+    Vf a0{}, a1{}, a2{}, ws{}, vs{};
+    const Vf li = vload(r.li + x), il = vload(r.il + x);
+    for (int k = 0; k < t.n; ++k) {
+        const size_t o = t.rj[k] + size_t(x + t.dx[k]);
+        const Vf d = vabs(li - vload(r.l + o));
+        const Vf arg = -(vload(e + size_t(k) * kSegment + (x - xb)) + d * il);
+        Vf w = t.h[k] * vexp_neg(arg);
+        if constexpr (kMask) w = arg < vsplat(-87.0f) ? vsplat(0.0f) : w;
+        ws += w;
+        vs += w * w * vload(r.var + o);
+        a0 += w * vload(r.s0 + o);
+        a1 += w * vload(r.s1 + o);
+        a2 += w * vload(r.s2 + o);
+    }
+    if constexpr (kMask) {
+        const auto on = li < vsplat(kOutside) && ws > vsplat(0.0f);
+        const Vf inv = on ? vsplat(1.0f) / ws : vsplat(0.0f);
+        vstore(r.o0 + x, on ? a0 * inv : vload(r.c0 + x));
+        vstore(r.o1 + x, on ? a1 * inv : vload(r.c1 + x));
+        vstore(r.o2 + x, on ? a2 * inv : vload(r.c2 + x));
+        vstore(r.vo + x, on ? vs * inv * inv : vload(r.vi + x));
+    } else {
+        vstore(r.o0 + x, a0 / ws);
+        vstore(r.o1 + x, a1 / ws);
+        vstore(r.o2 + x, a2 / ws);
+        vstore(r.vo + x, vs / (ws * ws));
+    }
+}
+
+// The same sums for pixels [b, e) (at most kBlock), one tap at a time, each over the pixels
+// it reaches.
+__attribute__((always_inline)) inline void border_kernel(const LayerRow& r, const Taps& t, const float* e, int xb, int b, int en, size_t ri) {
+    float a[5][kBlock] = {};
+    const int n = en - b;
+    for (int k = 0; k < t.n; ++k) {
+        const int x0 = std::max(b, t.x0[k]), x1 = std::min(en, t.x1[k]);
+        for (int x = x0; x < x1; ++x) {
+            if (r.m && !r.m[ri + x]) continue;  // passes through
+            const size_t o = t.rj[k] + size_t(x + t.dx[k]);
+            float w = t.h[k] * fast_exp_neg(-(e[size_t(k) * kSegment + (x - xb)] + std::abs(r.li[x] - r.l[o]) * r.il[x]));
+            if (r.m) w *= float(r.m[o]);
+            const int i = x - b;
+            a[3][i] += w;
+            a[4][i] += w * w * r.var[o];
+            a[0][i] += w * r.s0[o];
+            a[1][i] += w * r.s1[o];
+            a[2][i] += w * r.s2[o];
+        }
+    }
+    for (int i = 0; i < n; ++i) {
+        const int x = b + i;
+        const bool on = (!r.m || r.m[ri + x]) && a[3][i] > 0.0f;
+        const float inv = on ? 1.0f / a[3][i] : 0.0f;
+        r.o0[x] = on ? a[0][i] * inv : r.c0[x];
+        r.o1[x] = on ? a[1][i] * inv : r.c1[x];
+        r.o2[x] = on ? a[2][i] * inv : r.c2[x];
+        r.vo[x] = on ? a[4][i] * inv * inv : r.vi[x];
+    }
+}
+
+// One output row of one level: 25 taps of the dilated B3 kernel. The feature and depth part
+// of each tap's exponent is computed once for every layer of the stack (over a row segment);
+// each layer then adds its luminance term and keeps its sums and variance. A layer with a
 // mask is filtered only where the mask is set, from taps where it is set; elsewhere its values
 // pass through (they are multiplied by a colour of 0 when the terms are recombined).
 LF_ROW_KERNEL
-void atrous_row(const Level& lv, int y, float* e, float* acc) {
+void atrous_row(const Level& lv, int y, float* e) {
     const Image& cur = *lv.cur;
     Image& next = *lv.next;
     const FeatureStack& fs = *lv.fs;
@@ -96,10 +246,25 @@ void atrous_row(const Level& lv, int y, float* e, float* acc) {
     const std::vector<int>& layers = *lv.layers;
     const int A = int(layers.size());
     const size_t ri = size_t(y) * W;
+    // Pixels whose 25 taps are all inside the image, along x.
+    const int inner_b = 2 * step, inner_e = W - 2 * step;
+    Taps t;
+    for (int ty = -2; ty <= 2; ++ty) {
+        const int yy = y + ty * step;
+        if (yy < 0 || yy >= H) continue;
+        for (int tx = -2; tx <= 2; ++tx) {
+            const int k = t.n++;
+            t.rj[k] = size_t(yy) * W;
+            t.dx[k] = tx * step;
+            t.x0[k] = std::max(0, -t.dx[k]);
+            t.x1[k] = std::min(W, W - t.dx[k]);
+            t.h[k] = kB3[tx + 2] * kB3[ty + 2];
+        }
+    }
     std::vector<Span> spans(static_cast<size_t>(A));
     auto mask_of = [&](int k) { return (*lv.masks)[size_t(k)]; };
     for (int xb = 0; xb < W; xb += kSegment) {
-        const int xe = std::min(W, xb + kSegment), S = xe - xb;
+        const int xe = std::min(W, xb + kSegment);
         Span all{xe, xb};  // the union of the layers' spans
         for (int j = 0; j < A; ++j) {
             const unsigned char* m = mask_of(layers[size_t(j)]);
@@ -107,89 +272,130 @@ void atrous_row(const Level& lv, int y, float* e, float* acc) {
             if (spans[size_t(j)].begin < spans[size_t(j)].end)
                 all = {std::min(all.begin, spans[size_t(j)].begin), std::max(all.end, spans[size_t(j)].end)};
         }
-        // acc, per active layer: 3 colour sums, the weight sum, the variance sum (S each).
-        std::fill(acc, acc + size_t(S) * 5 * A, 0.0f);
-        for (int ty = -2; ty <= 2 && all.begin < all.end; ++ty) {
-            const int yy = y + ty * step;
-            if (yy < 0 || yy >= H) continue;
-            const size_t rj = size_t(yy) * W;
-            for (int tx = -2; tx <= 2; ++tx) {
-                const int dx = tx * step;
-                const int x0 = std::max(all.begin, -dx), x1 = std::min(all.end, W - dx);
-                if (x0 >= x1) continue;
-                const float h = kB3[tx + 2] * kB3[ty + 2];
-                const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
-                for (int x = x0; x < x1; ++x) e[x] = 0.0f;
-                add_feature_distances(e, fs, ri, rj, dx, x0, x1);
-                if (!inv_z.empty()) {
-                    const float* zi = ld.data() + ri;
-                    const float* zj = ld.data() + rj;
-                    const float* iz = inv_z.data() + ri;
-                    for (int x = x0; x < x1; ++x) e[x] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
-                }
-                for (int j = 0; j < A; ++j) {
-                    const int k = layers[size_t(j)];
-                    const int lx0 = std::max(x0, spans[size_t(j)].begin), lx1 = std::min(x1, spans[size_t(j)].end);
-                    if (lx0 >= lx1) continue;
-                    const float* li = (*lv.l)[size_t(k)].data() + ri;
-                    const float* lj = (*lv.l)[size_t(k)].data() + rj;
-                    const float* il = (*lv.inv_l)[size_t(k)].data() + ri;
-                    const float* vj = (*lv.var)[size_t(k)].data() + rj;
-                    const unsigned char* m = mask_of(k);
-                    const unsigned char* mj = m ? m + rj + lx0 + dx : nullptr;
-                    const int nc = std::min(3, C - 3 * k), n = lx1 - lx0;
-                    float* a = acc + size_t(S) * 5 * j + (lx0 - xb);  // the sums at lx0
-                    float* wsum = a + 3 * size_t(S);
-                    float* vsum = a + 4 * size_t(S);
-                    const float* ei = e + lx0;
-                    const float *lci = li + lx0, *lcj = lj + lx0 + dx, *ili = il + lx0, *vjj = vj + lx0 + dx;
-                    if (nc == 3) {
-                        const size_t o = rj + size_t(lx0 + dx);
-                        const float *s0 = cur.plane(3 * k) + o, *s1 = cur.plane(3 * k + 1) + o, *s2 = cur.plane(3 * k + 2) + o;
-                        if (mj)
-                            accumulate_tap<true>(wsum, vsum, a, a + S, a + 2 * size_t(S), ei, lci, lcj, ili, vjj, s0, s1, s2, mj, n, h);
-                        else
-                            accumulate_tap<false>(wsum, vsum, a, a + S, a + 2 * size_t(S), ei, lci, lcj, ili, vjj, s0, s1, s2, mj, n, h);
-                    } else {  // a layer of fewer channels (a stack that is not RGB)
-                        for (int i = 0; i < n; ++i) {
-                            float w = h * fast_exp_neg(-(ei[i] + std::abs(lci[i] - lcj[i]) * ili[i]));
-                            if (mj) w *= float(mj[i]);
-                            wsum[i] += w;
-                            vsum[i] += w * w * vjj[i];
-                            for (int c = 0; c < nc; ++c) a[size_t(S) * c + i] += w * cur.plane(3 * k + c)[rj + lx0 + dx + i];
-                        }
-                    }
-                }
+        // Each tap's feature and depth exponent over the union (where the tap reaches).
+        for (int k = 0; k < t.n && all.begin < all.end; ++k) {
+            const int x0 = std::max(all.begin, t.x0[k]), x1 = std::min(all.end, t.x1[k]);
+            if (x0 >= x1) continue;
+            float* ek = e + size_t(k) * kSegment - xb;  // ek[x] for x in the segment
+            const int dx = t.dx[k];
+            const size_t rj = t.rj[k];
+            const int tx = dx / step, ty = int((long(rj) - long(ri)) / W) / step;
+            const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
+            for (int x = x0; x < x1; ++x) ek[x] = 0.0f;
+            add_feature_distances(ek, fs, ri, rj, dx, x0, x1);
+            if (!inv_z.empty()) {
+                const float* zi = ld.data() + ri;
+                const float* zj = ld.data() + rj;
+                const float* iz = inv_z.data() + ri;
+                for (int x = x0; x < x1; ++x) ek[x] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
             }
         }
-        // Filtered where the layer's mask is set (its own tap always counts there); elsewhere
-        // the level's input passes through.
         for (int j = 0; j < A; ++j) {
             const int k = layers[size_t(j)];
-            const float* a = acc + size_t(S) * 5 * j;
-            const float* wsum = a + 3 * size_t(S);
-            const float* vsum = a + 4 * size_t(S);
+            const Span sp = spans[size_t(j)];
+            const int c = 3 * k, nc = std::min(3, C - c);
+            auto plane = [&](const Image& im, int ch) { return ch < c + nc ? im.plane(ch) : nullptr; };
             const unsigned char* m = mask_of(k);
-            const unsigned char* mi = m ? m + ri + xb : nullptr;
-            for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
-                const float* sum = a + size_t(S) * (c - 3 * k);
-                const float* in = cur.row(c, y) + xb;
-                float* o = next.row(c, y) + xb;
-                if (mi)
-                    for (int x = 0; x < S; ++x) o[x] = mi[x] && wsum[x] > 0.0f ? sum[x] / wsum[x] : in[x];
-                else
-                    for (int x = 0; x < S; ++x) o[x] = sum[x] / wsum[x];
+            LayerRow r{(*lv.l)[size_t(k)].data() + ri, (*lv.inv_l)[size_t(k)].data() + ri,
+                       (*lv.l)[size_t(k)].data(), (*lv.var)[size_t(k)].data(),
+                       plane(cur, c), plane(cur, c + 1), plane(cur, c + 2), m,
+                       cur.plane(c) + ri, nullptr, nullptr, (*lv.var)[size_t(k)].data() + ri,
+                       next.plane(c) + ri, nullptr, nullptr, (*lv.var_next)[size_t(k)].data() + ri};
+            // A layer of fewer channels (not an RGB stack) reads and writes its first channel
+            // in place of the missing ones, into a scratch row.
+            std::vector<float> scratch;
+            if (nc < 3) {
+                scratch.assign(size_t(W) * 2, 0.0f);
+                if (!r.s1) r.s1 = r.s0;
+                if (!r.s2) r.s2 = r.s0;
             }
-            const float* vi = (*lv.var)[size_t(k)].data() + ri + xb;
-            float* vo = (*lv.var_next)[size_t(k)].data() + ri + xb;
-            if (mi)
-                for (int x = 0; x < S; ++x) vo[x] = mi[x] && wsum[x] > 0.0f ? vsum[x] / (wsum[x] * wsum[x]) : vi[x];
-            else
-                for (int x = 0; x < S; ++x) vo[x] = vsum[x] / (wsum[x] * wsum[x]);
+            r.c1 = nc > 1 ? cur.plane(c + 1) + ri : r.c0;
+            r.c2 = nc > 2 ? cur.plane(c + 2) + ri : r.c0;
+            r.o1 = nc > 1 ? next.plane(c + 1) + ri : scratch.data();
+            r.o2 = nc > 2 ? next.plane(c + 2) + ri : scratch.data() + W;
+            // Outside the span: the input passes through.
+            for (auto [b, en] : {Span{xb, std::max(xb, sp.begin)}, Span{std::min(xe, std::max(sp.end, sp.begin)), xe}}) {
+                if (b >= en) continue;
+                std::copy(r.c0 + b, r.c0 + en, r.o0 + b);
+                if (nc > 1) std::copy(r.c1 + b, r.c1 + en, r.o1 + b);
+                if (nc > 2) std::copy(r.c2 + b, r.c2 + en, r.o2 + b);
+                std::copy(r.vi + b, r.vi + en, r.vo + b);
+            }
+            for (int x = sp.begin; x < sp.end; x += kBlock) {
+                const int en = std::min(sp.end, x + kBlock);
+                if (en - x == kBlock && x >= inner_b && en <= inner_e) {
+                    if (m) block_kernel<true>(r, t, e, xb, x);
+                    else block_kernel<false>(r, t, e, xb, x);
+                } else {
+                    border_kernel(r, t, e, xb, x, en, ri);
+                }
+            }
         }
     }
 }
 
+}  // namespace
+
+namespace {
+// One row of estimate_luminance_variance; e, sw: W floats, s: 3 W per layer.
+LF_ROW_KERNEL
+void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs, const std::vector<float>& noise_cap,
+                  const std::vector<const unsigned char*>& masks, std::vector<Buffer>& var, int y, float* e, float* sw,
+                  float* s) {
+    const int L = int(l.size());
+    std::fill(sw, sw + W, 0.0f);
+    std::fill(s, s + size_t(W) * 3 * L, 0.0f);
+    for (int dy = -1; dy <= 1; ++dy) {
+        const int yy = y + dy;
+        if (yy < 0 || yy >= H) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+            const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
+            const size_t ri = size_t(y) * W, rj = size_t(yy) * W;
+            for (int x = x0; x < x1; ++x) e[x] = 0.0f;
+            add_feature_distances(e, fs, ri, rj, dx, x0, x1);
+            for (int x = x0; x < x1; ++x) {
+                e[x] = fast_exp_neg(-e[x]);
+                sw[x] += e[x];
+            }
+            for (int k = 0; k < L; ++k) {
+                const float* lj = l[size_t(k)].data() + rj + dx;
+                float* __restrict s0 = s + size_t(W) * 3 * k;
+                float* __restrict s1 = s0 + W;
+                float* __restrict s2 = s1 + W;
+                if (const unsigned char* m = masks[size_t(k)]) {
+                    const unsigned char* mj = m + rj + dx;
+                    for (int x = x0; x < x1; ++x) {
+                        const float w = mj[x] ? e[x] : 0.0f;
+                        s0[x] += w;
+                        s1[x] += w * lj[x];
+                        s2[x] += w * lj[x] * lj[x];
+                    }
+                } else {
+                    for (int x = x0; x < x1; ++x) {
+                        s1[x] += e[x] * lj[x];
+                        s2[x] += e[x] * lj[x] * lj[x];
+                    }
+                }
+            }
+        }
+    }
+    for (int k = 0; k < L; ++k) {
+        const float* s0 = s + size_t(W) * 3 * k;
+        const float* s1 = s0 + W;
+        const float* s2 = s1 + W;
+        const float* wk = masks[size_t(k)] ? s0 : sw;
+        float* v = var[size_t(k)].data() + size_t(y) * W;
+        const float cap = size_t(k) < noise_cap.size() ? noise_cap[size_t(k)] : 0.0f;
+        for (int x = 0; x < W; ++x) {
+            const float inv = wk[x] > 0.0f ? 1.0f / wk[x] : 0.0f;  // 0: a masked-out pixel
+            const float m = s1[x] * inv;
+            v[x] = std::max(0.0f, s2[x] * inv - m * m);
+            // No more than the noise measured in the layer, at this pixel's level: the
+            // window's variance also holds the signal's own variation.
+            if (cap > 0) v[x] = std::min(v[x], cap * cap * m * m);
+        }
+    }
+}
 }  // namespace
 
 std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs,
@@ -198,64 +404,13 @@ std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, in
     const int L = int(l.size());
     std::vector<Buffer> var;
     for (int k = 0; k < L; ++k) var.emplace_back(l[size_t(k)].size());
-    auto mask_of = [&](int k) { return size_t(k) < masks.size() ? masks[size_t(k)] : nullptr; };
+    std::vector<const unsigned char*> m(static_cast<size_t>(L), nullptr);
+    for (size_t k = 0; k < masks.size() && k < m.size(); ++k) m[k] = masks[k];
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
         // Per layer: the weight sum (of a masked layer; the others share sw), sum, sum of squares.
         Buffer e(static_cast<size_t>(W)), sw(static_cast<size_t>(W)), s(size_t(W) * 3 * L);
-        for (int y = rg.begin(); y < rg.end(); ++y) {
-            std::fill(sw.begin(), sw.end(), 0.0f);
-            std::fill(s.begin(), s.end(), 0.0f);
-            for (int dy = -1; dy <= 1; ++dy) {
-                const int yy = y + dy;
-                if (yy < 0 || yy >= H) continue;
-                for (int dx = -1; dx <= 1; ++dx) {
-                    const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
-                    const size_t ri = size_t(y) * W, rj = size_t(yy) * W;
-                    for (int x = x0; x < x1; ++x) e[x] = 0.0f;
-                    add_feature_distances(e.data(), fs, ri, rj, dx, x0, x1);
-                    for (int x = x0; x < x1; ++x) {
-                        e[x] = fast_exp_neg(-e[x]);
-                        sw[x] += e[x];
-                    }
-                    for (int k = 0; k < L; ++k) {
-                        const float* lj = l[size_t(k)].data() + rj;
-                        float* s0 = s.data() + size_t(W) * 3 * k;
-                        float* s1 = s0 + W;
-                        float* s2 = s1 + W;
-                        if (const unsigned char* m = mask_of(k)) {
-                            const unsigned char* mj = m + rj;
-                            for (int x = x0; x < x1; ++x) {
-                                const float w = e[x] * float(mj[x + dx]);
-                                s0[x] += w;
-                                s1[x] += w * lj[x + dx];
-                                s2[x] += w * lj[x + dx] * lj[x + dx];
-                            }
-                        } else {
-                            for (int x = x0; x < x1; ++x) {
-                                s1[x] += e[x] * lj[x + dx];
-                                s2[x] += e[x] * lj[x + dx] * lj[x + dx];
-                            }
-                        }
-                    }
-                }
-            }
-            for (int k = 0; k < L; ++k) {
-                const float* s0 = s.data() + size_t(W) * 3 * k;
-                const float* s1 = s0 + W;
-                const float* s2 = s1 + W;
-                const float* wk = mask_of(k) ? s0 : sw.data();
-                float* v = var[size_t(k)].data() + size_t(y) * W;
-                const float cap = size_t(k) < noise_cap.size() ? noise_cap[size_t(k)] : 0.0f;
-                for (int x = 0; x < W; ++x) {
-                    const float inv = wk[x] > 0.0f ? 1.0f / wk[x] : 0.0f;  // 0: a masked-out pixel
-                    const float m = s1[x] * inv;
-                    v[x] = std::max(0.0f, s2[x] * inv - m * m);
-                    // No more than the noise measured in the layer, at this pixel's level: the
-                    // window's variance also holds the signal's own variation.
-                    if (cap > 0) v[x] = std::min(v[x], cap * cap * m * m);
-                }
-            }
-        }
+        for (int y = rg.begin(); y < rg.end(); ++y)
+            variance_row(l, W, H, fs, noise_cap, m, var, y, e.data(), sw.data(), s.data());
     });
     return var;
 }
@@ -267,7 +422,10 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
     std::vector<const unsigned char*> masks(static_cast<size_t>(L), nullptr);
     for (int k = 0; k < L && size_t(k) < layer_masks.size(); ++k) masks[size_t(k)] = layer_masks[size_t(k)];
     const size_t n = color.pixels();
-    Image cur = color, next = Image::uninitialized(W, H, C);
+    // Level 0 reads the input; the levels then write into two stacks in turn.
+    Image buf[2];
+    const Image* cur = &color;
+    Image* next = &buf[0];
     std::vector<float> cap;
     for (float noise : layer_noise) cap.push_back(p.variance_cap > 0 && noise > 0 ? p.variance_cap * noise : 0.0f);
     // Each layer's luminance: for the variance, the luminance terms' scale, and level 0.
@@ -302,32 +460,34 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
     for (int level = 0; level < max_levels; ++level) {
         const int step = 1 << level;
         std::vector<int> active;
+        if (next->empty()) *next = Image::uninitialized(W, H, C);
         for (int k = 0; k < L; ++k) {
             if (level >= levels_of(k)) {  // done: its planes pass through
-                for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) std::copy(cur.plane(c), cur.plane(c) + n, next.plane(c));
+                for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) std::copy(cur->plane(c), cur->plane(c) + n, next->plane(c));
                 continue;
             }
             active.push_back(k);
-            if (level > 0) l[size_t(k)] = layer_luminance(cur, k);
-            const Buffer gvar = blur3(var[size_t(k)], W, H);
-            Buffer& il = inv_l[size_t(k)];
-            il.resize(n);
-            const float sl = p.sigma_luminance, eps = lum_eps[size_t(k)];
-            parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
-                for (size_t i = b; i < e; ++i) il[i] = 1.0f / (sl * std::sqrt(gvar[i]) + eps);
-            });
+            if (level > 0) l[size_t(k)] = layer_luminance(*cur, k);
+            if (const unsigned char* m = masks[size_t(k)]) {  // no weight for taps off the mask
+                Buffer& lk = l[size_t(k)];
+                parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
+                    for (size_t i = b; i < e; ++i) lk[i] = m[i] ? lk[i] : kOutside;
+                });
+            }
+            inv_luminance_sigma(var[size_t(k)], W, H, p.sigma_luminance, lum_eps[size_t(k)], inv_l[size_t(k)]);
         }
-        const Level lv{&cur, &next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, &masks, step};
-        const int A = int(active.size());
+        const Level lv{cur, next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, &masks, step};
         tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-            Buffer e(static_cast<size_t>(W)), acc(size_t(kSegment) * 5 * std::max(A, 1));
-            for (int y = rg.begin(); y < rg.end(); ++y) atrous_row(lv, y, e.data(), acc.data());
+            Buffer e(size_t(kSegment) * 25);
+            for (int y = rg.begin(); y < rg.end(); ++y) atrous_row(lv, y, e.data());
         });
-        std::swap(cur, next);
+        cur = next;
+        next = next == &buf[0] ? &buf[1] : &buf[0];
         for (int k : active) std::swap(var[size_t(k)], var_next[size_t(k)]);
         progress.report(double(level + 1) / max_levels);
     }
-    dst = std::move(cur);
+    if (cur == &color) dst = color;
+    else dst = std::move(cur == &buf[0] ? buf[0] : buf[1]);
 }
 
 }  // namespace lf
