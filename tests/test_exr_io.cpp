@@ -184,3 +184,33 @@ TEST(ExrIo, WriteKeepsEveryChannelAndAttribute) {
     EXPECT_FALSE(fs::exists(dir / "no"));
     fs::remove_all(dir);
 }
+
+TEST(ScanValues, CountsNonFiniteFlushesDenormalsAndFindsThePeak) {
+    std::vector<float> v = {0.5f, -3.0f, NAN, INFINITY, -INFINITY, 1e-40f, -1e-41f, 2.0f, 0.0f};
+    for (int i = 0; i < 40; ++i) v.push_back(0.01f * float(i));  // past one vector
+    const ValueScan s = scan_values(v.data(), v.size());
+    EXPECT_EQ(s.nonfinite, 3);
+    EXPECT_EQ(s.peak, 3.0f);  // of the finite |values|
+    EXPECT_EQ(v[5], 0.0f);
+    EXPECT_EQ(v[6], 0.0f);
+    EXPECT_EQ(v[0], 0.5f);
+}
+
+TEST(ExrIo, DecoderScanEqualsAScanOfTheDecodedPlanes) {
+    // load_layer scans each strip as it decodes it; the result must be that of a scan of the
+    // planes afterwards.
+    ExrFile f = open_exr(fixture("glass_4spp.exr"));
+    LoadedLayer l = load_layer(f, f.layers().at(0));
+    ASSERT_FALSE(l.scans.empty());
+    for (auto& [p, im] : l.px) {
+        ASSERT_TRUE(l.scans.count(p)) << pass_name(p);
+        Image copy = im;
+        const std::vector<ValueScan> again = scan_planes(copy);
+        ASSERT_EQ(again.size(), l.scans[p].size());
+        for (size_t c = 0; c < again.size(); ++c) {
+            EXPECT_EQ(again[c].nonfinite, l.scans[p][c].nonfinite) << pass_name(p);
+            EXPECT_EQ(again[c].peak, l.scans[p][c].peak) << pass_name(p);
+        }
+        EXPECT_EQ(copy.data, im.data);  // nothing left to flush
+    }
+}

@@ -251,3 +251,83 @@ TEST(Noise, GrowsWithNoiseAndIgnoresScale) {
     for (float& v : a2.data) v *= 1000.0f;
     EXPECT_NEAR(relative_noise(a2), relative_noise(a), 1e-3 * relative_noise(a));
 }
+
+TEST(Noise, KthSmallestIsWhatNthElementPuts) {
+    std::mt19937 rng(5);
+    std::exponential_distribution<float> e(3.0f);
+    std::vector<float> v(20001);
+    for (size_t i = 0; i < v.size(); ++i) v[i] = i % 3 ? e(rng) : 0.0f;  // many ties at 0
+    v[7] = 1e30f;
+    for (size_t k : {size_t(0), size_t(1), v.size() / 3, v.size() / 2, v.size() - 2, v.size() - 1}) {
+        std::vector<float> w = v;
+        std::nth_element(w.begin(), w.begin() + long(k), w.end());
+        EXPECT_EQ(kth_smallest(v, k), w[k]) << k;
+    }
+}
+
+// A light term is filtered where its colour pass reaches (atrous.h): its taps off the mask
+// must not count, and its values there pass through. 96 px wide, so that the level steps of
+// 1 to 16 have both pixels whose taps all lie inside the image (the 16-pixel block kernel)
+// and pixels near the borders.
+TEST(Atrous, MaskedLayerTakesNothingFromOffTheMask) {
+    const int W = 96, H = 40;
+    Image in = noise_image(W, H, 21, 0.3f);
+    for (float& v : in.data) v += 1.0f;
+    const Guides g = random_guides(W, H, 22);
+    FilterSettings s;
+    s.type = "atrous";
+    const SharedGuides sg = make_shared_guides(g, s, W, H);
+    std::vector<unsigned char> mask(size_t(W) * H);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) mask[size_t(y) * W + x] = x < 60 && !(x % 7 == 3 && y % 5 == 1);
+    auto run = [&](const Image& im, const unsigned char* m) {
+        Image out;
+        atrous(im, sg.surface, sg.log_depth, s.atrous, out, {}, {}, {}, {m});
+        return out;
+    };
+    const Image a = run(in, mask.data());
+    Image changed = in;
+    for (int c = 0; c < 3; ++c)
+        for (size_t i = 0; i < in.pixels(); ++i)
+            if (!mask[i]) changed.plane(c)[i] = 1000.0f * float(i % 13);
+    const Image b = run(changed, mask.data());
+    size_t on = 0;
+    for (int c = 0; c < 3; ++c)
+        for (size_t i = 0; i < in.pixels(); ++i) {
+            if (mask[i]) {
+                ASSERT_EQ(a.plane(c)[i], b.plane(c)[i]) << i;  // nothing read off the mask
+                ASSERT_TRUE(std::isfinite(a.plane(c)[i]));
+                on += a.plane(c)[i] != in.plane(c)[i];
+            } else {
+                ASSERT_EQ(b.plane(c)[i], changed.plane(c)[i]) << i;  // passes through
+            }
+        }
+    EXPECT_GT(on, in.pixels());  // and it is filtered where the mask is set
+    // A mask set everywhere filters as no mask does (up to weights below 1e-38, flushed).
+    const std::vector<unsigned char> all(in.pixels(), 1);
+    const Image c = run(in, all.data()), d = run(in, nullptr);
+    for (size_t i = 0; i < c.data.size(); ++i) ASSERT_NEAR(c.data[i], d.data[i], 1e-5f * std::abs(d.data[i]));
+}
+
+TEST(Denoise, ATermTooFaintToSeeIsLeftAsIs) {
+    // glossy_glass's direct transmission is a few 1e-6 at most: below 1e-4 of the mean of
+    // Combined, no filtering of it can be seen, and it is added back as rendered.
+    ExrFile f = open_exr(fixture("glass_4spp.exr"));
+    FilterSettings s;
+    s.type = "atrous";
+    const LayerResult r = denoise_layer(f, f.layers().at(0), s, true);
+    bool seen = false;
+    for (const auto& t : r.terms) {
+        if (t.term.light == Pass::TransDir) {
+            seen = true;
+            EXPECT_FALSE(t.filtered);
+            EXPECT_NE(t.note.find("1e-4"), std::string::npos) << t.note;
+            const Image raw = load_pass(f, f.layers().at(0), Pass::TransDir, 3);
+            EXPECT_EQ(t.estimate.data, raw.data);  // as rendered
+        }
+        if (t.term.light == Pass::DiffInd || t.term.light == Pass::TransInd) {
+            EXPECT_TRUE(t.filtered) << t.name;  // a faint term is not a small one
+        }
+    }
+    EXPECT_TRUE(seen);
+}

@@ -186,7 +186,7 @@ __attribute__((always_inline)) inline void block_kernel(const LayerRow& r, const
         a2 += w * vload(r.s2 + o);
     }
     if constexpr (kMask) {
-        const auto on = li < vsplat(kOutside) && ws > vsplat(0.0f);
+        const auto on = (li < vsplat(kOutside)) & (ws > vsplat(0.0f));
         const Vf inv = on ? vsplat(1.0f) / ws : vsplat(0.0f);
         vstore(r.o0 + x, on ? a0 * inv : vload(r.c0 + x));
         vstore(r.o1 + x, on ? a1 * inv : vload(r.c1 + x));
@@ -396,6 +396,19 @@ void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack
         }
     }
 }
+// Mean |v| where the mask is set (everywhere if null), the same for any thread count.
+double mean_abs_on(const Buffer& v, const unsigned char* m) {
+    if (!m) return mean_abs(v);
+    const size_t block = size_t(1) << 14, nb = (v.size() + block - 1) / block;
+    std::vector<double> sum(nb, 0.0), count(nb, 0.0);
+    tbb::parallel_for(size_t(0), nb, [&](size_t b) {
+        for (size_t i = b * block; i < std::min(v.size(), (b + 1) * block); ++i)
+            if (m[i]) sum[b] += std::abs(v[i]), count[b] += 1.0;
+    });
+    double s = 0.0, c = 0.0;
+    for (size_t b = 0; b < nb; ++b) s += sum[b], c += count[b];
+    return c > 0 ? s / c : 0.0;
+}
 }  // namespace
 
 std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs,
@@ -450,7 +463,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
         });
     }
     std::vector<float> lum_eps(static_cast<size_t>(L));
-    for (int k = 0; k < L; ++k) lum_eps[size_t(k)] = 1e-6f * float(std::max(mean_abs(l[size_t(k)]), 1e-30));
+    for (int k = 0; k < L; ++k) lum_eps[size_t(k)] = 1e-6f * float(std::max(mean_abs_on(l[size_t(k)], masks[size_t(k)]), 1e-30));
 
     // Levels per layer (the light layers of a stack may stop at different levels).
     auto levels_of = [&](int k) { return size_t(k) < group_levels.size() ? group_levels[size_t(k)] : p.levels; };
