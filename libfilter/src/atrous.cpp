@@ -9,6 +9,8 @@
 #include <cstring>
 #include <limits>
 
+#include "vec16.h"
+
 namespace lf {
 namespace {
 
@@ -97,51 +99,6 @@ Span mask_span(const unsigned char* m, int xb, int xe) {
     while (b < e && !m[b]) ++b;
     while (e > b && !m[e - 1]) --e;
     return {b, e};
-}
-
-// The vector helpers below are always inlined into the row kernel's clones, so no vector
-// crosses a call (which -Wpsabi warns about).
-#pragma GCC diagnostic ignored "-Wpsabi"
-
-// 16 floats as one value (GCC vector extensions): zmm on AVX-512, two ymm on AVX2, four xmm
-// otherwise. The block kernel keeps its sums in these across all 25 taps, so that a tap costs
-// loads and arithmetic only, with no read-modify-write of the sums in memory.
-constexpr int kBlock = 16;
-using Vf = float __attribute__((vector_size(4 * kBlock)));
-using Vi = std::int32_t __attribute__((vector_size(4 * kBlock)));
-__attribute__((always_inline)) inline Vf vload(const float* p) {
-    Vf v;
-    std::memcpy(&v, p, sizeof v);
-    return v;
-}
-__attribute__((always_inline)) inline void vstore(float* p, const Vf& v) { std::memcpy(p, &v, sizeof v); }
-__attribute__((always_inline)) inline Vf vsplat(float f) { return Vf{} + f; }
-__attribute__((always_inline)) inline Vf vabs(const Vf& v) {
-    Vf x = v;
-    Vi i;
-    std::memcpy(&i, &x, sizeof i);
-    i &= 0x7fffffff;
-    std::memcpy(&x, &i, sizeof x);
-    return x;
-}
-// fast_exp_neg (guides.h), lane by lane, the same operations.
-__attribute__((always_inline)) inline Vf vexp_neg(const Vf& v) {
-    Vf x = v;
-    x = x < vsplat(-87.0f) ? vsplat(-87.0f) : x;
-    const Vf t = x * 1.44269504f;
-    const Vi i = __builtin_convertvector(t, Vi);  // truncation, as int(t)
-    const Vf f = t - __builtin_convertvector(i, Vf);
-    Vf p = vsplat(1.5403530e-4f);
-    p = p * f + 1.3333558e-3f;
-    p = p * f + 9.6181291e-3f;
-    p = p * f + 5.5504109e-2f;
-    p = p * f + 2.4022651e-1f;
-    p = p * f + 6.9314718e-1f;
-    p = p * f + 1.0f;
-    const Vi bits = (i + 127) << 23;
-    Vf scale;
-    std::memcpy(&scale, &bits, sizeof scale);
-    return p * scale;
 }
 
 // The 25 taps of a level, for one output row: each tap's feature and depth exponent over the

@@ -367,18 +367,24 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     Image stack = Image::uninitialized(W, H, int(3 * to_filter.size()));
     // The terms one at a time each, in parallel (their helpers run in parallel inside, but
     // the noise and firefly statistics end in serial steps): each writes its own planes.
-    std::vector<std::vector<unsigned char>> masks(to_filter.size());
     tbb::parallel_for(size_t(0), to_filter.size(), [&](size_t j) {
         TermResult& tr = res.terms[to_filter[j]];
         term_illumination(tr.term, px, {stack.plane(int(3 * j)), stack.plane(int(3 * j + 1)), stack.plane(int(3 * j + 2))});
         tr.fireflies = suppress_fireflies(stack, s.fireflies, int(3 * j));
         tr.noise = relative_noise(stack, guides.flat, int(3 * j));
-        masks[j] = term_mask(tr.term, px);
     });
+    // Where each term reaches (atrous and auto filter it there only), one mask per colour
+    // pass (Direct and Indirect share theirs).
+    std::map<Pass, std::vector<unsigned char>> masks;
     std::vector<StackLayer> layers;
     for (size_t j = 0; j < to_filter.size(); ++j) {
         const TermResult& tr = res.terms[to_filter[j]];
-        layers.push_back({tr.term.light, tr.noise, masks[j].empty() ? nullptr : masks[j].data()});
+        const unsigned char* m = nullptr;
+        if (s.type == "atrous" || s.type == "auto") {
+            if (!masks.count(tr.term.color)) masks[tr.term.color] = term_mask(tr.term, px);
+            if (!masks[tr.term.color].empty()) m = masks[tr.term.color].data();
+        }
+        layers.push_back({tr.term.light, tr.noise, m});
     }
     // Only the colour passes (and the source, for the output) are read from here on.
     for (size_t k : to_filter) {

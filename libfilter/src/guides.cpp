@@ -71,49 +71,59 @@ double mean_abs(const float* l, size_t n) {
 // the Denoising Albedo is itself noisy at texture edges, and wherever the lens blurs it, and a
 // noisy guide stops the filter at its own noise; geometric edges stay sharp. (Demodulation
 // keeps the albedo as rendered, so the recombination is exact.)
+namespace {
+// One row y of prefilter_albedo into sum (3 W) and wsum (W); w: W floats of scratch.
+LF_ROW_KERNEL
+void prefilter_row(const Guides& g, int W, int H, int C, int y, float* wsum, float* sum, float* w) {
+    const Image& albedo = g.albedo;
+    const bool has_n = !g.normal.empty(), has_d = !g.depth.empty();
+    std::fill(wsum, wsum + W, 0.0f);
+    std::fill(sum, sum + size_t(W) * 3, 0.0f);
+    const size_t ri = size_t(y) * W;
+    // Tap by tap, each a branch-free loop over the row.
+    for (int dy = -1; dy <= 1; ++dy) {
+        const int yy = y + dy;
+        if (yy < 0 || yy >= H) continue;
+        const size_t rj = size_t(yy) * W;
+        for (int dx = -1; dx <= 1; ++dx) {
+            const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
+            const float wt = float((2 - std::abs(dx)) * (2 - std::abs(dy)));
+            for (int x = x0; x < x1; ++x) w[x] = wt;
+            if (has_n) {
+                const float *a0 = g.normal.plane(0), *a1 = g.normal.plane(1), *a2 = g.normal.plane(2);
+                for (int x = x0; x < x1; ++x) {
+                    const size_t i = ri + size_t(x), j = rj + size_t(x + dx);
+                    const float dot = a0[i] * a0[j] + a1[i] * a1[j] + a2[i] * a2[j];
+                    w[x] = dot < 0.9f ? 0.0f : w[x];
+                }
+            }
+            if (has_d) {
+                const float* d = g.depth.plane(0);
+                for (int x = x0; x < x1; ++x) {
+                    const float di = d[ri + size_t(x)], dj = d[rj + size_t(x + dx)];
+                    w[x] = std::abs(di - dj) > 0.05f * std::max(di, dj) ? 0.0f : w[x];
+                }
+            }
+            for (int x = x0; x < x1; ++x) wsum[x] += w[x];
+            for (int c = 0; c < C; ++c) {
+                const float* p = albedo.plane(c) + rj + dx;
+                float* sc = sum + size_t(W) * c;
+                for (int x = x0; x < x1; ++x) sc[x] += w[x] * p[x];
+            }
+        }
+    }
+}
+}  // namespace
+
 Image prefilter_albedo(const Guides& g) {
     const Image& albedo = g.albedo;
     const int W = albedo.width, H = albedo.height, C = std::min(3, albedo.channels);
-    const bool has_n = !g.normal.empty(), has_d = !g.depth.empty();
     Image out = Image::uninitialized(W, H, albedo.channels);
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
         std::vector<float> wsum(static_cast<size_t>(W)), sum(size_t(W) * 3), w(static_cast<size_t>(W));
         for (int y = rg.begin(); y < rg.end(); ++y) {
-            std::fill(wsum.begin(), wsum.end(), 0.0f);
-            std::fill(sum.begin(), sum.end(), 0.0f);
+            prefilter_row(g, W, H, C, y, wsum.data(), sum.data(), w.data());
             const size_t ri = size_t(y) * W;
-            // Tap by tap, each a branch-free loop over the row.
-            for (int dy = -1; dy <= 1; ++dy) {
-                const int yy = y + dy;
-                if (yy < 0 || yy >= H) continue;
-                const size_t rj = size_t(yy) * W;
-                for (int dx = -1; dx <= 1; ++dx) {
-                    const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
-                    const float wt = float((2 - std::abs(dx)) * (2 - std::abs(dy)));
-                    for (int x = x0; x < x1; ++x) w[size_t(x)] = wt;
-                    if (has_n) {
-                        const float *a0 = g.normal.plane(0), *a1 = g.normal.plane(1), *a2 = g.normal.plane(2);
-                        for (int x = x0; x < x1; ++x) {
-                            const size_t i = ri + size_t(x), j = rj + size_t(x + dx);
-                            const float dot = a0[i] * a0[j] + a1[i] * a1[j] + a2[i] * a2[j];
-                            w[size_t(x)] = dot < 0.9f ? 0.0f : w[size_t(x)];
-                        }
-                    }
-                    if (has_d) {
-                        const float* d = g.depth.plane(0);
-                        for (int x = x0; x < x1; ++x) {
-                            const float di = d[ri + size_t(x)], dj = d[rj + size_t(x + dx)];
-                            w[size_t(x)] = std::abs(di - dj) > 0.05f * std::max(di, dj) ? 0.0f : w[size_t(x)];
-                        }
-                    }
-                    for (int x = x0; x < x1; ++x) wsum[size_t(x)] += w[size_t(x)];
-                    for (int c = 0; c < C; ++c) {
-                        const float* p = albedo.plane(c) + rj + dx;
-                        float* s = sum.data() + size_t(W) * c;
-                        for (int x = x0; x < x1; ++x) s[x] += w[size_t(x)] * p[x];
-                    }
-                }
-            }
             for (int c = 0; c < albedo.channels; ++c) {
                 const float* a = albedo.plane(c) + ri;
                 float* o = out.plane(c) + ri;
@@ -121,8 +131,8 @@ Image prefilter_albedo(const Guides& g) {
                     std::copy(a, a + W, o);
                     continue;
                 }
-                const float* s = sum.data() + size_t(W) * c;
-                for (int x = 0; x < W; ++x) o[x] = wsum[size_t(x)] > 0 ? s[x] / wsum[size_t(x)] : a[x];
+                const float* sc = sum.data() + size_t(W) * c;
+                for (int x = 0; x < W; ++x) o[x] = wsum[size_t(x)] > 0 ? sc[x] / wsum[size_t(x)] : a[x];
             }
         }
     });

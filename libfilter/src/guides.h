@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "image.h"
+#include "vec16.h"
 
 namespace lf {
 
@@ -45,14 +46,43 @@ struct FeatureStack {
 /// e[x] += sum_k (f_k[ri + x] - f_k[rj + x + dx])^2 for x in [x0, x1): the feature part of a
 /// weight's exponent between the centre row at plane offset ri and the tap row at rj, shifted
 /// by dx (x0, x1 keep x + dx inside the row; the row pointers stay inside the plane).
-inline void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, size_t rj, int dx, int x0, int x1) {
-    for (const auto& plane : fs.planes) {
-        const float* fi = plane->data() + ri;
-        const float* fj = plane->data() + rj;
-        for (int x = x0; x < x1; ++x) {
-            const float d = fi[x] - fj[x + dx];
-            e[x] += d * d;
+__attribute__((always_inline)) inline void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, size_t rj,
+                                                                  int dx, int x0, int x1) {
+    // 16 pixels at a time, summing the planes in registers (one load and store of e per
+    // block, not per plane), plane by plane in order as the loop for the tail does.
+    const size_t P = fs.planes.size();
+    constexpr size_t kMaxPlanes = 8;
+    if (P == 0) return;
+    if (P > kMaxPlanes) {
+        for (const auto& plane : fs.planes) {
+            const float* fi = plane->data() + ri;
+            const float* fj = plane->data() + rj;
+            for (int x = x0; x < x1; ++x) {
+                const float d = fi[x] - fj[x + dx];
+                e[x] += d * d;
+            }
         }
+        return;
+    }
+    const float* fi[kMaxPlanes];
+    const float* fj[kMaxPlanes];
+    for (size_t p = 0; p < P; ++p) fi[p] = fs.planes[p]->data() + ri, fj[p] = fs.planes[p]->data() + rj + dx;
+    int x = x0;
+    for (; x + kBlock <= x1; x += kBlock) {
+        Vf acc = vload(e + x);
+        for (size_t p = 0; p < P; ++p) {
+            const Vf d = vload(fi[p] + x) - vload(fj[p] + x);
+            acc += d * d;
+        }
+        vstore(e + x, acc);
+    }
+    for (; x < x1; ++x) {
+        float acc = e[x];
+        for (size_t p = 0; p < P; ++p) {
+            const float d = fi[p][x] - fj[p][x];
+            acc += d * d;
+        }
+        e[x] = acc;
     }
 }
 

@@ -11,24 +11,39 @@
 
 namespace lf {
 
+namespace {
+// One sampled row y of flat_pixels: ok[x] for every x of the row (the caller keeps the odd
+// ones), neighbour by neighbour, each a branch-free loop over the row.
+LF_ROW_KERNEL
+void flat_row(const FeatureStack& fs, const Buffer& ld, int W, int y, unsigned char* ok, float* e) {
+    std::fill(ok, ok + W, 1);
+    const size_t ri = size_t(y) * W;
+    for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+            const size_t rj = size_t(y + dy) * W;
+            for (int x = 1; x < W - 1; ++x) e[x] = 0.0f;
+            add_feature_distances(e, fs, ri, rj, dx, 1, W - 1);
+            if (!ld.empty()) {
+                const float* zi = ld.data() + ri;
+                const float* zj = ld.data() + rj + dx;
+                for (int x = 1; x < W - 1; ++x) ok[x] &= e[x] <= 1.0f && std::abs(zi[x] - zj[x]) <= 0.02f;
+            } else {
+                for (int x = 1; x < W - 1; ++x) ok[x] &= e[x] <= 1.0f;
+            }
+        }
+}
+}  // namespace
+
 std::vector<unsigned char> flat_pixels(const FeatureStack& fs, const Buffer& ld, int W, int H) {
     std::vector<unsigned char> flat(size_t(W) * H, 0);
-    tbb::parallel_for(0, std::max(0, (H - 1) / 2), [&](int row) {
-        const int y = 1 + 2 * row;
-        for (int x = 1; x < W - 1; x += 2) {
-            const size_t i = size_t(y) * W + x;
-            bool ok = true;
-            for (int dy = -1; dy <= 1 && ok; ++dy)
-                for (int dx = -1; dx <= 1 && ok; ++dx) {
-                    const size_t j = size_t(long(i) + dy * W + dx);
-                    float e = 0;
-                    for (const auto& p : fs.planes) {
-                        const float d = (*p)[i] - (*p)[j];
-                        e += d * d;
-                    }
-                    ok = e <= 1.0f && (ld.empty() || std::abs(ld[i] - ld[j]) <= 0.02f);
-                }
-            flat[i] = ok;
+    if (W < 3) return flat;
+    tbb::parallel_for(tbb::blocked_range<int>(0, std::max(0, (H - 1) / 2)), [&](const tbb::blocked_range<int>& rg) {
+        std::vector<unsigned char> ok(static_cast<size_t>(W));
+        std::vector<float> e(static_cast<size_t>(W));
+        for (int row = rg.begin(); row < rg.end(); ++row) {
+            const int y = 1 + 2 * row;
+            flat_row(fs, ld, W, y, ok.data(), e.data());
+            for (int x = 1; x < W - 1; x += 2) flat[size_t(y) * W + x] = ok[size_t(x)];
         }
     });
     return flat;

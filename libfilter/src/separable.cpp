@@ -5,6 +5,8 @@
 
 #include <algorithm>
 
+#include "vec16.h"
+
 namespace lf {
 namespace {
 
@@ -161,10 +163,151 @@ void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs,
     }
 }
 
+// The block form of pass_row, for stacks of RGB layers with a colour term (the usual case):
+// each tap's spatial and feature exponent over a row segment first (e, kSegment per tap),
+// then per layer 16 pixels at a time with the sums in registers across the taps (vec16.h).
+// The same weights and sums, tap by tap in the same order, as pass_row.
+constexpr int kSegment = 256;
+
+struct PassTaps {
+    int n = 0;
+    std::vector<size_t> rj;
+    std::vector<int> dx, x0, x1;
+};
+
+// The sums of one layer's taps for the pixels [x, x + n) of the segment at xb.
+struct Sums {
+    Vf a0{}, a1{}, a2{}, ws{}, ms{};
+};
+
+template <bool kMask, bool kPremultiply>
+__attribute__((always_inline)) inline void block_sums(Sums& s, const PassTaps& t, const float* e, int xb, int x,
+                                                      const float* lum, size_t ri, const float* m,
+                                                      const float* s0, const float* s1, const float* s2) {
+    const Vf li = vload(lum + ri + x);
+    for (int k = 0; k < t.n; ++k) {
+        const size_t o = t.rj[size_t(k)] + size_t(x + t.dx[size_t(k)]);
+        const Vf d = li - vload(lum + o);
+        Vf w = vexp_neg(-(vload(e + size_t(k) * kSegment + (x - xb)) + d * d));
+        s.ws += w;
+        if constexpr (kMask) {
+            const Vf mj = vload(m + o);
+            s.ms += w * mj;
+            if constexpr (kPremultiply) w *= mj;
+        }
+        s.a0 += w * vload(s0 + o);
+        s.a1 += w * vload(s1 + o);
+        s.a2 += w * vload(s2 + o);
+    }
+}
+
+// The same for n <= kBlock pixels where some taps fall outside the image: tap by tap, over
+// the pixels each reaches, into lanes.
+__attribute__((always_inline)) inline void border_sums(Sums& s, const PassTaps& t, const float* e, int xb, int x, int n,
+                                                       const float* lum, size_t ri, const float* m, bool premultiply,
+                                                       const float* s0, const float* s1, const float* s2) {
+    float a[5][kBlock] = {};
+    for (int k = 0; k < t.n; ++k) {
+        const int b = std::max(x, t.x0[size_t(k)]), en = std::min(x + n, t.x1[size_t(k)]);
+        for (int i = b; i < en; ++i) {
+            const size_t o = t.rj[size_t(k)] + size_t(i + t.dx[size_t(k)]);
+            const float d = lum[ri + size_t(i)] - lum[o];
+            float w = fast_exp_neg(-(e[size_t(k) * kSegment + (i - xb)] + d * d));
+            a[3][i - x] += w;
+            if (m) {
+                a[4][i - x] += w * m[o];
+                if (premultiply) w *= m[o];
+            }
+            a[0][i - x] += w * s0[o];
+            a[1][i - x] += w * s1[o];
+            a[2][i - x] += w * s2[o];
+        }
+    }
+    s.a0 = vload(a[0]), s.a1 = vload(a[1]), s.a2 = vload(a[2]), s.ws = vload(a[3]), s.ms = vload(a[4]);
+}
+
+LF_ROW_KERNEL
+void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int r, float inv2sd2,
+                     bool horizontal, bool normalise, int y, Span span, float* e, PassTaps& t) {
+    const int L = C / 3, xs = span.begin, xe = span.end;
+    const bool masked = !pp.mask.empty();
+    const size_t ri = size_t(y) * W;
+    for (float* o : pp.out_color) std::fill(o + ri, o + ri + xs, 0.0f), std::fill(o + ri + std::max(xs, xe), o + ri + W, 0.0f);
+    for (float* o : pp.out_mask) std::fill(o + ri, o + ri + xs, 0.0f), std::fill(o + ri + std::max(xs, xe), o + ri + W, 0.0f);
+    if (xs >= xe) return;
+    t.n = 0;
+    t.rj.clear(), t.dx.clear(), t.x0.clear(), t.x1.clear();
+    std::vector<float> spatial;
+    for (int d = -r; d <= r; ++d) {
+        const int dx = horizontal ? d : 0, yy = horizontal ? y : y + d;
+        if (yy < 0 || yy >= H) continue;
+        t.rj.push_back(size_t(yy) * W), t.dx.push_back(dx);
+        t.x0.push_back(std::max(0, -dx)), t.x1.push_back(std::min(W, W - dx));
+        spatial.push_back(float(d * d) * inv2sd2);
+        ++t.n;
+    }
+    // Pixels whose taps all lie inside the image, along x.
+    const int inner_b = horizontal ? r : 0, inner_e = horizontal ? W - r : W;
+    for (int xb = xs; xb < xe; xb += kSegment) {
+        const int xend = std::min(xe, xb + kSegment);
+        for (int k = 0; k < t.n; ++k) {
+            const int x0 = std::max(xb, t.x0[size_t(k)]), x1 = std::min(xend, t.x1[size_t(k)]);
+            float* ek = e + size_t(k) * kSegment - xb;
+            for (int x = x0; x < x1; ++x) ek[x] = spatial[size_t(k)];
+            add_feature_distances(ek, fs, ri, t.rj[size_t(k)], t.dx[size_t(k)], x0, x1);
+        }
+        for (int l = 0; l < L; ++l) {
+            const float* lum = (*pp.lum)[size_t(l)].data();
+            const float* m = masked ? pp.mask[std::min(size_t(l), pp.mask.size() - 1)] : nullptr;
+            const float *s0 = pp.color[size_t(3 * l)], *s1 = pp.color[size_t(3 * l + 1)], *s2 = pp.color[size_t(3 * l + 2)];
+            for (int x = xb; x < xend; x += kBlock) {
+                const int n = std::min(kBlock, xend - x);
+                Sums s;
+                if (n == kBlock && x >= inner_b && x + kBlock <= inner_e) {
+                    if (masked && pp.premultiply) block_sums<true, true>(s, t, e, xb, x, lum, ri, m, s0, s1, s2);
+                    else if (masked) block_sums<true, false>(s, t, e, xb, x, lum, ri, m, s0, s1, s2);
+                    else block_sums<false, false>(s, t, e, xb, x, lum, ri, m, s0, s1, s2);
+                } else {
+                    border_sums(s, t, e, xb, x, n, lum, ri, m, pp.premultiply, s0, s1, s2);
+                }
+                const Vf* a[3] = {&s.a0, &s.a1, &s.a2};
+                if (pp.comp_weight) {  // the manifold's composite (masked, vertical)
+                    const Vf wk = vload_upto(pp.comp_weight + ri + x, n);
+                    const auto on = (wk > vsplat(0.0f)) & (s.ms / s.ws > vsplat(1e-20f));
+                    float* norm = pp.comp_norm[size_t(l)] + ri + x;
+                    vstore_upto(norm, vload_upto(norm, n) + (on ? wk : vsplat(0.0f)), n);
+                    const auto has = s.ms > vsplat(1e-30f);
+                    for (int c = 0; c < 3; ++c) {
+                        float* o = pp.comp_color[size_t(3 * l + c)] + ri + x;
+                        const Vf v = has ? *a[c] / s.ms : vsplat(0.0f);
+                        vstore_upto(o, on ? vload_upto(o, n) + wk * v : vload_upto(o, n), n);
+                    }
+                    continue;
+                }
+                for (int c = 0; c < 3; ++c) {
+                    float* o = pp.out_color[size_t(3 * l + c)] + ri + x;
+                    if (normalise && masked) vstore_upto(o, s.ms > vsplat(1e-30f) ? *a[c] / s.ms : vsplat(0.0f), n);
+                    else vstore_upto(o, *a[c] / s.ws, n);
+                }
+                if (masked) vstore_upto(pp.out_mask[size_t(l)] + ri + x, s.ms / s.ws, n);
+            }
+        }
+    }
+}
+
 void pass(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int r, float inv2sd2,
           bool horizontal, bool normalise, const std::vector<Span>& spans) {
     const int L = (C + 2) / 3;
+    const bool blocks = !pp.lum->empty() && C % 3 == 0;
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+        if (blocks) {
+            Buffer e(size_t(kSegment) * size_t(2 * r + 1));
+            PassTaps t;
+            for (int y = rg.begin(); y < rg.end(); ++y)
+                pass_row_blocks(pp, C, W, H, fs, r, inv2sd2, horizontal, normalise, y,
+                                spans.empty() ? Span{0, W} : spans[size_t(y)], e.data(), t);
+            return;
+        }
         Buffer ef(static_cast<size_t>(W)), w(static_cast<size_t>(W)), acc(size_t(W) * (C + 2 * L));
         for (int y = rg.begin(); y < rg.end(); ++y)
             pass_row(pp, C, W, H, fs, r, inv2sd2, horizontal, normalise, y,
