@@ -248,6 +248,27 @@ void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const FeatureSta
     }
     // Pixels whose taps all lie inside the image, along x.
     const int inner_b = horizontal ? r : 0, inner_e = horizontal ? W - r : W;
+    // A shared mask (a manifold layer) leaves parts of a row with nothing to do: where the
+    // horizontal taps of a block see no mask (its sums and output are 0), and where the
+    // composite's weight is 0 on a whole block (it adds nothing).
+    const float* shared_mask = masked && pp.mask.size() == 1 && pp.premultiply && horizontal ? pp.mask[0] + ri : nullptr;
+    std::vector<int> set_before;  // set_before[x]: mask pixels set in [0, x) of the row
+    if (shared_mask) {
+        set_before.assign(size_t(W) + 1, 0);
+        for (int x = 0; x < W; ++x) set_before[size_t(x) + 1] = set_before[size_t(x)] + (shared_mask[x] != 0.0f);
+    }
+    auto block_is_empty = [&](int x, int n) {
+        if (shared_mask) {
+            const int b = std::max(0, x - r), en = std::min(W, x + n + r);
+            return set_before[size_t(en)] == set_before[size_t(b)];
+        }
+        if (pp.comp_weight) {
+            for (int i = x; i < x + n; ++i)
+                if (pp.comp_weight[ri + size_t(i)] > 0.0f) return false;
+            return true;
+        }
+        return false;
+    };
     for (int xb = xs; xb < xe; xb += kSegment) {
         const int xend = std::min(xe, xb + kSegment);
         for (int k = 0; k < t.n; ++k) {
@@ -262,6 +283,12 @@ void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const FeatureSta
             const float *s0 = pp.color[size_t(3 * l)], *s1 = pp.color[size_t(3 * l + 1)], *s2 = pp.color[size_t(3 * l + 2)];
             for (int x = xb; x < xend; x += kBlock) {
                 const int n = std::min(kBlock, xend - x);
+                if (block_is_empty(x, n)) {
+                    if (pp.comp_weight) continue;
+                    for (int c = 0; c < 3; ++c) std::fill_n(pp.out_color[size_t(3 * l + c)] + ri + x, n, 0.0f);
+                    std::fill_n(pp.out_mask[size_t(l)] + ri + x, n, 0.0f);
+                    continue;
+                }
                 Sums s;
                 if (n == kBlock && x >= inner_b && x + kBlock <= inner_e) {
                     if (masked && pp.premultiply) block_sums<true, true>(s, t, e, xb, x, lum, ri, m, s0, s1, s2);
