@@ -59,29 +59,10 @@ struct Level {
     std::vector<Buffer>* var_next;
     const std::vector<int>* layers;  // the layers still being filtered at this level
     const std::vector<const unsigned char*>* masks;  // per layer, or null: where it is filtered
+    std::vector<Buffer>* l_next;  // the next level's luminance, written here (null: last level)
+    bool copy_outside;            // write what passes through (from level 2 on it is there)
     int step;
 };
-
-// One tap of one RGB layer over n pixels: its weight h exp(-(e + |l_i - l_j| / sigma_i)),
-// the weight and squared-weight-variance sums, the colour sums. A function of its own so that
-// __restrict on its arguments (distinct planes) lets it vectorise as one loop.
-// kMask: the tap counts only where the layer's mask mj is set.
-template <bool kMask>
-__attribute__((always_inline)) inline void accumulate_tap(
-    float* __restrict wsum, float* __restrict vsum, float* __restrict a0, float* __restrict a1,
-    float* __restrict a2, const float* __restrict e, const float* __restrict li, const float* __restrict lj,
-    const float* __restrict il, const float* __restrict vj, const float* __restrict s0,
-    const float* __restrict s1, const float* __restrict s2, const unsigned char* __restrict mj, int n, float h) {
-    for (int i = 0; i < n; ++i) {
-        float w = h * fast_exp_neg(-(e[i] + std::abs(li[i] - lj[i]) * il[i]));
-        if constexpr (kMask) w *= float(mj[i]);
-        wsum[i] += w;
-        vsum[i] += w * w * vj[i];
-        a0[i] += w * s0[i];
-        a1[i] += w * s1[i];
-        a2[i] += w * s2[i];
-    }
-}
 
 // The luminance of a masked layer where its mask is not set (atrous_row).
 constexpr float kOutside = std::numeric_limits<float>::max();
@@ -121,7 +102,18 @@ struct LayerRow {
     const unsigned char* m;         // whole plane, or null
     const float *c0, *c1, *c2, *vi;  // the level's input at ri (what passes through)
     float *o0, *o1, *o2, *vo;       // the level's output at ri
+    float* lo;                      // its luminance at ri for the next level, or null
 };
+
+// The luminance of an output, as layer_luminance computes it (non-finite gives 0).
+__attribute__((always_inline)) inline Vf vluminance(const Vf& r, const Vf& g, const Vf& b) {
+    const Vf l = 0.2126f * r + 0.7152f * g + 0.0722f * b;
+    return vabs(l) <= vsplat(std::numeric_limits<float>::max()) ? l : vsplat(0.0f);
+}
+inline float luminance(float r, float g, float b) {
+    const float l = 0.2126f * r + 0.7152f * g + 0.0722f * b;
+    return std::abs(l) <= std::numeric_limits<float>::max() ? l : 0.0f;
+}
 
 // kMask: the layer's luminance is kOutside where its mask is not set, so that those taps'
 // exponents fall below -87 and their weights are flushed to 0 (no mask is read per tap).
@@ -143,17 +135,23 @@ __attribute__((always_inline)) inline void block_kernel(const LayerRow& r, const
         a2 += w * vload(r.s2 + o);
     }
     if constexpr (kMask) {
-        const auto on = (li < vsplat(kOutside)) & (ws > vsplat(0.0f));
+        const auto set = li < vsplat(kOutside);
+        const auto on = set & (ws > vsplat(0.0f));
         const Vf inv = on ? vsplat(1.0f) / ws : vsplat(0.0f);
-        vstore(r.o0 + x, on ? a0 * inv : vload(r.c0 + x));
-        vstore(r.o1 + x, on ? a1 * inv : vload(r.c1 + x));
-        vstore(r.o2 + x, on ? a2 * inv : vload(r.c2 + x));
+        const Vf o0 = on ? a0 * inv : vload(r.c0 + x), o1 = on ? a1 * inv : vload(r.c1 + x),
+                 o2 = on ? a2 * inv : vload(r.c2 + x);
+        vstore(r.o0 + x, o0);
+        vstore(r.o1 + x, o1);
+        vstore(r.o2 + x, o2);
         vstore(r.vo + x, on ? vs * inv * inv : vload(r.vi + x));
+        if (r.lo) vstore(r.lo + x, set ? vluminance(o0, o1, o2) : vsplat(kOutside));
     } else {
-        vstore(r.o0 + x, a0 / ws);
-        vstore(r.o1 + x, a1 / ws);
-        vstore(r.o2 + x, a2 / ws);
+        const Vf o0 = a0 / ws, o1 = a1 / ws, o2 = a2 / ws;
+        vstore(r.o0 + x, o0);
+        vstore(r.o1 + x, o1);
+        vstore(r.o2 + x, o2);
         vstore(r.vo + x, vs / (ws * ws));
+        if (r.lo) vstore(r.lo + x, vluminance(o0, o1, o2));
     }
 }
 
@@ -185,6 +183,7 @@ __attribute__((always_inline)) inline void border_kernel(const LayerRow& r, cons
         r.o1[x] = on ? a[1][i] * inv : r.c1[x];
         r.o2[x] = on ? a[2][i] * inv : r.c2[x];
         r.vo[x] = on ? a[4][i] * inv * inv : r.vi[x];
+        if (r.lo) r.lo[x] = r.m && !r.m[ri + x] ? kOutside : luminance(r.o0[x], r.o1[x], r.o2[x]);
     }
 }
 
@@ -257,7 +256,8 @@ void atrous_row(const Level& lv, int y, float* e) {
                        (*lv.l)[size_t(k)].data(), (*lv.var)[size_t(k)].data(),
                        plane(cur, c), plane(cur, c + 1), plane(cur, c + 2), m,
                        cur.plane(c) + ri, nullptr, nullptr, (*lv.var)[size_t(k)].data() + ri,
-                       next.plane(c) + ri, nullptr, nullptr, (*lv.var_next)[size_t(k)].data() + ri};
+                       next.plane(c) + ri, nullptr, nullptr, (*lv.var_next)[size_t(k)].data() + ri,
+                       lv.l_next && nc == 3 && !(*lv.l_next)[size_t(k)].empty() ? (*lv.l_next)[size_t(k)].data() + ri : nullptr};
             // A layer of fewer channels (not an RGB stack) reads and writes its first channel
             // in place of the missing ones, into a scratch row.
             std::vector<float> scratch;
@@ -272,11 +272,12 @@ void atrous_row(const Level& lv, int y, float* e) {
             r.o2 = nc > 2 ? next.plane(c + 2) + ri : scratch.data() + W;
             // Outside the span: the input passes through.
             for (auto [b, en] : {Span{xb, std::max(xb, sp.begin)}, Span{std::min(xe, std::max(sp.end, sp.begin)), xe}}) {
-                if (b >= en) continue;
+                if (b >= en || !lv.copy_outside) continue;
                 std::copy(r.c0 + b, r.c0 + en, r.o0 + b);
                 if (nc > 1) std::copy(r.c1 + b, r.c1 + en, r.o1 + b);
                 if (nc > 2) std::copy(r.c2 + b, r.c2 + en, r.o2 + b);
                 std::copy(r.vi + b, r.vi + en, r.vo + b);
+                if (r.lo) std::fill(r.lo + b, r.lo + en, kOutside);
             }
             for (int x = sp.begin; x < sp.end; x += kBlock) {
                 const int en = std::min(sp.end, x + kBlock);
@@ -426,7 +427,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
     auto levels_of = [&](int k) { return size_t(k) < group_levels.size() ? group_levels[size_t(k)] : p.levels; };
     int max_levels = 0;
     for (int k = 0; k < L; ++k) max_levels = std::max(max_levels, levels_of(k));
-    std::vector<Buffer> inv_l(static_cast<size_t>(L));
+    std::vector<Buffer> inv_l(static_cast<size_t>(L)), l_next(static_cast<size_t>(L));
     for (int level = 0; level < max_levels; ++level) {
         const int step = 1 << level;
         std::vector<int> active;
@@ -437,16 +438,22 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
                 continue;
             }
             active.push_back(k);
-            if (level > 0) l[size_t(k)] = layer_luminance(*cur, k);
-            if (const unsigned char* m = masks[size_t(k)]) {  // no weight for taps off the mask
-                Buffer& lk = l[size_t(k)];
-                parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
-                    for (size_t i = b; i < e; ++i) lk[i] = m[i] ? lk[i] : kOutside;
-                });
-            }
+            // The luminance: the previous level wrote it with its output (RGB layers); at
+            // level 0, from the input.
+            if (level > 0 && !l_next[size_t(k)].empty()) std::swap(l[size_t(k)], l_next[size_t(k)]);
+            else if (level > 0) l[size_t(k)] = layer_luminance(*cur, k);
+            if (level == 0 || C - 3 * k < 3)
+                if (const unsigned char* m = masks[size_t(k)]) {  // no weight for taps off the mask
+                    Buffer& lk = l[size_t(k)];
+                    parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
+                        for (size_t i = b; i < e; ++i) lk[i] = m[i] ? lk[i] : kOutside;
+                    });
+                }
+            if (level + 1 < levels_of(k) && C - 3 * k >= 3 && l_next[size_t(k)].empty()) l_next[size_t(k)].resize(n);
             inv_luminance_sigma(var[size_t(k)], W, H, p.sigma_luminance, lum_eps[size_t(k)], inv_l[size_t(k)]);
         }
-        const Level lv{cur, next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, &masks, step};
+        const Level lv{cur, next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, &masks,
+                       level + 1 < max_levels ? &l_next : nullptr, level < 2, step};
         tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
             Buffer e(size_t(kSegment) * 25);
             for (int y = rg.begin(); y < rg.end(); ++y) atrous_row(lv, y, e.data());
