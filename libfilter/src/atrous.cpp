@@ -295,65 +295,74 @@ void atrous_row(const Level& lv, int y, float* e) {
 }  // namespace
 
 namespace {
-// One row of estimate_luminance_variance; e, sw: W floats, s: 3 W per layer.
+// One row of estimate_luminance_variance: each of the 3x3 taps' feature weight over the row
+// (E, 9 W), then per layer 16 pixels at a time with the sums in registers.
 LF_ROW_KERNEL
 void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs, const std::vector<float>& noise_cap,
-                  const std::vector<const unsigned char*>& masks, std::vector<Buffer>& var, int y, float* e, float* sw,
-                  float* s) {
+                  std::vector<Buffer>& var, int y, float* E) {
     const int L = int(l.size());
-    std::fill(sw, sw + W, 0.0f);
-    std::fill(s, s + size_t(W) * 3 * L, 0.0f);
+    const size_t ri = size_t(y) * W;
+    int nt = 0;
+    size_t rj[9];
+    int dxs[9], x0s[9], x1s[9];
     for (int dy = -1; dy <= 1; ++dy) {
         const int yy = y + dy;
         if (yy < 0 || yy >= H) continue;
-        for (int dx = -1; dx <= 1; ++dx) {
-            const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
-            const size_t ri = size_t(y) * W, rj = size_t(yy) * W;
-            for (int x = x0; x < x1; ++x) e[x] = 0.0f;
-            add_feature_distances(e, fs, ri, rj, dx, x0, x1);
-            for (int x = x0; x < x1; ++x) {
-                e[x] = fast_exp_neg(-e[x]);
-                sw[x] += e[x];
-            }
-            for (int k = 0; k < L; ++k) {
-                const float* lj = l[size_t(k)].data() + rj + dx;
-                float* __restrict s0 = s + size_t(W) * 3 * k;
-                float* __restrict s1 = s0 + W;
-                float* __restrict s2 = s1 + W;
-                if (const unsigned char* m = masks[size_t(k)]) {
-                    const unsigned char* mj = m + rj + dx;
-                    for (int x = x0; x < x1; ++x) {
-                        const float w = mj[x] ? e[x] : 0.0f;
-                        s0[x] += w;
-                        s1[x] += w * lj[x];
-                        s2[x] += w * lj[x] * lj[x];
-                    }
-                } else {
-                    for (int x = x0; x < x1; ++x) {
-                        s1[x] += e[x] * lj[x];
-                        s2[x] += e[x] * lj[x] * lj[x];
-                    }
-                }
-            }
+        for (int dx = -1; dx <= 1; ++dx, ++nt) {
+            rj[nt] = size_t(yy) * W, dxs[nt] = dx, x0s[nt] = std::max(0, -dx), x1s[nt] = std::min(W, W - dx);
+            float* e = E + size_t(nt) * W;
+            for (int x = x0s[nt]; x < x1s[nt]; ++x) e[x] = 0.0f;
+            add_feature_distances(e, fs, ri, rj[nt], dx, x0s[nt], x1s[nt]);
+            for (int x = x0s[nt]; x < x1s[nt]; ++x) e[x] = fast_exp_neg(-e[x]);
         }
     }
     for (int k = 0; k < L; ++k) {
-        const float* s0 = s + size_t(W) * 3 * k;
-        const float* s1 = s0 + W;
-        const float* s2 = s1 + W;
-        const float* wk = masks[size_t(k)] ? s0 : sw;
-        float* v = var[size_t(k)].data() + size_t(y) * W;
+        const float* lk = l[size_t(k)].data();
+        float* v = var[size_t(k)].data() + ri;
         const float cap = size_t(k) < noise_cap.size() ? noise_cap[size_t(k)] : 0.0f;
-        for (int x = 0; x < W; ++x) {
-            const float inv = wk[x] > 0.0f ? 1.0f / wk[x] : 0.0f;  // 0: a masked-out pixel
-            const float m = s1[x] * inv;
-            v[x] = std::max(0.0f, s2[x] * inv - m * m);
-            // No more than the noise measured in the layer, at this pixel's level: the
-            // window's variance also holds the signal's own variation.
-            if (cap > 0) v[x] = std::min(v[x], cap * cap * m * m);
+        for (int x = 0; x < W; x += kBlock) {
+            const int n = std::min(kBlock, W - x);
+            // The moments of l - c, c the centre's luminance (0 off the mask): the same
+            // variance, without the cancellation of E[l^2] - E[l]^2 where it is small.
+            Vf s0{}, s1{}, s2{};
+            const Vf ci = vload_upto(lk + ri + x, n), c = ci < vsplat(kOutside) ? ci : vsplat(0.0f);
+            if (n == kBlock && x >= 1 && x + kBlock <= W - 1) {
+                for (int t = 0; t < nt; ++t) {
+                    const Vf lj = vload(lk + rj[t] + size_t(x + dxs[t]));
+                    const auto set = lj < vsplat(kOutside);  // off the layer's mask: no part
+                    const Vf w = set ? vload(E + size_t(t) * W + x) : vsplat(0.0f), d = set ? lj - c : vsplat(0.0f);
+                    s0 += w;
+                    s1 += w * d;
+                    s2 += w * d * d;
+                }
+            } else {
+                float a[3][kBlock] = {}, cs[kBlock];
+                vstore(cs, c);
+                for (int t = 0; t < nt; ++t)
+                    for (int i = std::max(x, x0s[t]); i < std::min(x + n, x1s[t]); ++i) {
+                        const float lj = lk[rj[t] + size_t(i + dxs[t])];
+                        const bool set = lj < kOutside;
+                        const float w = set ? E[size_t(t) * W + size_t(i)] : 0.0f, d = set ? lj - cs[i - x] : 0.0f;
+                        a[0][i - x] += w;
+                        a[1][i - x] += w * d;
+                        a[2][i - x] += w * d * d;
+                    }
+                s0 = vload(a[0]), s1 = vload(a[1]), s2 = vload(a[2]);
+            }
+            const Vf inv = s0 > vsplat(0.0f) ? vsplat(1.0f) / s0 : vsplat(0.0f);  // 0: nothing on the mask
+            const Vf md = s1 * inv, d = s2 * inv - md * md, m = c + md;
+            Vf out = d > vsplat(0.0f) ? d : vsplat(0.0f);
+            // No more than the noise measured in the layer, at this pixel's level: the window's
+            // variance also holds the signal's own variation.
+            if (cap > 0) {
+                const Vf c = cap * cap * m * m;
+                out = out < c ? out : c;
+            }
+            vstore_upto(v + x, out, n);
         }
     }
 }
+
 // Mean |v| where the mask is set (everywhere if null), the same for any thread count.
 double mean_abs_on(const Buffer& v, const unsigned char* m) {
     if (!m) return mean_abs(v);
@@ -370,18 +379,13 @@ double mean_abs_on(const Buffer& v, const unsigned char* m) {
 }  // namespace
 
 std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs,
-                                                const std::vector<float>& noise_cap,
-                                                const std::vector<const unsigned char*>& masks) {
+                                                const std::vector<float>& noise_cap) {
     const int L = int(l.size());
     std::vector<Buffer> var;
     for (int k = 0; k < L; ++k) var.emplace_back(l[size_t(k)].size());
-    std::vector<const unsigned char*> m(static_cast<size_t>(L), nullptr);
-    for (size_t k = 0; k < masks.size() && k < m.size(); ++k) m[k] = masks[k];
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-        // Per layer: the weight sum (of a masked layer; the others share sw), sum, sum of squares.
-        Buffer e(static_cast<size_t>(W)), sw(static_cast<size_t>(W)), s(size_t(W) * 3 * L);
-        for (int y = rg.begin(); y < rg.end(); ++y)
-            variance_row(l, W, H, fs, noise_cap, m, var, y, e.data(), sw.data(), s.data());
+        Buffer E(size_t(W) * 9);
+        for (int y = rg.begin(); y < rg.end(); ++y) variance_row(l, W, H, fs, noise_cap, var, y, E.data());
     });
     return var;
 }
@@ -399,10 +403,22 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
     Image* next = &buf[0];
     std::vector<float> cap;
     for (float noise : layer_noise) cap.push_back(p.variance_cap > 0 && noise > 0 ? p.variance_cap * noise : 0.0f);
-    // Each layer's luminance: for the variance, the luminance terms' scale, and level 0.
+    // Each layer's luminance: for the luminance terms' scale (on its mask), the variance, and
+    // level 0. Off its mask it is kOutside, so that no tap there counts.
     std::vector<Buffer> l;
     for (int k = 0; k < L; ++k) l.push_back(layer_luminance(color, k));
-    std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap, masks), var_next(static_cast<size_t>(L), Buffer(n));
+    std::vector<float> lum_eps(static_cast<size_t>(L));
+    for (int k = 0; k < L; ++k) lum_eps[size_t(k)] = 1e-6f * float(std::max(mean_abs_on(l[size_t(k)], masks[size_t(k)]), 1e-30));
+    auto mark_off_mask = [&](int k) {
+        if (const unsigned char* m = masks[size_t(k)]) {
+            Buffer& lk = l[size_t(k)];
+            parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
+                for (size_t i = b; i < e; ++i) lk[i] = m[i] ? lk[i] : kOutside;
+            });
+        }
+    };
+    for (int k = 0; k < L; ++k) mark_off_mask(k);
+    std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap), var_next(static_cast<size_t>(L), Buffer(n));
 
     // Depth term denominators: s_z * |grad z_p| per pixel (central differences of log depth).
     Buffer inv_z;
@@ -420,9 +436,6 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
             }
         });
     }
-    std::vector<float> lum_eps(static_cast<size_t>(L));
-    for (int k = 0; k < L; ++k) lum_eps[size_t(k)] = 1e-6f * float(std::max(mean_abs_on(l[size_t(k)], masks[size_t(k)]), 1e-30));
-
     // Levels per layer (the light layers of a stack may stop at different levels).
     auto levels_of = [&](int k) { return size_t(k) < group_levels.size() ? group_levels[size_t(k)] : p.levels; };
     int max_levels = 0;
@@ -440,15 +453,12 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
             active.push_back(k);
             // The luminance: the previous level wrote it with its output (RGB layers); at
             // level 0, from the input.
-            if (level > 0 && !l_next[size_t(k)].empty()) std::swap(l[size_t(k)], l_next[size_t(k)]);
-            else if (level > 0) l[size_t(k)] = layer_luminance(*cur, k);
-            if (level == 0 || C - 3 * k < 3)
-                if (const unsigned char* m = masks[size_t(k)]) {  // no weight for taps off the mask
-                    Buffer& lk = l[size_t(k)];
-                    parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
-                        for (size_t i = b; i < e; ++i) lk[i] = m[i] ? lk[i] : kOutside;
-                    });
-                }
+            if (level > 0 && !l_next[size_t(k)].empty()) {
+                std::swap(l[size_t(k)], l_next[size_t(k)]);
+            } else if (level > 0) {
+                l[size_t(k)] = layer_luminance(*cur, k);
+                mark_off_mask(k);
+            }
             if (level + 1 < levels_of(k) && C - 3 * k >= 3 && l_next[size_t(k)].empty()) l_next[size_t(k)].resize(n);
             inv_luminance_sigma(var[size_t(k)], W, H, p.sigma_luminance, lum_eps[size_t(k)], inv_l[size_t(k)]);
         }

@@ -24,11 +24,10 @@ struct AtrousParams {
 /// estimated from the image itself (Cycles writes none): the variance over a 3x3 window
 /// weighted by how well each pixel's features match the centre's, as SVGF estimates it
 /// spatially where it has no temporal history. `noise_cap[k]` > 0 caps layer k's variance at
-/// (noise_cap[k] * local mean)^2. `masks[k]`, if given and not null, limits layer k's window
-/// to the pixels where it is set.
+/// (noise_cap[k] * local mean)^2. A luminance of FLT_MAX marks a pixel off the layer's mask:
+/// it takes no part in any window.
 std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& luminance, int width, int height,
-                                                const FeatureStack& guides, const std::vector<float>& noise_cap = {},
-                                                const std::vector<const unsigned char*>& masks = {});
+                                                const FeatureStack& guides, const std::vector<float>& noise_cap = {});
 
 /// Filters `color` through `levels` a-trous iterations. Weight of tap q for pixel p at level i:
 ///   w = h(dx) h(dy) * exp(-sum_k (f_kp - f_kq)^2 - |z_p - z_q| / (s_z |grad z_p| |p-q| + e)
