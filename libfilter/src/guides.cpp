@@ -52,15 +52,30 @@ float kth_smallest(const std::vector<float>& v, size_t k) {
 
 double mean_abs(const Buffer& l) { return mean_abs(l.data(), l.size()); }
 
+namespace {
+// Sum of |p[0, n)|: 16 float lanes over runs of 1024 values (so that the loop vectorises and
+// a lane adds at most 64 values), each run's lanes added in double.
+LF_ROW_KERNEL
+double sum_abs(const float* p, size_t n) {
+    double total = 0.0;
+    for (size_t r = 0; r < n; r += 1024) {
+        const size_t e = std::min(n, r + 1024);
+        float lane[16] = {};
+        size_t i = r;
+        for (; i + 16 <= e; i += 16)
+            for (int j = 0; j < 16; ++j) lane[j] += std::abs(p[i + size_t(j)]);
+        for (; i < e; ++i) lane[0] += std::abs(p[i]);
+        for (float v : lane) total += v;
+    }
+    return total;
+}
+}  // namespace
+
 double mean_abs(const float* l, size_t n) {
     // Partial sums per fixed block, added in order: the same result for any thread count.
     const size_t block = size_t(1) << 14, nb = (n + block - 1) / block;
     std::vector<double> part(nb, 0.0);
-    tbb::parallel_for(size_t(0), nb, [&](size_t k) {
-        double s = 0.0;
-        for (size_t i = k * block; i < std::min(n, (k + 1) * block); ++i) s += std::abs(l[i]);
-        part[k] = s;
-    });
+    tbb::parallel_for(size_t(0), nb, [&](size_t k) { part[k] = sum_abs(l + k * block, std::min(n, (k + 1) * block) - k * block); });
     double sum = 0.0;
     for (double s : part) sum += s;
     return n == 0 ? 0.0 : sum / double(n);

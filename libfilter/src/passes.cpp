@@ -3,7 +3,9 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 
 #include "guides.h"
 
@@ -269,6 +271,42 @@ Image recombine(const std::vector<Term>& terms, const std::vector<Image>& illumi
     return recombine(terms, planes, px, first.width, first.height);
 }
 
+namespace {
+// One row [b, b + W) of recombination_error: its |difference| and |reference| sums. Per row
+// in 16 float lanes (a lane adds at most W / 16 values), then in double.
+LF_ROW_KERNEL
+void recombination_row_error(const std::vector<Term>& terms, const std::vector<std::array<const float*, 3>>& light,
+                             const std::vector<std::array<const float*, 3>>& color, const Image& reference, size_t b,
+                             size_t W, float* sum, double& diff, double& norm) {
+    for (int c = 0; c < 3; ++c) {
+        std::fill(sum, sum + W, 0.0f);
+        for (size_t t = 0; t < terms.size(); ++t) {
+            const float* l = light[t][size_t(c)] + b;
+            const float* a = color[t][size_t(c)] ? color[t][size_t(c)] + b : nullptr;
+            if (a && terms[t].demodulate)
+                for (size_t i = 0; i < W; ++i) sum[i] += a[i] > kAlbedoEpsilon ? (l[i] / a[i]) * a[i] : l[i];
+            else if (a)
+                for (size_t i = 0; i < W; ++i) sum[i] += l[i] * a[i];
+            else
+                for (size_t i = 0; i < W; ++i) sum[i] += l[i];
+        }
+        const float* r = reference.plane(c) + b;
+        float dl[16] = {}, nl[16] = {};
+        size_t i = 0;
+        auto add = [&](size_t i, int j) {
+            const bool ok = std::abs(r[i]) <= std::numeric_limits<float>::max() &&
+                            std::abs(sum[i]) <= std::numeric_limits<float>::max();
+            dl[j] += ok ? std::abs(sum[i] - r[i]) : 0.0f;
+            nl[j] += ok ? std::abs(r[i]) : 0.0f;
+        };
+        for (; i + 16 <= W; i += 16)
+            for (int j = 0; j < 16; ++j) add(i + size_t(j), j);
+        for (; i < W; ++i) add(i, 0);
+        for (int j = 0; j < 16; ++j) diff += dl[j], norm += nl[j];
+    }
+}
+}  // namespace
+
 double recombination_error(const std::vector<Term>& terms, const PassImages& px,
                            const Image& reference) {
     // The noisy terms recombined, row by row: colour * light (a demodulated term gives its
@@ -276,28 +314,15 @@ double recombination_error(const std::vector<Term>& terms, const PassImages& px,
     // missing pass shows in any of them, at a quarter of the memory traffic.
     const size_t W = size_t(reference.width), nb = (size_t(reference.height) + 3) / 4;
     std::vector<double> diff(nb, 0.0), norm(nb, 0.0);
-    tbb::parallel_for(size_t(0), nb, [&](size_t k) {
-        const size_t b = 4 * k * W, e = b + W;
-        std::vector<float> sum(e - b);
+    std::vector<std::array<const float*, 3>> light(terms.size()), color(terms.size());
+    for (size_t t = 0; t < terms.size(); ++t)
         for (int c = 0; c < 3; ++c) {
-            std::fill(sum.begin(), sum.end(), 0.0f);
-            for (const Term& t : terms) {
-                const float* l = px.at(t.light).plane(c);
-                const float* a = t.color == Pass::None ? nullptr : px.at(t.color).plane(c);
-                for (size_t i = b; i < e; ++i) {
-                    float v = l[i];
-                    if (a && t.demodulate) v = a[i] > kAlbedoEpsilon ? (l[i] / a[i]) * a[i] : l[i];
-                    else if (a) v = l[i] * a[i];
-                    sum[i - b] += v;
-                }
-            }
-            const float* r = reference.plane(c);
-            for (size_t i = b; i < e; ++i) {
-                if (!std::isfinite(r[i]) || !std::isfinite(sum[i - b])) continue;
-                diff[k] += std::abs(double(sum[i - b]) - r[i]);
-                norm[k] += std::abs(double(r[i]));
-            }
+            light[t][size_t(c)] = px.at(terms[t].light).plane(c);
+            color[t][size_t(c)] = terms[t].color == Pass::None ? nullptr : px.at(terms[t].color).plane(c);
         }
+    tbb::parallel_for(size_t(0), nb, [&](size_t k) {
+        std::vector<float> sum(W);
+        recombination_row_error(terms, light, color, reference, 4 * k * W, W, sum.data(), diff[k], norm[k]);
     });
     double d = 0.0, m = 0.0;
     for (size_t k = 0; k < nb; ++k) d += diff[k], m += norm[k];
