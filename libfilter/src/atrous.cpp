@@ -115,19 +115,21 @@ inline float luminance(float r, float g, float b) {
     return std::abs(l) <= std::numeric_limits<float>::max() ? l : 0.0f;
 }
 
+// The taps' exponents e are in base 2 with the kernel weight folded in, e = log2(e) f - log2 h
+// (atrous_row), so that a tap's weight is 2^-(e + |l_i - l_j| log2(e) / sigma_i).
 // kMask: the layer's luminance is kOutside where its mask is not set, so that those taps'
-// exponents fall below -87 and their weights are flushed to 0 (no mask is read per tap).
+// exponents fall below -125.9 and their weights are flushed to 0 (no mask is read per tap).
 template <bool kMask>
 __attribute__((always_inline)) inline void block_kernel(const LayerRow& r, const Taps& t, const float* e, int xb,
                                                         int x) {
     Vf a0{}, a1{}, a2{}, ws{}, vs{};
-    const Vf li = vload(r.li + x), il = vload(r.il + x);
+    const Vf li = vload(r.li + x), il = vload(r.il + x) * kLog2e;
     for (int k = 0; k < t.n; ++k) {
         const size_t o = t.rj[k] + size_t(x + t.dx[k]);
         const Vf d = vabs(li - vload(r.l + o));
         const Vf arg = -(vload(e + size_t(k) * kSegment + (x - xb)) + d * il);
-        Vf w = t.h[k] * vexp_neg(arg);
-        if constexpr (kMask) w = arg < vsplat(-87.0f) ? vsplat(0.0f) : w;
+        Vf w = vexp2_neg(arg);
+        if constexpr (kMask) w = arg < vsplat(-125.9f) ? vsplat(0.0f) : w;
         ws += w;
         vs += w * w * vload(r.var + o);
         a0 += w * vload(r.s0 + o);
@@ -165,7 +167,7 @@ __attribute__((always_inline)) inline void border_kernel(const LayerRow& r, cons
         for (int x = x0; x < x1; ++x) {
             if (r.m && !r.m[ri + x]) continue;  // passes through
             const size_t o = t.rj[k] + size_t(x + t.dx[k]);
-            float w = t.h[k] * fast_exp_neg(-(e[size_t(k) * kSegment + (x - xb)] + std::abs(r.li[x] - r.l[o]) * r.il[x]));
+            float w = fast_exp2_neg(-(e[size_t(k) * kSegment + (x - xb)] + std::abs(r.li[x] - r.l[o]) * (r.il[x] * kLog2e)));
             if (r.m) w *= float(r.m[o]);
             const int i = x - b;
             a[3][i] += w;
@@ -245,6 +247,8 @@ void atrous_row(const Level& lv, int y, float* e) {
                 const float* iz = inv_z.data() + ri;
                 for (int x = x0; x < x1; ++x) ek[x] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
             }
+            const float log2h = std::log2(t.h[k]);
+            for (int x = x0; x < x1; ++x) ek[x] = ek[x] * kLog2e - log2h;  // base 2, kernel weight in
         }
         for (int j = 0; j < A; ++j) {
             const int k = layers[size_t(j)];

@@ -127,23 +127,23 @@ double mean_abs(const float* v, size_t n);
 template <class Fn>
 void parallel_chunks(size_t n, size_t width, Fn fn);
 
-/// Fast exp(x) for x <= 0, clamped at exp(-87) ~ 1.6e-38 (never a denormal); no branches,
-/// so that loops over it vectorise. exp(x) = 2^i * 2^f with i = trunc(x log2 e) and
-/// f in (-1, 0], 2^f by its Taylor polynomial of degree 6: relative error below 4e-5.
-inline float fast_exp_neg(float x) {
-    x = x < -87.0f ? -87.0f : x;
-    const float t = x * 1.44269504f;  // log2(e)
+/// Fast 2^t for t <= 0, clamped at 2^-125.9 ~ 1.3e-38 (never a denormal); no branches, so
+/// that loops over it vectorise. 2^t = 2^i * 2^f with i = trunc(t) and f in (-1, 0], 2^f by
+/// a polynomial of degree 4 fitted to its relative error (minimax): below 2.6e-6.
+inline float fast_exp2_neg(float t) {
+    t = t < -125.9f ? -125.9f : t;
     const int i = int(t);
     const float f = t - float(i);
-    float p = 1.5403530e-4f;
-    p = p * f + 1.3333558e-3f;
-    p = p * f + 9.6181291e-3f;
-    p = p * f + 5.5504109e-2f;
-    p = p * f + 2.4022651e-1f;
-    p = p * f + 6.9314718e-1f;
-    p = p * f + 1.0f;
+    float p = 6.76744349e-3f;
+    p = p * f + 5.30748167e-2f;
+    p = p * f + 2.39341571e-1f;
+    p = p * f + 6.93030310e-1f;
+    p = p * f + 9.99997411e-1f;
     return p * std::bit_cast<float>((i + 127) << 23);
 }
+/// Fast exp(x) for x <= 0, clamped at exp(-87) ~ 1.6e-38: fast_exp2_neg(x log2 e).
+inline float fast_exp_neg(float x) { return fast_exp2_neg((x < -87.0f ? -87.0f : x) * 1.44269504f); }
+constexpr float kLog2e = 1.44269504f;
 
 template <class Fn>
 void parallel_chunks(size_t n, size_t width, Fn fn) {

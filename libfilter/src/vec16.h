@@ -48,24 +48,25 @@ __attribute__((always_inline)) inline Vf vabs(const Vf& v) {
     std::memcpy(&x, &i, sizeof x);
     return x;
 }
-/// fast_exp_neg (guides.h), lane by lane, the same operations.
-__attribute__((always_inline)) inline Vf vexp_neg(const Vf& v) {
-    Vf x = v;
-    x = x < vsplat(-87.0f) ? vsplat(-87.0f) : x;
-    const Vf t = x * 1.44269504f;
+/// fast_exp2_neg (guides.h), lane by lane, the same operations.
+__attribute__((always_inline)) inline Vf vexp2_neg(const Vf& v) {
+    Vf t = v;
+    t = t < vsplat(-125.9f) ? vsplat(-125.9f) : t;
     const Vi i = __builtin_convertvector(t, Vi);  // truncation, as int(t)
     const Vf f = t - __builtin_convertvector(i, Vf);
-    Vf p = vsplat(1.5403530e-4f);
-    p = p * f + 1.3333558e-3f;
-    p = p * f + 9.6181291e-3f;
-    p = p * f + 5.5504109e-2f;
-    p = p * f + 2.4022651e-1f;
-    p = p * f + 6.9314718e-1f;
-    p = p * f + 1.0f;
+    Vf p = vsplat(6.76744349e-3f);
+    p = p * f + 5.30748167e-2f;
+    p = p * f + 2.39341571e-1f;
+    p = p * f + 6.93030310e-1f;
+    p = p * f + 9.99997411e-1f;
     const Vi bits = (i + 127) << 23;
     Vf scale;
     std::memcpy(&scale, &bits, sizeof scale);
     return p * scale;
+}
+/// fast_exp_neg (guides.h), lane by lane.
+__attribute__((always_inline)) inline Vf vexp_neg(const Vf& x) {
+    return vexp2_neg((x < vsplat(-87.0f) ? vsplat(-87.0f) : x) * 1.44269504f);
 }
 
 }  // namespace lf
