@@ -81,9 +81,12 @@ FireflyStats suppress_fireflies(Image& im, const FireflyParams& p, int c0) {
     if (total <= 0) return st;
     // The floor is relative to a trimmed mean (the brightest 0.1% left out), so that one pixel
     // at 1e30 cannot lift the floor above itself; estimated on every 7th pixel (plenty for a
-    // mean, and 7 is prime to any row length that matters).
+    // mean, and 7 is prime to any row length that matters), every 29th above 2.5 Mpixels (a
+    // mean needs a number of samples, not a share of the image).
     std::vector<float> sample;
-    for (size_t i = 0; i < n; i += 7) sample.push_back(l[i]);
+    const size_t stride = n > 2500000 ? 29 : 7;
+    sample.reserve(n / stride + 1);
+    for (size_t i = 0; i < n; i += stride) sample.push_back(l[i]);
     const size_t drop = std::max<size_t>(1, sample.size() / 1000);
     double trimmed = 0;
     if (sample.size() > drop) {

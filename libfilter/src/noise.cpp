@@ -34,16 +34,23 @@ void flat_row(const FeatureStack& fs, const Buffer& ld, int W, int y, unsigned c
 }
 }  // namespace
 
+int noise_sample_step(int W, int H) { return size_t(W / 2) * size_t(H / 2) > 600000 ? 4 : 2; }
+
+namespace {
+int sampled_rows(int H, int step) { return H < 3 ? 0 : (H - 3) / step + 1; }  // y = 1 + step k <= H - 2
+}  // namespace
+
 std::vector<unsigned char> flat_pixels(const FeatureStack& fs, const Buffer& ld, int W, int H) {
     std::vector<unsigned char> flat(size_t(W) * H, 0);
     if (W < 3) return flat;
-    tbb::parallel_for(tbb::blocked_range<int>(0, std::max(0, (H - 1) / 2)), [&](const tbb::blocked_range<int>& rg) {
+    const int step = noise_sample_step(W, H);
+    tbb::parallel_for(tbb::blocked_range<int>(0, sampled_rows(H, step)), [&](const tbb::blocked_range<int>& rg) {
         std::vector<unsigned char> ok(static_cast<size_t>(W));
         std::vector<float> e(static_cast<size_t>(W));
         for (int row = rg.begin(); row < rg.end(); ++row) {
-            const int y = 1 + 2 * row;
+            const int y = 1 + step * row;
             flat_row(fs, ld, W, y, ok.data(), e.data());
-            for (int x = 1; x < W - 1; x += 2) flat[size_t(y) * W + x] = ok[size_t(x)];
+            for (int x = 1; x < W - 1; x += step) flat[size_t(y) * W + x] = ok[size_t(x)];
         }
     });
     return flat;
@@ -73,18 +80,18 @@ double relative_noise(const Image& im, const std::vector<unsigned char>& flat, i
     const int W = im.width, H = im.height;
     if (W < 3 || H < 3 || im.channels < c0 + 3) return 0.0;
     const float* rgb[3] = {im.plane(c0), im.plane(c0 + 1), im.plane(c0 + 2)};
-    // Residuals row by row (every second row), joined in row order: thread-count independent.
-    const int rows = (H - 1) / 2;
+    // Residuals row by row (every step-th row), joined in row order: thread-count independent.
+    const int step = noise_sample_step(W, H), rows = sampled_rows(H, step);
     std::vector<std::vector<float>> row_r(static_cast<size_t>(rows));
     std::vector<double> row_mean(size_t(rows), 0.0);
     tbb::parallel_for(tbb::blocked_range<int>(0, rows), [&](const tbb::blocked_range<int>& rg) {
         std::vector<float> lum3(size_t(W) * 3), res(static_cast<size_t>(W)), absl(static_cast<size_t>(W));
         for (int k = rg.begin(); k < rg.end(); ++k) {
-            const int y = 1 + 2 * k;
+            const int y = 1 + step * k;
             residual_row(rgb, W, y, lum3.data(), res.data(), absl.data());
             std::vector<float>& out = row_r[size_t(k)];
-            out.reserve(size_t(W / 2));
-            for (int x = 1; x < W - 1; x += 2) {
+            out.reserve(size_t(W / step + 1));
+            for (int x = 1; x < W - 1; x += step) {
                 if (!flat.empty() && !flat[size_t(y) * W + x]) continue;
                 out.push_back(res[size_t(x)]);
                 row_mean[size_t(k)] += absl[size_t(x)];

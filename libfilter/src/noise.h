@@ -16,8 +16,13 @@ namespace lf {
 /// `c0`: the first channel of the layer's RGB triple.
 double relative_noise(const Image& illum, const std::vector<unsigned char>& flat = {}, int c0 = 0);
 
-/// Pixels (every second one in x and y: plenty for a median) whose 3x3 neighbourhood is flat
-/// in the guides: the pixels relative_noise looks at. Computed once per render.
+/// The pixels relative_noise samples: every noise_sample_step-th in x and y from (1, 1), at
+/// odd positions. 2 up to ~600k samples (1080p: 518k), 4 above (2160p: 518k): a median needs
+/// a number of samples, not a share of the image, so the estimate costs the same at any size.
+int noise_sample_step(int width, int height);
+
+/// The sampled pixels (noise_sample_step) whose 3x3 neighbourhood is flat in the guides: the
+/// pixels relative_noise looks at. Computed once per render.
 std::vector<unsigned char> flat_pixels(const FeatureStack& features, const Buffer& log_depth,
                                        int width, int height);
 
