@@ -18,59 +18,68 @@ inline void compensated_add(float& a, float& k, float v) {
     a = t;
 }
 
-// One output row: the sums over the (2r+1)^2 window, tap by tap, each tap a loop over the row.
-// The feature exponent of a tap is computed once for all the layers of the stack.
+// Row segments short enough that a segment's sums (and their compensation) stay in cache.
+constexpr int kSegment = 256;
+
+// One output row: the sums over the (2r+1)^2 window, tap by tap, each tap a loop over a
+// segment of the row. The feature exponent of a tap is computed once for all the layers of the
+// stack. `scratch`: kSegment * (2 (C + L) + 2) floats.
 LF_ROW_KERNEL
 void bilateral_row(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum, int r,
-                   float inv2sd2, int y, Image& out) {
+                   float inv2sd2, int y, Image& out, float* scratch) {
     const int W = color.width, H = color.height, C = color.channels, L = stack_layers(color);
     const bool per_layer = !lum.empty();
-    // Compensated (Kahan) sums: a (2r+1)^2 window of floats loses ~1e-5 relative to rounding
-    // at large radii (test_filters: CompensatedSumsMatchDouble); comp holds the lost parts.
-    // acc: L weight sums, then C colour sums.
-    Buffer acc(size_t(W) * (C + L), 0.0f), comp(size_t(W) * (C + L), 0.0f);
-    Buffer e(static_cast<size_t>(W)), wbuf(static_cast<size_t>(W));
-    float* ep = e.data();
-    float* w = wbuf.data();
-    for (int dy = -r; dy <= r; ++dy) {
-        const int yy = y + dy;
-        if (yy < 0 || yy >= H) continue;
-        const size_t ri = size_t(y) * W, rj = size_t(yy) * W;
-        for (int dx = -r; dx <= r; ++dx) {
-            const float spatial = float(dx * dx + dy * dy) * inv2sd2;
-            const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
-            if (x0 >= x1) continue;
-            // Exponent of the weight for every x of the row, feature by feature.
-            for (int x = x0; x < x1; ++x) ep[x] = spatial;
-            add_feature_distances(ep, fs, ri, rj, dx, x0, x1);
-            if (!per_layer)
-                for (int x = x0; x < x1; ++x) w[x] = fast_exp_neg(-ep[x]);
-            for (int k = 0; k < L; ++k) {
-                if (per_layer) {
-                    const float* li = lum[size_t(k)].data() + ri;
-                    const float* lj = lum[size_t(k)].data() + rj;
-                    for (int x = x0; x < x1; ++x) {
-                        const float t = li[x] - lj[x + dx];
-                        w[x] = fast_exp_neg(-(ep[x] + t * t));
+    const size_t S = kSegment;
+    for (int xs = 0; xs < W; xs += kSegment) {
+        const int xe = std::min(W, xs + kSegment);
+        // Compensated (Kahan) sums: a (2r+1)^2 window of floats loses ~1e-5 relative to
+        // rounding at large radii (test_filters: CompensatedSumsMatchDouble); comp holds the
+        // lost parts. acc: L weight sums, then C colour sums; all indexed by x - xs.
+        float* acc = scratch;
+        float* comp = scratch + S * size_t(C + L);
+        float* ep = scratch + 2 * S * size_t(C + L);
+        float* w = ep + S;
+        std::fill(scratch, scratch + 2 * S * size_t(C + L), 0.0f);
+        for (int dy = -r; dy <= r; ++dy) {
+            const int yy = y + dy;
+            if (yy < 0 || yy >= H) continue;
+            const size_t ri = size_t(y) * W, rj = size_t(yy) * W;
+            for (int dx = -r; dx <= r; ++dx) {
+                const float spatial = float(dx * dx + dy * dy) * inv2sd2;
+                const int x0 = std::max(xs, -dx), x1 = std::min(xe, W - dx);
+                if (x0 >= x1) continue;
+                // Exponent of the weight for every x of the segment, feature by feature.
+                for (int x = x0; x < x1; ++x) ep[x - xs] = spatial;
+                add_feature_distances(ep, fs, ri + size_t(xs), rj + size_t(xs), dx, x0 - xs, x1 - xs);
+                if (!per_layer)
+                    for (int x = x0; x < x1; ++x) w[x - xs] = fast_exp_neg(-ep[x - xs]);
+                for (int k = 0; k < L; ++k) {
+                    if (per_layer) {
+                        const float* li = lum[size_t(k)].data() + ri;
+                        const float* lj = lum[size_t(k)].data() + rj;
+                        for (int x = x0; x < x1; ++x) {
+                            const float t = li[x] - lj[x + dx];
+                            w[x - xs] = fast_exp_neg(-(ep[x - xs] + t * t));
+                        }
                     }
-                }
-                float* a = acc.data() + size_t(W) * k;
-                float* kc = comp.data() + size_t(W) * k;
-                for (int x = x0; x < x1; ++x) compensated_add(a[x], kc[x], w[x]);
-                for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
-                    const float* src = color.row(c, yy);
-                    a = acc.data() + size_t(W) * (L + c);
-                    kc = comp.data() + size_t(W) * (L + c);
-                    for (int x = x0; x < x1; ++x) compensated_add(a[x], kc[x], w[x] * src[x + dx]);
+                    float* a = acc + S * size_t(k);
+                    float* kc = comp + S * size_t(k);
+                    for (int x = x0; x < x1; ++x) compensated_add(a[x - xs], kc[x - xs], w[x - xs]);
+                    for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
+                        const float* src = color.row(c, yy);
+                        a = acc + S * size_t(L + c);
+                        kc = comp + S * size_t(L + c);
+                        for (int x = x0; x < x1; ++x) compensated_add(a[x - xs], kc[x - xs], w[x - xs] * src[x + dx]);
+                    }
                 }
             }
         }
-    }
-    for (int c = 0; c < C; ++c) {
-        const float* a = acc.data() + size_t(W) * (L + c);
-        const float* wsum = acc.data() + size_t(W) * (c / 3);
-        float* o = out.row(c, y);
-        for (int x = 0; x < W; ++x) o[x] = a[x] / wsum[x];
+        for (int c = 0; c < C; ++c) {
+            const float* a = acc + S * size_t(L + c);
+            const float* wsum = acc + S * size_t(c / 3);
+            float* o = out.row(c, y);
+            for (int x = xs; x < xe; ++x) o[x] = a[x - xs] / wsum[x - xs];
+        }
     }
 }
 
@@ -89,7 +98,8 @@ void bilateral(const Image& color, const FeatureStack& fs, const std::vector<Buf
     for (int y0 = 0; y0 < H; y0 += band) {
         const int y1 = std::min(H, y0 + band);
         tbb::parallel_for(tbb::blocked_range<int>(y0, y1), [&](const tbb::blocked_range<int>& rg) {
-            for (int y = rg.begin(); y < rg.end(); ++y) bilateral_row(color, fs, lum, r, inv2sd2, y, out);
+            Buffer scratch(size_t(kSegment) * size_t(2 * (C + stack_layers(color)) + 2));
+            for (int y = rg.begin(); y < rg.end(); ++y) bilateral_row(color, fs, lum, r, inv2sd2, y, out, scratch.data());
         });
         progress.report(double(y1) / H);
     }
