@@ -234,21 +234,21 @@ void atrous_row(const Level& lv, int y, float* e) {
         for (int k = 0; k < t.n && all.begin < all.end; ++k) {
             const int x0 = std::max(all.begin, t.x0[k]), x1 = std::min(all.end, t.x1[k]);
             if (x0 >= x1) continue;
-            float* ek = e + size_t(k) * kSegment - xb;  // ek[x] for x in the segment
+            float* ek = e + size_t(k) * kSegment;  // ek[x - xb] for x in the segment
             const int dx = t.dx[k];
             const size_t rj = t.rj[k];
             const int tx = dx / step, ty = int((long(rj) - long(ri)) / W) / step;
             const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
-            for (int x = x0; x < x1; ++x) ek[x] = 0.0f;
-            add_feature_distances(ek, fs, ri, rj, dx, x0, x1);
+            for (int x = x0; x < x1; ++x) ek[x - xb] = 0.0f;
+            add_feature_distances(ek, fs, ri + size_t(xb), rj + size_t(xb), dx, x0 - xb, x1 - xb);
             if (!inv_z.empty()) {
                 const float* zi = ld.data() + ri;
                 const float* zj = ld.data() + rj;
                 const float* iz = inv_z.data() + ri;
-                for (int x = x0; x < x1; ++x) ek[x] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
+                for (int x = x0; x < x1; ++x) ek[x - xb] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
             }
             const float log2h = std::log2(t.h[k]);
-            for (int x = x0; x < x1; ++x) ek[x] = ek[x] * kLog2e - log2h;  // base 2, kernel weight in
+            for (int x = x0; x < x1; ++x) ek[x - xb] = ek[x - xb] * kLog2e - log2h;  // base 2, kernel weight in
         }
         for (int j = 0; j < A; ++j) {
             const int k = layers[size_t(j)];

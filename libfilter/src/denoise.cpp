@@ -5,11 +5,11 @@
 
 #include <algorithm>
 #include <atomic>
-#include <mutex>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <map>
+#include <mutex>
 #include <set>
 
 #include "auto.h"
@@ -55,12 +55,8 @@ bool negligible(const Term& t, const std::map<Pass, std::vector<float>>& peak, c
 
 }  // namespace
 
-long long repair_nonfinite(Image& im, std::vector<float>* peak) {
-    std::vector<ValueScan> scan = scan_planes(im);
-    if (peak) {
-        peak->clear();
-        for (const ValueScan& v : scan) peak->push_back(v.peak);
-    }
+long long repair_nonfinite(Image& im) {
+    const std::vector<ValueScan> scan = scan_planes(im);
     long long n = 0;
     for (const ValueScan& v : scan) n += v.nonfinite;
     return repair_scanned(im, n);
@@ -303,7 +299,8 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     for (Pass p : {Pass::DenoisingNormal, Pass::Normal, Pass::DenoisingDepth, Pass::Depth}) px.erase(p);
     sanitize_guides(g);
 
-    // The repair scan also gives each pass's peak and the source's mean (negligible terms).
+    // Repair what the decoder's scan found; keep each pass's peak, and the source's mean, to
+    // find the terms too faint to filter.
     std::map<Pass, std::vector<float>> peak;
     for (auto& [p, im] : px) {
         if (p == Pass::DenoisingAlbedo) continue;

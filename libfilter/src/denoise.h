@@ -120,9 +120,8 @@ Image run_filter(const FilterSettings& s, Pass light, const Image& illumination,
                  const ProgressSink& progress = {}, std::string* choice = nullptr, double noise = -1.0);
 
 /// Replaces NaN/Inf values by the mean of their finite 3x3 neighbours (0 if none), and flushes
-/// denormals to 0; returns how many non-finite values were replaced. If given, `peak` gets
-/// each channel's largest finite |value| (as read).
-long long repair_nonfinite(Image& im, std::vector<float>* peak = nullptr);
+/// denormals to 0; returns how many non-finite values were replaced.
+long long repair_nonfinite(Image& im);
 /// Its two halves: the scan of each plane (flushing denormals), and the repair of the
 /// `nonfinite` values the scan counted (nothing to do if 0).
 std::vector<ValueScan> scan_planes(Image& im);

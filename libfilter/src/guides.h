@@ -66,12 +66,12 @@ __attribute__((always_inline)) inline void add_feature_distances(float* e, const
     }
     const float* fi[kMaxPlanes];
     const float* fj[kMaxPlanes];
-    for (size_t p = 0; p < P; ++p) fi[p] = fs.planes[p]->data() + ri, fj[p] = fs.planes[p]->data() + rj + dx;
+    for (size_t p = 0; p < P; ++p) fi[p] = fs.planes[p]->data() + ri, fj[p] = fs.planes[p]->data() + rj;
     int x = x0;
     for (; x + kBlock <= x1; x += kBlock) {
         Vf acc = vload(e + x);
         for (size_t p = 0; p < P; ++p) {
-            const Vf d = vload(fi[p] + x) - vload(fj[p] + x);
+            const Vf d = vload(fi[p] + x) - vload(fj[p] + (x + dx));
             acc += d * d;
         }
         vstore(e + x, acc);
@@ -79,7 +79,7 @@ __attribute__((always_inline)) inline void add_feature_distances(float* e, const
     for (; x < x1; ++x) {
         float acc = e[x];
         for (size_t p = 0; p < P; ++p) {
-            const float d = fi[p][x] - fj[p][x];
+            const float d = fi[p][x] - fj[p][x + dx];
             acc += d * d;
         }
         e[x] = acc;

@@ -273,9 +273,9 @@ void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const FeatureSta
         const int xend = std::min(xe, xb + kSegment);
         for (int k = 0; k < t.n; ++k) {
             const int x0 = std::max(xb, t.x0[size_t(k)]), x1 = std::min(xend, t.x1[size_t(k)]);
-            float* ek = e + size_t(k) * kSegment - xb;
-            for (int x = x0; x < x1; ++x) ek[x] = spatial[size_t(k)];
-            add_feature_distances(ek, fs, ri, t.rj[size_t(k)], t.dx[size_t(k)], x0, x1);
+            float* ek = e + size_t(k) * kSegment;  // ek[x - xb] for x in the segment
+            for (int x = x0; x < x1; ++x) ek[x - xb] = spatial[size_t(k)];
+            add_feature_distances(ek, fs, ri + size_t(xb), t.rj[size_t(k)] + size_t(xb), t.dx[size_t(k)], x0 - xb, x1 - xb);
         }
         for (int l = 0; l < L; ++l) {
             const float* lum = (*pp.lum)[size_t(l)].data();
