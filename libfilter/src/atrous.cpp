@@ -5,8 +5,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdint>
-#include <cstring>
 #include <limits>
 
 #include "vec16.h"
@@ -67,7 +65,8 @@ struct Level {
 // The luminance of a masked layer where its mask is not set (atrous_row).
 constexpr float kOutside = std::numeric_limits<float>::max();
 
-// Row segments short enough that a segment's sums for every layer stay in the L1/L2 cache.
+// Row segments short enough that the taps' exponents over one (25 x kSegment floats) stay in
+// cache while every layer reads them.
 constexpr int kSegment = 256;
 
 // The part [begin, end) of the row segment [xb, xe) that holds every pixel of a mask.
@@ -92,10 +91,10 @@ struct Taps {
     float h[25];
 };
 
-// One layer over pixels [b, e) of the segment starting at xb, from the taps' exponents e:
-// 16 pixels at a time with the sums in registers where every tap is inside the image
-// (`inner`: [inner_b, inner_e)); elsewhere (the image's left and right borders, and a block
-// cut short) the same sums one tap at a time over the pixels the tap reaches.
+// One layer's planes for one output row, as the kernels below read and write them: the block
+// kernel (16 pixels at a time, the sums in registers, where every tap lies inside the image)
+// and the border kernel (the same sums tap by tap, near the image's left and right borders
+// and for a block cut short).
 struct LayerRow {
     const float *li, *il;           // at ri
     const float *l, *var, *s0, *s1, *s2;  // whole planes
@@ -115,8 +114,9 @@ inline float luminance(float r, float g, float b) {
     return std::abs(l) <= std::numeric_limits<float>::max() ? l : 0.0f;
 }
 
-// The taps' exponents e are in base 2 with the kernel weight folded in, e = log2(e) f - log2 h
-// (atrous_row), so that a tap's weight is 2^-(e + |l_i - l_j| log2(e) / sigma_i).
+// The taps' exponents are in base 2 with the kernel weight folded in (atrous_row): for the
+// feature and depth exponent f and the B3 weight h, e = f log2(e) - log2(h), so that a tap's
+// weight h exp(-(f + |l_i - l_j| / sigma_i)) is 2^-(e + |l_i - l_j| log2(e) / sigma_i).
 // kMask: the layer's luminance is kOutside where its mask is not set, so that those taps'
 // exponents fall below -125.9 and their weights are flushed to 0 (no mask is read per tap).
 template <bool kMask>

@@ -42,11 +42,12 @@ void candidates_row(const float* l, int W, int H, int y, float floor, unsigned c
     const float* u = l + size_t(std::max(0, y - 1)) * W;
     const float* d = l + size_t(std::min(H - 1, y + 1)) * W;
     auto at = [&](const float* row, int x) { return row[std::clamp(x, 0, W - 1)]; };
+    const float* rows[3] = {u, m, d};
     auto edge = [&](int x) {
         float sum = 0;
-        for (const float* row : {u, m, d})
+        for (int dy = 0; dy < 3; ++dy)
             for (int dx = -1; dx <= 1; ++dx)
-                if (row != m || dx) sum += at(row, x + dx);
+                if (dy != 1 || dx) sum += at(rows[dy], x + dx);
         return m[x] > floor && m[x] > 2.0f * sum / 8.0f;
     };
     if (W < 3) {
