@@ -367,38 +367,6 @@ void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack
     }
 }
 
-// Sum of |v| and count where m is set over [0, n): 16 float lanes over runs of 1024 values,
-// each run's lanes added in double.
-LF_ROW_KERNEL
-void sum_abs_on(const float* v, const unsigned char* m, size_t n, double& sum, double& count) {
-    for (size_t r = 0; r < n; r += 1024) {
-        const size_t e = std::min(n, r + 1024);
-        float s[16] = {}, c[16] = {};
-        size_t i = r;
-        for (; i + 16 <= e; i += 16)
-            for (int j = 0; j < 16; ++j) {
-                const bool on = m[i + size_t(j)] != 0;
-                s[j] += on ? std::abs(v[i + size_t(j)]) : 0.0f;
-                c[j] += on ? 1.0f : 0.0f;
-            }
-        for (; i < e; ++i) s[0] += m[i] ? std::abs(v[i]) : 0.0f, c[0] += m[i] ? 1.0f : 0.0f;
-        for (int j = 0; j < 16; ++j) sum += s[j], count += c[j];
-    }
-}
-
-// Mean |v| where the mask is set (everywhere if null), the same for any thread count.
-double mean_abs_on(const Buffer& v, const unsigned char* m) {
-    if (!m) return mean_abs(v);
-    const size_t block = size_t(1) << 14, nb = (v.size() + block - 1) / block;
-    std::vector<double> sum(nb, 0.0), count(nb, 0.0);
-    tbb::parallel_for(size_t(0), nb, [&](size_t b) {
-        const size_t i0 = b * block;
-        sum_abs_on(v.data() + i0, m + i0, std::min(v.size(), i0 + block) - i0, sum[b], count[b]);
-    });
-    double s = 0.0, c = 0.0;
-    for (size_t b = 0; b < nb; ++b) s += sum[b], c += count[b];
-    return c > 0 ? s / c : 0.0;
-}
 }  // namespace
 
 std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs,
@@ -431,7 +399,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
     std::vector<Buffer> l;
     for (int k = 0; k < L; ++k) l.push_back(layer_luminance(color, k));
     std::vector<float> lum_eps(static_cast<size_t>(L));
-    for (int k = 0; k < L; ++k) lum_eps[size_t(k)] = 1e-6f * float(std::max(mean_abs_on(l[size_t(k)], masks[size_t(k)]), 1e-30));
+    for (int k = 0; k < L; ++k) lum_eps[size_t(k)] = 1e-6f * float(std::max(mean_abs(l[size_t(k)].data(), n, masks[size_t(k)]), 1e-30));
     auto mark_off_mask = [&](int k) {
         if (const unsigned char* m = masks[size_t(k)]) {
             Buffer& lk = l[size_t(k)];

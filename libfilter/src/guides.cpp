@@ -53,32 +53,45 @@ float kth_smallest(const std::vector<float>& v, size_t k) {
 double mean_abs(const Buffer& l) { return mean_abs(l.data(), l.size()); }
 
 namespace {
-// Sum of |p[0, n)|: 16 float lanes over runs of 1024 values (so that the loop vectorises and
-// a lane adds at most 64 values), each run's lanes added in double.
+// Sum of |p[0, n)| where m is set (everywhere if m is null), and how many that is: 16 float
+// lanes over runs of 1024 values (so that the loop vectorises and a lane adds at most 64
+// values), each run's lanes added in double.
 LF_ROW_KERNEL
-double sum_abs(const float* p, size_t n) {
-    double total = 0.0;
+void sum_abs(const float* p, const unsigned char* m, size_t n, double& sum, double& count) {
     for (size_t r = 0; r < n; r += 1024) {
         const size_t e = std::min(n, r + 1024);
-        float lane[16] = {};
+        float s[16] = {}, c[16] = {};
         size_t i = r;
-        for (; i + 16 <= e; i += 16)
-            for (int j = 0; j < 16; ++j) lane[j] += std::abs(p[i + size_t(j)]);
-        for (; i < e; ++i) lane[0] += std::abs(p[i]);
-        for (float v : lane) total += v;
+        if (m) {
+            for (; i + 16 <= e; i += 16)
+                for (int j = 0; j < 16; ++j) {
+                    const bool on = m[i + size_t(j)] != 0;
+                    s[j] += on ? std::abs(p[i + size_t(j)]) : 0.0f;
+                    c[j] += on ? 1.0f : 0.0f;
+                }
+            for (; i < e; ++i) s[0] += m[i] ? std::abs(p[i]) : 0.0f, c[0] += m[i] ? 1.0f : 0.0f;
+        } else {
+            for (; i + 16 <= e; i += 16)
+                for (int j = 0; j < 16; ++j) s[j] += std::abs(p[i + size_t(j)]);
+            for (; i < e; ++i) s[0] += std::abs(p[i]);
+            c[0] = float(e - r);
+        }
+        for (int j = 0; j < 16; ++j) sum += s[j], count += c[j];
     }
-    return total;
 }
 }  // namespace
 
-double mean_abs(const float* l, size_t n) {
+double mean_abs(const float* l, size_t n, const unsigned char* mask) {
     // Partial sums per fixed block, added in order: the same result for any thread count.
     const size_t block = size_t(1) << 14, nb = (n + block - 1) / block;
-    std::vector<double> part(nb, 0.0);
-    tbb::parallel_for(size_t(0), nb, [&](size_t k) { part[k] = sum_abs(l + k * block, std::min(n, (k + 1) * block) - k * block); });
-    double sum = 0.0;
-    for (double s : part) sum += s;
-    return n == 0 ? 0.0 : sum / double(n);
+    std::vector<double> sum(nb, 0.0), count(nb, 0.0);
+    tbb::parallel_for(size_t(0), nb, [&](size_t k) {
+        const size_t i0 = k * block;
+        sum_abs(l + i0, mask ? mask + i0 : nullptr, std::min(n, i0 + block) - i0, sum[k], count[k]);
+    });
+    double s = 0.0, c = 0.0;
+    for (size_t k = 0; k < nb; ++k) s += sum[k], c += count[k];
+    return c > 0 ? s / c : 0.0;
 }
 
 // The albedo a guide reads is prefiltered with a 3x3 binomial kernel over the neighbours on

@@ -119,9 +119,9 @@ Buffer layer_luminance(const Image& stack, int k);
 /// selection within one bin: two passes, where nth_element over 500k values costs ~5 ms.
 float kth_smallest(const std::vector<float>& v, size_t k);
 
-/// Mean of |v| over the plane, the same for any thread count.
+/// Mean of |v| over the plane (where `mask` is set, if given), the same for any thread count.
 double mean_abs(const Buffer& v);
-double mean_abs(const float* v, size_t n);
+double mean_abs(const float* v, size_t n, const unsigned char* mask = nullptr);
 
 /// Runs fn(begin, end) over [0, n) in parallel, in chunks of whole rows of `width` elements.
 template <class Fn>

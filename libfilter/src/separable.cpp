@@ -169,10 +169,12 @@ void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs,
 // The same weights and sums, tap by tap in the same order, as pass_row.
 constexpr int kSegment = 256;
 
+// The taps of one row of a pass (kept between rows, so that a row allocates nothing).
 struct PassTaps {
     int n = 0;
     std::vector<size_t> rj;
     std::vector<int> dx, x0, x1;
+    std::vector<float> spatial;  // the tap's spatial exponent d^2 / (2 sigma_s^2)
 };
 
 // The sums of one layer's taps for the pixels [x, x + n) of the segment at xb.
@@ -236,14 +238,13 @@ void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const FeatureSta
     for (float* o : pp.out_mask) std::fill(o + ri, o + ri + xs, 0.0f), std::fill(o + ri + std::max(xs, xe), o + ri + W, 0.0f);
     if (xs >= xe) return;
     t.n = 0;
-    t.rj.clear(), t.dx.clear(), t.x0.clear(), t.x1.clear();
-    std::vector<float> spatial;
+    t.rj.clear(), t.dx.clear(), t.x0.clear(), t.x1.clear(), t.spatial.clear();
     for (int d = -r; d <= r; ++d) {
         const int dx = horizontal ? d : 0, yy = horizontal ? y : y + d;
         if (yy < 0 || yy >= H) continue;
         t.rj.push_back(size_t(yy) * W), t.dx.push_back(dx);
         t.x0.push_back(std::max(0, -dx)), t.x1.push_back(std::min(W, W - dx));
-        spatial.push_back(float(d * d) * inv2sd2);
+        t.spatial.push_back(float(d * d) * inv2sd2);
         ++t.n;
     }
     // Pixels whose taps all lie inside the image, along x.
@@ -274,7 +275,7 @@ void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const FeatureSta
         for (int k = 0; k < t.n; ++k) {
             const int x0 = std::max(xb, t.x0[size_t(k)]), x1 = std::min(xend, t.x1[size_t(k)]);
             float* ek = e + size_t(k) * kSegment;  // ek[x - xb] for x in the segment
-            for (int x = x0; x < x1; ++x) ek[x - xb] = spatial[size_t(k)];
+            for (int x = x0; x < x1; ++x) ek[x - xb] = t.spatial[size_t(k)];
             add_feature_distances(ek, fs, ri + size_t(xb), t.rj[size_t(k)] + size_t(xb), t.dx[size_t(k)], x0 - xb, x1 - xb);
         }
         for (int l = 0; l < L; ++l) {
