@@ -193,17 +193,23 @@ def build_glossy_glass():
 
 
 def build_dof():
-    """Spheres at several depths under a wide aperture: blurred foreground over sharp focus."""
-    floor = _checker_material("Checker", 10.0, (0.75, 0.75, 0.75), (0.15, 0.15, 0.15))
-    _plane("Floor", (0, 2, 0), (0, 0, 0), 10.0, floor)
-    colours = [(0.8, 0.1, 0.1), (0.1, 0.6, 0.2), (0.1, 0.2, 0.8), (0.8, 0.7, 0.1)]
-    for i, col in enumerate(colours):
-        _sphere(f"Ball{i}", (-0.9 + 0.6 * i, -0.8 + 1.2 * i, 0.3), 0.3, _material(f"M{i}", col))
-    _area_light((1.5, -1.0, 3.0), 2.0, 400.0)
-    cam = _camera((0.0, -3.5, 0.8), (0, 0.6, 0.3), lens=50.0)
+    """Strong depth of field: near spheres blurred over a sharp checker wall and floor.
+
+    Focus is on the wall, 5 m away, at f/1.4; the near spheres at about 1.3 m blur over a
+    circle of confusion some 10% of the frame wide. There Cycles' features (albedo, normal,
+    depth) are themselves averages over the lens, mixing foreground and background.
+    """
+    wall = _checker_material("Checker", 12.0, (0.8, 0.8, 0.8), (0.1, 0.1, 0.1))
+    _plane("Floor", (0, 2, 0), (0, 0, 0), 12.0, wall)
+    _plane("Wall", (0, 2.0, 2.0), (math.pi / 2, 0, 0), 8.0, wall)
+    _sphere("Near", (-0.35, -2.2, 0.75), 0.22, _material("Near", (0.8, 0.15, 0.1)))
+    _sphere("Near2", (0.4, -1.8, 0.55), 0.25, _material("Near2", (0.75, 0.75, 0.75)))
+    _sphere("Focus", (0.6, 1.5, 0.35), 0.35, _material("Focus", (0.1, 0.3, 0.8)))
+    _area_light((1.5, -2.0, 3.0), 2.0, 500.0)
+    cam = _camera((0.0, -3.5, 0.8), (0, 2.0, 0.7), lens=50.0)
     cam.data.dof.use_dof = True
-    cam.data.dof.focus_distance = 4.0
-    cam.data.dof.aperture_fstop = 0.8
+    cam.data.dof.focus_distance = 5.3
+    cam.data.dof.aperture_fstop = 1.4
     _world((0.5, 0.55, 0.6), 0.5)
 
 

@@ -31,15 +31,18 @@ Image filter(const std::string& type, const Image& in, const Guides& g) {
 }
 
 struct Scores { double in, out, ssim_in, ssim_out; };
-Scores score(const std::string& type, const std::string& render, const std::string& reference) {
+Scores score(const FilterSettings& s, const std::string& render, const std::string& reference) {
     ExrFile f = open_exr(fixture(render)), r = open_exr(fixture(reference));
-    FilterSettings s;
-    s.type = type;
     const LayerResult res = denoise_layer(f, f.layers().at(0), s, false);
     const Image ref = load_pass(r, r.layers().at(0), Pass::Combined, 3);
     Image noisy(f.width, f.height, 3);
     std::copy(res.noisy.data.begin(), res.noisy.data.begin() + long(noisy.data.size()), noisy.data.begin());
     return {relmse(noisy, ref), relmse(res.denoised, ref), ssim(noisy, ref), ssim(res.denoised, ref)};
+}
+Scores score(const std::string& type, const std::string& render, const std::string& reference) {
+    FilterSettings s;
+    s.type = type;
+    return score(s, render, reference);
 }
 }  // namespace
 
@@ -152,6 +155,26 @@ TEST(Accuracy, FastFiltersOnTheDiffuseBox) {
         EXPECT_GT(s16.in / s16.out, 3.5) << type;
         const Scores t = score(type, "textured_4spp.exr", "textured_reference.exr");
         EXPECT_GT(t.in / t.out, 1.2) << type;  // 1.5x at 128 px against 4096 spp (README)
+    }
+}
+
+TEST(Accuracy, ManifoldLayersKeepDepthsApartBetterThanAPerPixelDepthTerm) {
+    // The dof scene blurs near spheres over a sharp wall: there a pixel's depth is a noisy mix
+    // over the lens. Separating depths by soft layers (the default) beats the same filter with
+    // a narrow per-pixel depth term, and beats separable, which has that term and no layers.
+    for (const char* spp : {"4", "16"}) {
+        const std::string render = std::string("dof_") + spp + "spp.exr";
+        FilterSettings with_term;
+        with_term.type = "manifold";
+        with_term.manifold_sigma_depth = 0.05f;
+        const Scores layers = score("manifold", render, "dof_reference.exr");
+        const Scores term = score(with_term, render, "dof_reference.exr");
+        const Scores sep = score("separable", render, "dof_reference.exr");
+        // (96 px against 1024 spp: 0.96x at 4 spp, 0.90x at 16; 128 px against 4096: README)
+        EXPECT_LT(layers.out, 0.98 * term.out) << spp;
+        EXPECT_LT(layers.out, 0.98 * sep.out) << spp;
+        EXPECT_LT(layers.out, layers.in) << spp;
+        EXPECT_GT(layers.ssim_out, layers.ssim_in) << spp;
     }
 }
 

@@ -135,7 +135,7 @@ std::map<std::string, LFFilterImpl::Value> default_params(const std::string& typ
         p["sigma_albedo"] = b.sigmas.albedo;
         p["sigma_normal"] = b.sigmas.normal;
         p["sigma_color"] = b.sigmas.color;
-        p["sigma_depth"] = b.sigmas.depth;
+        p["sigma_depth"] = type == "manifold" ? d.manifold_sigma_depth : b.sigmas.depth;
         if (type == "manifold") p["layers"] = d.manifold_layers;
     }
     if (type == "atrous" || type == "auto") {
@@ -200,7 +200,8 @@ lf::FilterSettings settings_of(const LFFilterImpl& f) {
     const bool atrous_like = f.type == "atrous" || f.type == "auto";
     F("sigma_albedo", atrous_like ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo);
     F("sigma_normal", atrous_like ? s.atrous.sigma_normal : s.bilateral.sigmas.normal);
-    F("sigma_depth", atrous_like ? s.atrous.sigma_depth : s.bilateral.sigmas.depth);
+    F("sigma_depth", atrous_like ? s.atrous.sigma_depth
+                                 : (f.type == "manifold" ? s.manifold_sigma_depth : s.bilateral.sigmas.depth));
     return s;
 }
 

@@ -120,7 +120,8 @@ SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W,
     sg.surface = make_guide_features(g, a, W, H);
     sg.log_depth = log_depth_plane(g.depth);
     if (t == "bilateral" || t == "separable" || t == "manifold") {
-        const FeatureSigmas& b = s.bilateral.sigmas;
+        FeatureSigmas b = s.bilateral.sigmas;
+        if (t == "manifold") b.depth = s.manifold_sigma_depth;
         if (b.albedo == a.albedo && b.normal == a.normal) {  // the same planes (the defaults)
             sg.full = make_guide_features(g, FeatureSigmas{0.0f, 0.0f, b.depth, 0.0f}, W, H, &sg.log_depth);
             sg.full.planes.insert(sg.full.planes.begin(), sg.surface.planes.begin(), sg.surface.planes.end());

@@ -15,8 +15,11 @@ struct ManifoldParams {
 
 /// out(p) = sum_k a_k(p) * [sum_q w(p,q) a_k(q) c(q) / sum_q w(p,q) a_k(q)], with a_k the
 /// soft assignment to layer k (sum_k a_k = 1; misses form a layer of their own) and w the
-/// separable cross-bilateral weight on albedo, normal, depth and colour. A pixel only gathers from
-/// its own layers, so a foreground edge never bleeds into the background behind it.
+/// separable cross-bilateral weight on albedo, normal and colour (and depth, if its bandwidth is
+/// set: off by default, FilterSettings::manifold_sigma_depth). A pixel only gathers from its
+/// own layers, so a foreground edge never bleeds into the background behind it; and unlike a
+/// narrow per-pixel depth term, the soft layers do not stop at the noise of a depth that the
+/// lens has mixed from foreground and background.
 /// `color` is a stack of layers and `lum` their colour features, as in separable_bilateral.
 void manifold(const Image& color, const FeatureStack& features, const std::vector<Buffer>& lum,
               const Image& depth, const ManifoldParams& p, Image& dst, const ProgressSink& progress = {});

@@ -264,7 +264,7 @@ int main(int argc, char** argv) {
         {"sigma-spatial", "bilateral, separable, manifold: spatial standard deviation, pixels (0 = radius/2)"},
         {"sigma-albedo", "bandwidth on albedo differences; 0 = off (default 0.1)"},
         {"sigma-normal", "bandwidth on normal differences |n_i - n_j| (default 0.3)"},
-        {"sigma-depth", "bilateral, separable, manifold: on relative depth differences (0.05); atrous, auto: SVGF s_z on the depth gradient (1.0)"},
+        {"sigma-depth", "bilateral, separable: on relative depth differences (0.05); manifold: the same inside its layers (0, off); atrous, auto: SVGF s_z on the depth gradient (1.0)"},
         {"sigma-color", "bilateral, separable, manifold: on log luminance differences of the illumination, in units of the pass's measured noise (3)"},
         {"levels", "atrous: a-trous iterations, kernel reach 2^levels (default 5)"},
         {"sigma-luminance", "atrous, auto: SVGF s_l on luminance over the noise's standard deviation (default 4)"},

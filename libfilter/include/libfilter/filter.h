@@ -42,6 +42,7 @@
  *   float  sigma_albedo   0.1   bandwidth on albedo RGB differences; 0 turns the term off
  *   float  sigma_normal   0.3   bandwidth on |n_i - n_j|
  *   float  sigma_depth    0.05  bandwidth on relative depth differences |log d_i - log d_j|
+ *                               (manifold: 0, off; its layers keep depths apart)
  *   float  sigma_color    3     bandwidth on log luminance differences of the (3x3
  *                               prefiltered) noisy illumination, times the relative noise
  *                               measured in each light pass (wide where noisy, narrow where
