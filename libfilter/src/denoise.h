@@ -24,8 +24,9 @@ struct FilterSettings {
     int manifold_layers = 2;    // 2 and 4 score about the same on the samples (bench); 2 costs less
     /// manifold: the per-pixel depth term inside its layers; 0 (off): the layers alone keep
     /// depths apart. Under depth of field a pixel's depth is a noisy mix over the lens, and a
-    /// narrow term on it stops the filter at that noise: without it, relMSE is 6-9% lower on
-    /// every sample scene at 4 spp (128 px, against 1024 spp).
+    /// narrow term on it stops the filter at that noise: without it, relMSE at 4 spp is lower
+    /// on all four samples (128 px, against 1024 spp): dof 8%, box 6%, glossy_glass 6%,
+    /// textured 1%.
     float manifold_sigma_depth = 0.0f;
     float strength = 1.0f;      // auto: scales the measured noise the choice is made from
     FireflyParams fireflies;
