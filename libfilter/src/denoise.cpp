@@ -197,7 +197,8 @@ StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& l
         atrous(stack, g.surface, g.log_depth, s.atrous, r.out, progress, {}, layer_noise(layers, stack, g), masks);
     } else if (t == "manifold") {
         ManifoldParams mp{s.manifold_layers, s.bilateral};
-        // The per-layer weights keep the depth term too: a layer still spans a range of depths.
+        // The guide planes (g.full) hold a depth term only if manifold_sigma_depth is set: by
+        // default the soft layers alone keep depths apart.
         manifold(stack, g.full, color_features(stack, color_sigmas(s, layers, stack, g)), g.depth, mp, r.out, progress);
     } else if (t == "auto") {
         // Levels per layer from its own noise; a layer left as is gets 0 levels (its planes
