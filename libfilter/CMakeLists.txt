@@ -14,7 +14,8 @@ add_library(filter_core STATIC
   src/guides.cpp
   src/metrics.cpp
   src/passes.cpp
-  src/preview.cpp)
+  src/preview.cpp
+  src/vec.cpp)
 target_include_directories(filter_core PUBLIC src)
 target_link_libraries(filter_core PUBLIC PkgConfig::OIIO PkgConfig::OCIO TBB::tbb)
 # -O3 lets GCC vectorise the planar row loops; no -march: builds run on any x86-64.

@@ -1,6 +1,7 @@
 // Filter speed on a real Cycles render with all light passes: filter time only (the passes
 // are decoded once, outside the timed loop), per filter and thread count.
 //   bench_filters --benchmark_filter=... with LF_BENCH_EXR=render.exr (default: 1080p sample)
+// LF_BENCH_LANES=8 (or 4) runs the kernels of an AVX2 (or baseline x86-64) machine here.
 // Render the workload with:
 //   blender -b --factory-startup --python samples/render.py -- --scene glossy_glass
 //       --width 1920 --height 1080 --spp 4 --out glass_1080p.exr   (one line)
@@ -13,6 +14,7 @@
 #include <string>
 
 #include "denoise.h"
+#include "vec.h"
 
 namespace {
 
@@ -88,4 +90,12 @@ BENCHMARK(BM_Denormals)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealT
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+    if (const char* lanes = std::getenv("LF_BENCH_LANES")) lf::limit_machine_lanes(std::atoi(lanes));
+    benchmark::Initialize(&argc, argv);
+    if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+    benchmark::AddCustomContext("vector_lanes", std::to_string(lf::machine_lanes()));
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    return 0;
+}

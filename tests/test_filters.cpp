@@ -12,6 +12,7 @@
 #include "metrics.h"
 #include "noise.h"
 #include "synthetic.h"
+#include "vec.h"
 
 using namespace lf;
 using lf::test::noise_image;
@@ -130,6 +131,36 @@ TEST_P(EveryFilter, SameBitsWithOneAndTwoThreads) {
     tbb::task_arena(2).execute([&] { two = denoise_layer(f, lp, s, false); });
     ASSERT_EQ(one.denoised.data.size(), two.denoised.data.size());
     EXPECT_EQ(std::memcmp(one.denoised.data.data(), two.denoised.data.data(), one.denoised.data.size() * 4), 0);
+}
+
+TEST_P(EveryFilter, EveryVectorWidthGivesTheSameImage) {
+    // The kernels run at 16, 8 or 4 lanes, whichever the machine has (vec.h); those of the
+    // narrower widths run here too. They sum the same taps in the same order; the widths
+    // differ only in rounding (fused multiply-adds at 16 and 8 lanes, none at 4).
+    ExrFile f = open_exr(fixture("box_4spp.exr"));
+    const LayerPasses lp = f.layers().at(0);
+    FilterSettings s;
+    s.type = GetParam();
+    std::vector<std::pair<int, Image>> results;
+    for (int lanes : {16, 8, 4}) {
+        if (lanes > machine_lanes()) continue;
+        limit_machine_lanes(lanes);
+        results.emplace_back(lanes, denoise_layer(f, lp, s, false).denoised);
+    }
+    limit_machine_lanes(0);
+    ASSERT_FALSE(results.empty());
+    const Image& a = results.front().second;
+    double mean = 0.0;
+    for (float v : a.data) mean += std::abs(v);
+    mean /= double(a.data.size());
+    for (size_t k = 1; k < results.size(); ++k) {
+        const Image& b = results[k].second;
+        ASSERT_EQ(a.data.size(), b.data.size());
+        double worst = 0.0;
+        for (size_t i = 0; i < a.data.size(); ++i) worst = std::max(worst, double(std::abs(a.data[i] - b.data[i])));
+        EXPECT_LT(worst, 1e-4 * mean) << results.front().first << " against " << results[k].first << " lanes";
+        RecordProperty("worst_difference_" + std::to_string(results[k].first) + "_lanes", std::to_string(worst / mean));
+    }
 }
 
 TEST_P(EveryFilter, NeverWorseThanTheNoisyRender) {

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <limits>
 
-#include "vec16.h"
+#include "vec.h"
 
 namespace lf {
 namespace {
@@ -105,9 +105,10 @@ struct LayerRow {
 };
 
 // The luminance of an output, as layer_luminance computes it (non-finite gives 0).
-__attribute__((always_inline)) inline Vf vluminance(const Vf& r, const Vf& g, const Vf& b) {
-    const Vf l = 0.2126f * r + 0.7152f * g + 0.0722f * b;
-    return vabs(l) <= vsplat(std::numeric_limits<float>::max()) ? l : vsplat(0.0f);
+template <class V>
+LF_INLINE V vluminance(const V& r, const V& g, const V& b) {
+    const V l = 0.2126f * r + 0.7152f * g + 0.0722f * b;
+    return vabs(l) <= vsplat<V>(std::numeric_limits<float>::max()) ? l : vsplat<V>(0.0f);
 }
 inline float luminance(float r, float g, float b) {
     const float l = 0.2126f * r + 0.7152f * g + 0.0722f * b;
@@ -119,36 +120,36 @@ inline float luminance(float r, float g, float b) {
 // weight h exp(-(f + |l_i - l_j| / sigma_i)) is 2^-(e + |l_i - l_j| log2(e) / sigma_i).
 // kMask: the layer's luminance is kOutside where its mask is not set, so that those taps'
 // exponents fall below -125.9 and their weights are flushed to 0 (no mask is read per tap).
-template <bool kMask>
-__attribute__((always_inline)) inline void block_kernel(const LayerRow& r, const Taps& t, const float* e, int xb,
-                                                        int x) {
-    Vf a0{}, a1{}, a2{}, ws{}, vs{};
-    const Vf li = vload(r.li + x), il = vload(r.il + x) * kLog2e;
+template <int N, bool kMask>
+LF_INLINE void block_kernel(const LayerRow& r, const Taps& t, const float* e, int xb, int x) {
+    using V = Vf<N>;
+    V a0{}, a1{}, a2{}, ws{}, vs{};
+    const V li = vload<N>(r.li + x), il = vload<N>(r.il + x) * kLog2e;
     for (int k = 0; k < t.n; ++k) {
         const size_t o = t.rj[k] + size_t(x + t.dx[k]);
-        const Vf d = vabs(li - vload(r.l + o));
-        const Vf arg = -(vload(e + size_t(k) * kSegment + (x - xb)) + d * il);
-        Vf w = vexp2_neg(arg);
-        if constexpr (kMask) w = arg < vsplat(-125.9f) ? vsplat(0.0f) : w;
+        const V d = vabs(li - vload<N>(r.l + o));
+        const V arg = -(vload<N>(e + size_t(k) * kSegment + (x - xb)) + d * il);
+        V w = vexp2_neg(arg);
+        if constexpr (kMask) w = arg < vsplat<V>(-125.9f) ? vsplat<V>(0.0f) : w;
         ws += w;
-        vs += w * w * vload(r.var + o);
-        a0 += w * vload(r.s0 + o);
-        a1 += w * vload(r.s1 + o);
-        a2 += w * vload(r.s2 + o);
+        vs += w * w * vload<N>(r.var + o);
+        a0 += w * vload<N>(r.s0 + o);
+        a1 += w * vload<N>(r.s1 + o);
+        a2 += w * vload<N>(r.s2 + o);
     }
     if constexpr (kMask) {
-        const auto set = li < vsplat(kOutside);
-        const auto on = set & (ws > vsplat(0.0f));
-        const Vf inv = on ? vsplat(1.0f) / ws : vsplat(0.0f);
-        const Vf o0 = on ? a0 * inv : vload(r.c0 + x), o1 = on ? a1 * inv : vload(r.c1 + x),
-                 o2 = on ? a2 * inv : vload(r.c2 + x);
+        const auto set = li < vsplat<V>(kOutside);
+        const auto on = set & (ws > vsplat<V>(0.0f));
+        const V inv = on ? vsplat<V>(1.0f) / ws : vsplat<V>(0.0f);
+        const V o0 = on ? a0 * inv : vload<N>(r.c0 + x), o1 = on ? a1 * inv : vload<N>(r.c1 + x),
+                 o2 = on ? a2 * inv : vload<N>(r.c2 + x);
         vstore(r.o0 + x, o0);
         vstore(r.o1 + x, o1);
         vstore(r.o2 + x, o2);
-        vstore(r.vo + x, on ? vs * inv * inv : vload(r.vi + x));
-        if (r.lo) vstore(r.lo + x, set ? vluminance(o0, o1, o2) : vsplat(kOutside));
+        vstore(r.vo + x, on ? vs * inv * inv : vload<N>(r.vi + x));
+        if (r.lo) vstore(r.lo + x, set ? vluminance(o0, o1, o2) : vsplat<V>(kOutside));
     } else {
-        const Vf o0 = a0 / ws, o1 = a1 / ws, o2 = a2 / ws;
+        const V o0 = a0 / ws, o1 = a1 / ws, o2 = a2 / ws;
         vstore(r.o0 + x, o0);
         vstore(r.o1 + x, o1);
         vstore(r.o2 + x, o2);
@@ -157,10 +158,11 @@ __attribute__((always_inline)) inline void block_kernel(const LayerRow& r, const
     }
 }
 
-// The same sums for pixels [b, e) (at most kBlock), one tap at a time, each over the pixels
+// The same sums for pixels [b, e) (at most N), one tap at a time, each over the pixels
 // it reaches.
-__attribute__((always_inline)) inline void border_kernel(const LayerRow& r, const Taps& t, const float* e, int xb, int b, int en, size_t ri) {
-    float a[5][kBlock] = {};
+template <int N>
+LF_INLINE void border_kernel(const LayerRow& r, const Taps& t, const float* e, int xb, int b, int en, size_t ri) {
+    float a[5][N] = {};
     const int n = en - b;
     for (int k = 0; k < t.n; ++k) {
         const int x0 = std::max(b, t.x0[k]), x1 = std::min(en, t.x1[k]);
@@ -189,13 +191,13 @@ __attribute__((always_inline)) inline void border_kernel(const LayerRow& r, cons
     }
 }
 
-// One output row of one level: 25 taps of the dilated B3 kernel. The feature and depth part
-// of each tap's exponent is computed once for every layer of the stack (over a row segment);
-// each layer then adds its luminance term and keeps its sums and variance. A layer with a
-// mask is filtered only where the mask is set, from taps where it is set; elsewhere its values
-// pass through (they are multiplied by a colour of 0 when the terms are recombined).
-LF_ROW_KERNEL
-void atrous_row(const Level& lv, int y, float* e) {
+// One output row segment [xb, xe) of one level: 25 taps of the dilated B3 kernel. The feature
+// and depth part of each tap's exponent is computed once for every layer of the stack; each
+// layer then adds its luminance term and keeps its sums and variance. A layer with a mask is
+// filtered only where the mask is set, from taps where it is set; elsewhere its values pass
+// through (they are multiplied by a colour of 0 when the terms are recombined).
+template <int N>
+LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, Span* spans) {
     const Image& cur = *lv.cur;
     Image& next = *lv.next;
     const FeatureStack& fs = *lv.fs;
@@ -219,78 +221,74 @@ void atrous_row(const Level& lv, int y, float* e) {
             t.h[k] = kB3[tx + 2] * kB3[ty + 2];
         }
     }
-    std::vector<Span> spans(static_cast<size_t>(A));
     auto mask_of = [&](int k) { return (*lv.masks)[size_t(k)]; };
-    for (int xb = 0; xb < W; xb += kSegment) {
-        const int xe = std::min(W, xb + kSegment);
-        Span all{xe, xb};  // the union of the layers' spans
-        for (int j = 0; j < A; ++j) {
-            const unsigned char* m = mask_of(layers[size_t(j)]);
-            spans[size_t(j)] = mask_span(m ? m + ri : nullptr, xb, xe);
-            if (spans[size_t(j)].begin < spans[size_t(j)].end)
-                all = {std::min(all.begin, spans[size_t(j)].begin), std::max(all.end, spans[size_t(j)].end)};
+    Span all{xe, xb};  // the union of the layers' spans
+    for (int j = 0; j < A; ++j) {
+        const unsigned char* m = mask_of(layers[size_t(j)]);
+        spans[j] = mask_span(m ? m + ri : nullptr, xb, xe);
+        if (spans[j].begin < spans[j].end)
+            all = {std::min(all.begin, spans[j].begin), std::max(all.end, spans[j].end)};
+    }
+    // Each tap's feature and depth exponent over the union (where the tap reaches).
+    for (int k = 0; k < t.n && all.begin < all.end; ++k) {
+        const int x0 = std::max(all.begin, t.x0[k]), x1 = std::min(all.end, t.x1[k]);
+        if (x0 >= x1) continue;
+        float* ek = e + size_t(k) * kSegment;  // ek[x - xb] for x in the segment
+        const int dx = t.dx[k];
+        const size_t rj = t.rj[k];
+        const int tx = dx / step, ty = int((long(rj) - long(ri)) / W) / step;
+        const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
+        for (int x = x0; x < x1; ++x) ek[x - xb] = 0.0f;
+        add_feature_distances<N>(ek, fs, ri + size_t(xb), rj + size_t(xb), dx, x0 - xb, x1 - xb);
+        if (!inv_z.empty()) {
+            const float* zi = ld.data() + ri;
+            const float* zj = ld.data() + rj;
+            const float* iz = inv_z.data() + ri;
+            for (int x = x0; x < x1; ++x) ek[x - xb] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
         }
-        // Each tap's feature and depth exponent over the union (where the tap reaches).
-        for (int k = 0; k < t.n && all.begin < all.end; ++k) {
-            const int x0 = std::max(all.begin, t.x0[k]), x1 = std::min(all.end, t.x1[k]);
-            if (x0 >= x1) continue;
-            float* ek = e + size_t(k) * kSegment;  // ek[x - xb] for x in the segment
-            const int dx = t.dx[k];
-            const size_t rj = t.rj[k];
-            const int tx = dx / step, ty = int((long(rj) - long(ri)) / W) / step;
-            const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
-            for (int x = x0; x < x1; ++x) ek[x - xb] = 0.0f;
-            add_feature_distances(ek, fs, ri + size_t(xb), rj + size_t(xb), dx, x0 - xb, x1 - xb);
-            if (!inv_z.empty()) {
-                const float* zi = ld.data() + ri;
-                const float* zj = ld.data() + rj;
-                const float* iz = inv_z.data() + ri;
-                for (int x = x0; x < x1; ++x) ek[x - xb] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
-            }
-            const float log2h = std::log2(t.h[k]);
-            for (int x = x0; x < x1; ++x) ek[x - xb] = ek[x - xb] * kLog2e - log2h;  // base 2, kernel weight in
+        const float log2h = std::log2(t.h[k]);
+        for (int x = x0; x < x1; ++x) ek[x - xb] = ek[x - xb] * kLog2e - log2h;  // base 2, kernel weight in
+    }
+    for (int j = 0; j < A; ++j) {
+        const int k = layers[size_t(j)];
+        const Span sp = spans[j];
+        const int c = 3 * k, nc = std::min(3, C - c);
+        auto plane = [&](const Image& im, int ch) { return ch < c + nc ? im.plane(ch) : nullptr; };
+        const unsigned char* m = mask_of(k);
+        LayerRow r{(*lv.l)[size_t(k)].data() + ri, (*lv.inv_l)[size_t(k)].data() + ri,
+                   (*lv.l)[size_t(k)].data(), (*lv.var)[size_t(k)].data(),
+                   plane(cur, c), plane(cur, c + 1), plane(cur, c + 2), m,
+                   cur.plane(c) + ri, nullptr, nullptr, (*lv.var)[size_t(k)].data() + ri,
+                   next.plane(c) + ri, nullptr, nullptr, (*lv.var_next)[size_t(k)].data() + ri,
+                   lv.l_next && nc == 3 && !(*lv.l_next)[size_t(k)].empty() ? (*lv.l_next)[size_t(k)].data() + ri : nullptr};
+        // A layer of fewer channels (not an RGB stack) reads and writes its first channel
+        // in place of the missing ones, into a scratch row.
+        std::vector<float> scratch;
+        if (nc < 3) {
+            scratch.assign(size_t(W) * 2, 0.0f);
+            if (!r.s1) r.s1 = r.s0;
+            if (!r.s2) r.s2 = r.s0;
         }
-        for (int j = 0; j < A; ++j) {
-            const int k = layers[size_t(j)];
-            const Span sp = spans[size_t(j)];
-            const int c = 3 * k, nc = std::min(3, C - c);
-            auto plane = [&](const Image& im, int ch) { return ch < c + nc ? im.plane(ch) : nullptr; };
-            const unsigned char* m = mask_of(k);
-            LayerRow r{(*lv.l)[size_t(k)].data() + ri, (*lv.inv_l)[size_t(k)].data() + ri,
-                       (*lv.l)[size_t(k)].data(), (*lv.var)[size_t(k)].data(),
-                       plane(cur, c), plane(cur, c + 1), plane(cur, c + 2), m,
-                       cur.plane(c) + ri, nullptr, nullptr, (*lv.var)[size_t(k)].data() + ri,
-                       next.plane(c) + ri, nullptr, nullptr, (*lv.var_next)[size_t(k)].data() + ri,
-                       lv.l_next && nc == 3 && !(*lv.l_next)[size_t(k)].empty() ? (*lv.l_next)[size_t(k)].data() + ri : nullptr};
-            // A layer of fewer channels (not an RGB stack) reads and writes its first channel
-            // in place of the missing ones, into a scratch row.
-            std::vector<float> scratch;
-            if (nc < 3) {
-                scratch.assign(size_t(W) * 2, 0.0f);
-                if (!r.s1) r.s1 = r.s0;
-                if (!r.s2) r.s2 = r.s0;
-            }
-            r.c1 = nc > 1 ? cur.plane(c + 1) + ri : r.c0;
-            r.c2 = nc > 2 ? cur.plane(c + 2) + ri : r.c0;
-            r.o1 = nc > 1 ? next.plane(c + 1) + ri : scratch.data();
-            r.o2 = nc > 2 ? next.plane(c + 2) + ri : scratch.data() + W;
-            // Outside the span: the input passes through.
-            for (auto [b, en] : {Span{xb, std::max(xb, sp.begin)}, Span{std::min(xe, std::max(sp.end, sp.begin)), xe}}) {
-                if (b >= en || !lv.copy_outside) continue;
-                std::copy(r.c0 + b, r.c0 + en, r.o0 + b);
-                if (nc > 1) std::copy(r.c1 + b, r.c1 + en, r.o1 + b);
-                if (nc > 2) std::copy(r.c2 + b, r.c2 + en, r.o2 + b);
-                std::copy(r.vi + b, r.vi + en, r.vo + b);
-                if (r.lo) std::fill(r.lo + b, r.lo + en, kOutside);
-            }
-            for (int x = sp.begin; x < sp.end; x += kBlock) {
-                const int en = std::min(sp.end, x + kBlock);
-                if (en - x == kBlock && x >= inner_b && en <= inner_e) {
-                    if (m) block_kernel<true>(r, t, e, xb, x);
-                    else block_kernel<false>(r, t, e, xb, x);
-                } else {
-                    border_kernel(r, t, e, xb, x, en, ri);
-                }
+        r.c1 = nc > 1 ? cur.plane(c + 1) + ri : r.c0;
+        r.c2 = nc > 2 ? cur.plane(c + 2) + ri : r.c0;
+        r.o1 = nc > 1 ? next.plane(c + 1) + ri : scratch.data();
+        r.o2 = nc > 2 ? next.plane(c + 2) + ri : scratch.data() + W;
+        // Outside the span: the input passes through.
+        for (auto [b, en] : {Span{xb, std::max(xb, sp.begin)}, Span{std::min(xe, std::max(sp.end, sp.begin)), xe}}) {
+            if (b >= en || !lv.copy_outside) continue;
+            std::copy(r.c0 + b, r.c0 + en, r.o0 + b);
+            if (nc > 1) std::copy(r.c1 + b, r.c1 + en, r.o1 + b);
+            if (nc > 2) std::copy(r.c2 + b, r.c2 + en, r.o2 + b);
+            std::copy(r.vi + b, r.vi + en, r.vo + b);
+            if (r.lo) std::fill(r.lo + b, r.lo + en, kOutside);
+        }
+        for (int x = sp.begin; x < sp.end; x += N) {
+            const int en = std::min(sp.end, x + N);
+            if (en - x == N && x >= inner_b && en <= inner_e) {
+                if (m) block_kernel<N, true>(r, t, e, xb, x);
+                else block_kernel<N, false>(r, t, e, xb, x);
+            } else {
+                border_kernel<N>(r, t, e, xb, x, en, ri);
             }
         }
     }
@@ -301,9 +299,10 @@ void atrous_row(const Level& lv, int y, float* e) {
 namespace {
 // One row of estimate_luminance_variance: each of the 3x3 taps' feature weight over the row
 // (E, 9 W), then per layer 16 pixels at a time with the sums in registers.
-LF_ROW_KERNEL
-void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs, const std::vector<float>& noise_cap,
+template <int N>
+LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs, const std::vector<float>& noise_cap,
                   std::vector<Buffer>& var, int y, float* E) {
+    using V = Vf<N>;
     const int L = int(l.size());
     const size_t ri = size_t(y) * W;
     int nt = 0;
@@ -316,7 +315,7 @@ void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack
             rj[nt] = size_t(yy) * W, dxs[nt] = dx, x0s[nt] = std::max(0, -dx), x1s[nt] = std::min(W, W - dx);
             float* e = E + size_t(nt) * W;
             for (int x = x0s[nt]; x < x1s[nt]; ++x) e[x] = 0.0f;
-            add_feature_distances(e, fs, ri, rj[nt], dx, x0s[nt], x1s[nt]);
+            add_feature_distances<N>(e, fs, ri, rj[nt], dx, x0s[nt], x1s[nt]);
             for (int x = x0s[nt]; x < x1s[nt]; ++x) e[x] = fast_exp_neg(-e[x]);
         }
     }
@@ -324,23 +323,23 @@ void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack
         const float* lk = l[size_t(k)].data();
         float* v = var[size_t(k)].data() + ri;
         const float cap = size_t(k) < noise_cap.size() ? noise_cap[size_t(k)] : 0.0f;
-        for (int x = 0; x < W; x += kBlock) {
-            const int n = std::min(kBlock, W - x);
+        for (int x = 0; x < W; x += N) {
+            const int n = std::min(N, W - x);
             // The moments of l - c, c the centre's luminance (0 off the mask): the same
             // variance, without the cancellation of E[l^2] - E[l]^2 where it is small.
-            Vf s0{}, s1{}, s2{};
-            const Vf ci = vload_upto(lk + ri + x, n), c = ci < vsplat(kOutside) ? ci : vsplat(0.0f);
-            if (n == kBlock && x >= 1 && x + kBlock <= W - 1) {
+            V s0{}, s1{}, s2{};
+            const V ci = vload_upto<N>(lk + ri + x, n), c = ci < vsplat<V>(kOutside) ? ci : vsplat<V>(0.0f);
+            if (n == N && x >= 1 && x + N <= W - 1) {
                 for (int t = 0; t < nt; ++t) {
-                    const Vf lj = vload(lk + rj[t] + size_t(x + dxs[t]));
-                    const auto set = lj < vsplat(kOutside);  // off the layer's mask: no part
-                    const Vf w = set ? vload(E + size_t(t) * W + x) : vsplat(0.0f), d = set ? lj - c : vsplat(0.0f);
+                    const V lj = vload<N>(lk + rj[t] + size_t(x + dxs[t]));
+                    const auto set = lj < vsplat<V>(kOutside);  // off the layer's mask: no part
+                    const V w = set ? vload<N>(E + size_t(t) * W + x) : vsplat<V>(0.0f), d = set ? lj - c : vsplat<V>(0.0f);
                     s0 += w;
                     s1 += w * d;
                     s2 += w * d * d;
                 }
             } else {
-                float a[3][kBlock] = {}, cs[kBlock];
+                float a[3][N] = {}, cs[N];
                 vstore(cs, c);
                 for (int t = 0; t < nt; ++t)
                     for (int i = std::max(x, x0s[t]); i < std::min(x + n, x1s[t]); ++i) {
@@ -351,15 +350,15 @@ void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack
                         a[1][i - x] += w * d;
                         a[2][i - x] += w * d * d;
                     }
-                s0 = vload(a[0]), s1 = vload(a[1]), s2 = vload(a[2]);
+                s0 = vload<N>(a[0]), s1 = vload<N>(a[1]), s2 = vload<N>(a[2]);
             }
-            const Vf inv = s0 > vsplat(0.0f) ? vsplat(1.0f) / s0 : vsplat(0.0f);  // 0: nothing on the mask
-            const Vf md = s1 * inv, d = s2 * inv - md * md, m = c + md;
-            Vf out = d > vsplat(0.0f) ? d : vsplat(0.0f);
+            const V inv = s0 > vsplat<V>(0.0f) ? vsplat<V>(1.0f) / s0 : vsplat<V>(0.0f);  // 0: nothing on the mask
+            const V md = s1 * inv, d = s2 * inv - md * md, m = c + md;
+            V out = d > vsplat<V>(0.0f) ? d : vsplat<V>(0.0f);
             // No more than the noise measured in the layer, at this pixel's level: the window's
             // variance also holds the signal's own variation.
             if (cap > 0) {
-                const Vf c = cap * cap * m * m;
+                const V c = cap * cap * m * m;
                 out = out < c ? out : c;
             }
             vstore_upto(v + x, out, n);
@@ -376,7 +375,10 @@ std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, in
     for (int k = 0; k < L; ++k) var.emplace_back(l[size_t(k)].size());
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
         Buffer E(size_t(W) * 9);
-        for (int y = rg.begin(); y < rg.end(); ++y) variance_row(l, W, H, fs, noise_cap, var, y, E.data());
+        for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
+            for (int y = rg.begin(); y < rg.end(); ++y)
+                variance_row<decltype(lanes)::value>(l, W, H, fs, noise_cap, var, y, E.data());
+        });
     });
     return var;
 }
@@ -455,9 +457,24 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
         }
         const Level lv{cur, next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, &masks,
                        level + 1 < max_levels ? &l_next : nullptr, level < 2, step};
-        tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+        // The rows of a segment are visited a step apart (y, y + step, ...), so that four of the
+        // five rows an output row's taps read were read for the row before it and are still
+        // in cache; in plain order they would be read again only 'step' rows later. Each task
+        // is a run of such rows in one segment; every pixel is computed the same in any order.
+        const int segments = (W + kSegment - 1) / kSegment, chains = std::min(step, H);
+        constexpr int kRun = 32;  // output rows per task
+        const int runs = ((H + chains - 1) / chains + kRun - 1) / kRun;
+        tbb::parallel_for(tbb::blocked_range<int>(0, segments * chains * runs), [&](const tbb::blocked_range<int>& rg) {
             Buffer e(size_t(kSegment) * 25);
-            for (int y = rg.begin(); y < rg.end(); ++y) atrous_row(lv, y, e.data());
+            std::vector<Span> spans(active.size());
+            for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
+                for (int task = rg.begin(); task < rg.end(); ++task) {
+                    const int seg = task % segments, chain = task / segments % chains, run = task / (segments * chains);
+                    const int xb = seg * kSegment, xe = std::min(W, xb + kSegment);
+                    for (int y = chain + run * kRun * chains, i = 0; y < H && i < kRun; y += chains, ++i)
+                        atrous_segment<decltype(lanes)::value>(lv, y, xb, xe, e.data(), spans.data());
+                }
+            });
         });
         cur = next;
         next = next == &buf[0] ? &buf[1] : &buf[0];

@@ -24,8 +24,8 @@ constexpr int kSegment = 256;
 // One output row: the sums over the (2r+1)^2 window, tap by tap, each tap a loop over a
 // segment of the row. The feature exponent of a tap is computed once for all the layers of the
 // stack. `scratch`: kSegment * (2 (C + L) + 2) floats.
-LF_ROW_KERNEL
-void bilateral_row(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum, int r,
+template <int N>
+LF_INLINE void bilateral_row(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum, int r,
                    float inv2sd2, int y, Image& out, float* scratch) {
     const int W = color.width, H = color.height, C = color.channels, L = stack_layers(color);
     const bool per_layer = !lum.empty();
@@ -50,7 +50,7 @@ void bilateral_row(const Image& color, const FeatureStack& fs, const std::vector
                 if (x0 >= x1) continue;
                 // Exponent of the weight for every x of the segment, feature by feature.
                 for (int x = x0; x < x1; ++x) ep[x - xs] = spatial;
-                add_feature_distances(ep, fs, ri + size_t(xs), rj + size_t(xs), dx, x0 - xs, x1 - xs);
+                add_feature_distances<N>(ep, fs, ri + size_t(xs), rj + size_t(xs), dx, x0 - xs, x1 - xs);
                 if (!per_layer)
                     for (int x = x0; x < x1; ++x) w[x - xs] = fast_exp_neg(-ep[x - xs]);
                 for (int k = 0; k < L; ++k) {
@@ -99,7 +99,10 @@ void bilateral(const Image& color, const FeatureStack& fs, const std::vector<Buf
         const int y1 = std::min(H, y0 + band);
         tbb::parallel_for(tbb::blocked_range<int>(y0, y1), [&](const tbb::blocked_range<int>& rg) {
             Buffer scratch(size_t(kSegment) * size_t(2 * (C + stack_layers(color)) + 2));
-            for (int y = rg.begin(); y < rg.end(); ++y) bilateral_row(color, fs, lum, r, inv2sd2, y, out, scratch.data());
+            for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
+                for (int y = rg.begin(); y < rg.end(); ++y)
+                    bilateral_row<decltype(lanes)::value>(color, fs, lum, r, inv2sd2, y, out, scratch.data());
+            });
         });
         progress.report(double(y1) / H);
     }

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "image.h"
-#include "vec16.h"
+#include "vec.h"
 
 namespace lf {
 
@@ -46,9 +46,9 @@ struct FeatureStack {
 /// e[x] += sum_k (f_k[ri + x] - f_k[rj + x + dx])^2 for x in [x0, x1): the feature part of a
 /// weight's exponent between the centre row at plane offset ri and the tap row at rj, shifted
 /// by dx (x0, x1 keep x + dx inside the row; the row pointers stay inside the plane).
-__attribute__((always_inline)) inline void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, size_t rj,
-                                                                  int dx, int x0, int x1) {
-    // 16 pixels at a time, summing the planes in registers (one load and store of e per
+template <int N>
+LF_INLINE void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, size_t rj, int dx, int x0, int x1) {
+    // N pixels at a time (vec.h), summing the planes in registers (one load and store of e per
     // block, not per plane), plane by plane in order as the loop for the tail does.
     const size_t P = fs.planes.size();
     constexpr size_t kMaxPlanes = 8;
@@ -68,10 +68,10 @@ __attribute__((always_inline)) inline void add_feature_distances(float* e, const
     const float* fj[kMaxPlanes];
     for (size_t p = 0; p < P; ++p) fi[p] = fs.planes[p]->data() + ri, fj[p] = fs.planes[p]->data() + rj;
     int x = x0;
-    for (; x + kBlock <= x1; x += kBlock) {
-        Vf acc = vload(e + x);
+    for (; x + N <= x1; x += N) {
+        Vf<N> acc = vload<N>(e + x);
         for (size_t p = 0; p < P; ++p) {
-            const Vf d = vload(fi[p] + x) - vload(fj[p] + (x + dx));
+            const Vf<N> d = vload<N>(fi[p] + x) - vload<N>(fj[p] + (x + dx));
             acc += d * d;
         }
         vstore(e + x, acc);

@@ -14,15 +14,15 @@ namespace lf {
 namespace {
 // One sampled row y of flat_pixels: ok[x] for every x of the row (the caller keeps the odd
 // ones), neighbour by neighbour, each a branch-free loop over the row.
-LF_ROW_KERNEL
-void flat_row(const FeatureStack& fs, const Buffer& ld, int W, int y, unsigned char* ok, float* e) {
+template <int N>
+LF_INLINE void flat_row(const FeatureStack& fs, const Buffer& ld, int W, int y, unsigned char* ok, float* e) {
     std::fill(ok, ok + W, 1);
     const size_t ri = size_t(y) * W;
     for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
             const size_t rj = size_t(y + dy) * W;
             for (int x = 1; x < W - 1; ++x) e[x] = 0.0f;
-            add_feature_distances(e, fs, ri, rj, dx, 1, W - 1);
+            add_feature_distances<N>(e, fs, ri, rj, dx, 1, W - 1);
             if (!ld.empty()) {
                 const float* zi = ld.data() + ri;
                 const float* zj = ld.data() + rj + dx;
@@ -47,11 +47,13 @@ std::vector<unsigned char> flat_pixels(const FeatureStack& fs, const Buffer& ld,
     tbb::parallel_for(tbb::blocked_range<int>(0, sampled_rows(H, step)), [&](const tbb::blocked_range<int>& rg) {
         std::vector<unsigned char> ok(static_cast<size_t>(W));
         std::vector<float> e(static_cast<size_t>(W));
-        for (int row = rg.begin(); row < rg.end(); ++row) {
-            const int y = 1 + step * row;
-            flat_row(fs, ld, W, y, ok.data(), e.data());
-            for (int x = 1; x < W - 1; x += step) flat[size_t(y) * W + x] = ok[size_t(x)];
-        }
+        for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
+            for (int row = rg.begin(); row < rg.end(); ++row) {
+                const int y = 1 + step * row;
+                flat_row<decltype(lanes)::value>(fs, ld, W, y, ok.data(), e.data());
+                for (int x = 1; x < W - 1; x += step) flat[size_t(y) * W + x] = ok[size_t(x)];
+            }
+        });
     });
     return flat;
 }

@@ -5,7 +5,7 @@
 
 #include <algorithm>
 
-#include "vec16.h"
+#include "vec.h"
 
 namespace lf {
 namespace {
@@ -59,8 +59,8 @@ __attribute__((always_inline)) inline void accumulate_tap(
 // One row of a 1-D pass along x (horizontal) or y. Each tap's feature exponent is computed
 // once; each layer adds its colour term. Horizontal: sums relative to the layer's weight sum
 // (values stay in range); vertical (normalise): colour over the filtered mask.
-LF_ROW_KERNEL
-void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int r, float inv2sd2,
+template <int N>
+LF_INLINE void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int r, float inv2sd2,
               bool horizontal, bool normalise, int y, Span span, float* ef, float* w, float* acc) {
     const int L = (C + 2) / 3, xs = span.begin, xe = span.end;
     const bool per_layer = !pp.lum->empty(), masked = !pp.mask.empty();
@@ -78,7 +78,7 @@ void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs,
         const size_t ri = row, rj = size_t(yy) * W;
         const float spatial = float(d * d) * inv2sd2;
         for (int x = x0; x < x1; ++x) ef[x] = spatial;
-        add_feature_distances(ef, fs, ri, rj, dx, x0, x1);
+        add_feature_distances<N>(ef, fs, ri, rj, dx, x0, x1);
         if (!per_layer)
             for (int x = x0; x < x1; ++x) w[x] = fast_exp_neg(-ef[x]);
         for (int k = 0; k < L; ++k) {
@@ -165,7 +165,7 @@ void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs,
 
 // The block form of pass_row, for stacks of RGB layers with a colour term (the usual case):
 // each tap's spatial and feature exponent over a row segment first (e, kSegment per tap),
-// then per layer 16 pixels at a time with the sums in registers across the taps (vec16.h).
+// then per layer N pixels at a time (vec.h) with the sums in registers across the taps.
 // The same weights and sums, tap by tap in the same order, as pass_row.
 constexpr int kSegment = 256;
 
@@ -178,37 +178,40 @@ struct PassTaps {
 };
 
 // The sums of one layer's taps for the pixels [x, x + n) of the segment at xb.
+template <int N>
 struct Sums {
-    Vf a0{}, a1{}, a2{}, ws{}, ms{};
+    Vf<N> a0{}, a1{}, a2{}, ws{}, ms{};
 };
 
-template <bool kMask, bool kPremultiply>
-__attribute__((always_inline)) inline void block_sums(Sums& s, const PassTaps& t, const float* e, int xb, int x,
+template <int N, bool kMask, bool kPremultiply>
+LF_INLINE void block_sums(Sums<N>& s, const PassTaps& t, const float* e, int xb, int x,
                                                       const float* lum, size_t ri, const float* m,
                                                       const float* s0, const float* s1, const float* s2) {
-    const Vf li = vload(lum + ri + x);
+    using V = Vf<N>;
+    const V li = vload<N>(lum + ri + x);
     for (int k = 0; k < t.n; ++k) {
         const size_t o = t.rj[size_t(k)] + size_t(x + t.dx[size_t(k)]);
-        const Vf d = li - vload(lum + o);
-        Vf w = vexp_neg(-(vload(e + size_t(k) * kSegment + (x - xb)) + d * d));
+        const V d = li - vload<N>(lum + o);
+        V w = vexp_neg(-(vload<N>(e + size_t(k) * kSegment + (x - xb)) + d * d));
         s.ws += w;
         if constexpr (kMask) {
-            const Vf mj = vload(m + o);
+            const V mj = vload<N>(m + o);
             s.ms += w * mj;
             if constexpr (kPremultiply) w *= mj;
         }
-        s.a0 += w * vload(s0 + o);
-        s.a1 += w * vload(s1 + o);
-        s.a2 += w * vload(s2 + o);
+        s.a0 += w * vload<N>(s0 + o);
+        s.a1 += w * vload<N>(s1 + o);
+        s.a2 += w * vload<N>(s2 + o);
     }
 }
 
-// The same for n <= kBlock pixels where some taps fall outside the image: tap by tap, over
-// the pixels each reaches, into lanes.
-__attribute__((always_inline)) inline void border_sums(Sums& s, const PassTaps& t, const float* e, int xb, int x, int n,
+// The same for n <= N pixels where some taps fall outside the image: tap by tap, over the
+// pixels each reaches, into lanes.
+template <int N>
+LF_INLINE void border_sums(Sums<N>& s, const PassTaps& t, const float* e, int xb, int x, int n,
                                                        const float* lum, size_t ri, const float* m, bool premultiply,
                                                        const float* s0, const float* s1, const float* s2) {
-    float a[5][kBlock] = {};
+    float a[5][N] = {};
     for (int k = 0; k < t.n; ++k) {
         const int b = std::max(x, t.x0[size_t(k)]), en = std::min(x + n, t.x1[size_t(k)]);
         for (int i = b; i < en; ++i) {
@@ -225,11 +228,11 @@ __attribute__((always_inline)) inline void border_sums(Sums& s, const PassTaps& 
             a[2][i - x] += w * s2[o];
         }
     }
-    s.a0 = vload(a[0]), s.a1 = vload(a[1]), s.a2 = vload(a[2]), s.ws = vload(a[3]), s.ms = vload(a[4]);
+    s.a0 = vload<N>(a[0]), s.a1 = vload<N>(a[1]), s.a2 = vload<N>(a[2]), s.ws = vload<N>(a[3]), s.ms = vload<N>(a[4]);
 }
 
-LF_ROW_KERNEL
-void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int r, float inv2sd2,
+template <int N>
+LF_INLINE void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int r, float inv2sd2,
                      bool horizontal, bool normalise, int y, Span span, float* e, PassTaps& t) {
     const int L = C / 3, xs = span.begin, xe = span.end;
     const bool masked = !pp.mask.empty();
@@ -270,51 +273,52 @@ void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const FeatureSta
         }
         return false;
     };
+    using V = Vf<N>;
     for (int xb = xs; xb < xe; xb += kSegment) {
         const int xend = std::min(xe, xb + kSegment);
         for (int k = 0; k < t.n; ++k) {
             const int x0 = std::max(xb, t.x0[size_t(k)]), x1 = std::min(xend, t.x1[size_t(k)]);
             float* ek = e + size_t(k) * kSegment;  // ek[x - xb] for x in the segment
             for (int x = x0; x < x1; ++x) ek[x - xb] = t.spatial[size_t(k)];
-            add_feature_distances(ek, fs, ri + size_t(xb), t.rj[size_t(k)] + size_t(xb), t.dx[size_t(k)], x0 - xb, x1 - xb);
+            add_feature_distances<N>(ek, fs, ri + size_t(xb), t.rj[size_t(k)] + size_t(xb), t.dx[size_t(k)], x0 - xb, x1 - xb);
         }
         for (int l = 0; l < L; ++l) {
             const float* lum = (*pp.lum)[size_t(l)].data();
             const float* m = masked ? pp.mask[std::min(size_t(l), pp.mask.size() - 1)] : nullptr;
             const float *s0 = pp.color[size_t(3 * l)], *s1 = pp.color[size_t(3 * l + 1)], *s2 = pp.color[size_t(3 * l + 2)];
-            for (int x = xb; x < xend; x += kBlock) {
-                const int n = std::min(kBlock, xend - x);
+            for (int x = xb; x < xend; x += N) {
+                const int n = std::min(N, xend - x);
                 if (block_is_empty(x, n)) {
                     if (pp.comp_weight) continue;
                     for (int c = 0; c < 3; ++c) std::fill_n(pp.out_color[size_t(3 * l + c)] + ri + x, n, 0.0f);
                     std::fill_n(pp.out_mask[size_t(l)] + ri + x, n, 0.0f);
                     continue;
                 }
-                Sums s;
-                if (n == kBlock && x >= inner_b && x + kBlock <= inner_e) {
-                    if (masked && pp.premultiply) block_sums<true, true>(s, t, e, xb, x, lum, ri, m, s0, s1, s2);
-                    else if (masked) block_sums<true, false>(s, t, e, xb, x, lum, ri, m, s0, s1, s2);
-                    else block_sums<false, false>(s, t, e, xb, x, lum, ri, m, s0, s1, s2);
+                Sums<N> s;
+                if (n == N && x >= inner_b && x + N <= inner_e) {
+                    if (masked && pp.premultiply) block_sums<N, true, true>(s, t, e, xb, x, lum, ri, m, s0, s1, s2);
+                    else if (masked) block_sums<N, true, false>(s, t, e, xb, x, lum, ri, m, s0, s1, s2);
+                    else block_sums<N, false, false>(s, t, e, xb, x, lum, ri, m, s0, s1, s2);
                 } else {
                     border_sums(s, t, e, xb, x, n, lum, ri, m, pp.premultiply, s0, s1, s2);
                 }
-                const Vf* a[3] = {&s.a0, &s.a1, &s.a2};
+                const V* a[3] = {&s.a0, &s.a1, &s.a2};
                 if (pp.comp_weight) {  // the manifold's composite (masked, vertical)
-                    const Vf wk = vload_upto(pp.comp_weight + ri + x, n);
-                    const auto on = (wk > vsplat(0.0f)) & (s.ms / s.ws > vsplat(1e-20f));
+                    const V wk = vload_upto<N>(pp.comp_weight + ri + x, n);
+                    const auto on = (wk > vsplat<V>(0.0f)) & (s.ms / s.ws > vsplat<V>(1e-20f));
                     float* norm = pp.comp_norm[size_t(l)] + ri + x;
-                    vstore_upto(norm, vload_upto(norm, n) + (on ? wk : vsplat(0.0f)), n);
-                    const auto has = s.ms > vsplat(1e-30f);
+                    vstore_upto(norm, vload_upto<N>(norm, n) + (on ? wk : vsplat<V>(0.0f)), n);
+                    const auto has = s.ms > vsplat<V>(1e-30f);
                     for (int c = 0; c < 3; ++c) {
                         float* o = pp.comp_color[size_t(3 * l + c)] + ri + x;
-                        const Vf v = has ? *a[c] / s.ms : vsplat(0.0f);
-                        vstore_upto(o, on ? vload_upto(o, n) + wk * v : vload_upto(o, n), n);
+                        const V v = has ? *a[c] / s.ms : vsplat<V>(0.0f);
+                        vstore_upto(o, on ? vload_upto<N>(o, n) + wk * v : vload_upto<N>(o, n), n);
                     }
                     continue;
                 }
                 for (int c = 0; c < 3; ++c) {
                     float* o = pp.out_color[size_t(3 * l + c)] + ri + x;
-                    if (normalise && masked) vstore_upto(o, s.ms > vsplat(1e-30f) ? *a[c] / s.ms : vsplat(0.0f), n);
+                    if (normalise && masked) vstore_upto(o, s.ms > vsplat<V>(1e-30f) ? *a[c] / s.ms : vsplat<V>(0.0f), n);
                     else vstore_upto(o, *a[c] / s.ws, n);
                 }
                 if (masked) vstore_upto(pp.out_mask[size_t(l)] + ri + x, s.ms / s.ws, n);
@@ -331,15 +335,19 @@ void pass(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int
         if (blocks) {
             Buffer e(size_t(kSegment) * size_t(2 * r + 1));
             PassTaps t;
-            for (int y = rg.begin(); y < rg.end(); ++y)
-                pass_row_blocks(pp, C, W, H, fs, r, inv2sd2, horizontal, normalise, y,
-                                spans.empty() ? Span{0, W} : spans[size_t(y)], e.data(), t);
+            for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
+                for (int y = rg.begin(); y < rg.end(); ++y)
+                    pass_row_blocks<decltype(lanes)::value>(pp, C, W, H, fs, r, inv2sd2, horizontal, normalise, y,
+                                                            spans.empty() ? Span{0, W} : spans[size_t(y)], e.data(), t);
+            });
             return;
         }
         Buffer ef(static_cast<size_t>(W)), w(static_cast<size_t>(W)), acc(size_t(W) * (C + 2 * L));
-        for (int y = rg.begin(); y < rg.end(); ++y)
-            pass_row(pp, C, W, H, fs, r, inv2sd2, horizontal, normalise, y,
-                     spans.empty() ? Span{0, W} : spans[size_t(y)], ef.data(), w.data(), acc.data());
+        for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
+            for (int y = rg.begin(); y < rg.end(); ++y)
+                pass_row<decltype(lanes)::value>(pp, C, W, H, fs, r, inv2sd2, horizontal, normalise, y,
+                                                 spans.empty() ? Span{0, W} : spans[size_t(y)], ef.data(), w.data(), acc.data());
+        });
     });
 }
 

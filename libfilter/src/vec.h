@@ -1,0 +1,153 @@
+// Vectors of N floats for the row kernels (GCC and Clang vector extensions), N the width of the
+// machine's vector registers: 16 (one zmm) with AVX-512, 8 (one ymm) with AVX2, 4 (one xmm)
+// otherwise. A block kernel keeps its sums in these across all its taps, so that a tap costs
+// loads and arithmetic only, with no read-modify-write of the sums in memory.
+//
+// The width is a template parameter, and for_machine_width() runs a kernel compiled for the
+// machine at its width: a vector wider than the registers is lowered into spills (16 floats on
+// AVX2 made the separable filter 3.2x and the manifold 2.7x slower). Every function a kernel
+// calls is always inlined into the entry point of its width, so that it is compiled for that
+// target and no vector crosses a call (which -Wpsabi warns about).
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <type_traits>
+
+#pragma GCC diagnostic ignored "-Wpsabi"
+#if defined(__clang__)
+#pragma clang diagnostic ignored "-Wpsabi"
+#endif
+
+#define LF_INLINE __attribute__((always_inline)) inline
+
+namespace lf {
+
+template <int N>
+struct Lanes {
+    // The attribute on a member typedef: GCC drops it from an alias template.
+    typedef float F __attribute__((vector_size(4 * N)));
+    typedef std::int32_t I __attribute__((vector_size(4 * N)));
+};
+template <int N>
+using Vf = typename Lanes<N>::F;
+template <class V>
+constexpr int lanes_of = int(sizeof(V) / sizeof(float));
+template <class V>
+using IntsOf = typename Lanes<lanes_of<V>>::I;
+
+/// The widest vector any kernel uses (lanes): for buffers sized before the width is known.
+constexpr int kMaxLanes = 16;
+
+template <int N>
+LF_INLINE Vf<N> vload(const float* p) {
+    Vf<N> v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+}
+template <class V>
+LF_INLINE void vstore(float* p, const V& v) {
+    std::memcpy(p, &v, sizeof v);
+}
+/// The first n (< N) lanes, the rest 0; and the store of the first n lanes.
+template <int N>
+LF_INLINE Vf<N> vload_n(const float* p, int n) {
+    float t[N] = {};
+    std::memcpy(t, p, sizeof(float) * size_t(n));
+    return vload<N>(t);
+}
+template <class V>
+LF_INLINE void vstore_n(float* p, const V& v, int n) {
+    float t[lanes_of<V>];
+    vstore(t, v);
+    std::memcpy(p, t, sizeof(float) * size_t(n));
+}
+/// Up to N lanes: all of them, or the first n.
+template <int N>
+LF_INLINE Vf<N> vload_upto(const float* p, int n) {
+    return n == N ? vload<N>(p) : vload_n<N>(p, n);
+}
+template <class V>
+LF_INLINE void vstore_upto(float* p, const V& v, int n) {
+    if (n == lanes_of<V>) vstore(p, v);
+    else vstore_n(p, v, n);
+}
+template <class V>
+LF_INLINE V vsplat(float f) {
+    return V{} + f;
+}
+template <class V>
+LF_INLINE V vabs(const V& v) {
+    V x = v;
+    IntsOf<V> i;
+    std::memcpy(&i, &x, sizeof i);
+    i &= 0x7fffffff;
+    std::memcpy(&x, &i, sizeof x);
+    return x;
+}
+/// fast_exp2_neg (guides.h), lane by lane, the same operations.
+template <class V>
+LF_INLINE V vexp2_neg(const V& v) {
+    V t = v;
+    t = t < vsplat<V>(-125.9f) ? vsplat<V>(-125.9f) : t;
+    using I = IntsOf<V>;
+    const I i = __builtin_convertvector(t, I);  // truncation, as int(t)
+    const V f = t - __builtin_convertvector(i, V);
+    V p = vsplat<V>(6.76744349e-3f);
+    p = p * f + 5.30748167e-2f;
+    p = p * f + 2.39341571e-1f;
+    p = p * f + 6.93030310e-1f;
+    p = p * f + 9.99997411e-1f;
+    const I bits = (i + 127) << 23;
+    V scale;
+    std::memcpy(&scale, &bits, sizeof scale);
+    return p * scale;
+}
+/// fast_exp_neg (guides.h), lane by lane.
+template <class V>
+LF_INLINE V vexp_neg(const V& x) {
+    return vexp2_neg((x < vsplat<V>(-87.0f) ? vsplat<V>(-87.0f) : x) * 1.44269504f);
+}
+
+/// The machine's vector width in lanes (16, 8 or 4), at most the limit set below; read once.
+int machine_lanes();
+/// Caps the width for_machine_width() uses (16, 8 or 4; 0 lifts the cap): for the tests that
+/// compare the kernels of every width on one machine.
+void limit_machine_lanes(int lanes);
+
+namespace detail {
+#if defined(__x86_64__)
+#define LF_TARGET_V4 __attribute__((target("arch=x86-64-v4")))
+#define LF_TARGET_V3 __attribute__((target("arch=x86-64-v3")))
+#else
+#define LF_TARGET_V4
+#define LF_TARGET_V3
+#endif
+template <class K>
+LF_TARGET_V4 void run16(const K& kernel) {
+    kernel(std::integral_constant<int, 16>());
+}
+template <class K>
+LF_TARGET_V3 void run8(const K& kernel) {
+    kernel(std::integral_constant<int, 8>());
+}
+template <class K>
+void run4(const K& kernel) {
+    kernel(std::integral_constant<int, 4>());
+}
+}  // namespace detail
+
+/// Calls kernel(std::integral_constant<int, N>()) with N = machine_lanes(), compiled for the
+/// machine: x86-64-v4 (AVX-512) at 16 lanes, x86-64-v3 (AVX2, FMA) at 8, baseline at 4. The
+/// kernel is a generic lambda marked LF_LAMBDA_INLINE, and what it calls is LF_INLINE.
+template <class K>
+void for_machine_width(const K& kernel) {
+    switch (machine_lanes()) {
+        case 16: detail::run16(kernel); break;
+        case 8: detail::run8(kernel); break;
+        default: detail::run4(kernel); break;
+    }
+}
+#define LF_LAMBDA_INLINE __attribute__((always_inline))
+
+}  // namespace lf
