@@ -206,7 +206,38 @@ TEST(Accuracy, ManifoldLayersKeepDepthsApartBetterThanAPerPixelDepthTerm) {
         EXPECT_LT(layers.out, 0.98 * sep.out) << spp;
         EXPECT_LT(layers.out, layers.in) << spp;
         EXPECT_GT(layers.ssim_out, layers.ssim_in) << spp;
+        // And the full bilateral at 4 spp (96 px: 0.92x; at 16 spp manifold is 6% behind it).
+        if (std::string(spp) == "4") EXPECT_LT(layers.out, 0.97 * score("bilateral", render, "dof_reference.exr").out);
     }
+}
+
+TEST(Accuracy, DiffusePassesAreFilteredWithoutTheAlbedoTerm) {
+    // DiffDir and DiffInd hold no albedo (it is DiffCol, divided out), so the default leaves
+    // their albedo term off; an albedo bandwidth of 0.1 everywhere only adds the albedo's
+    // 4-spp noise to their weights.
+    for (const char* type : {"bilateral", "manifold", "auto"})
+        for (const char* scene : {"textured", "dof"}) {
+            const std::string render = std::string(scene) + "_4spp.exr", ref = std::string(scene) + "_reference.exr";
+            FilterSettings everywhere;
+            everywhere.type = type;
+            everywhere.bilateral.sigmas.albedo = everywhere.atrous.sigma_albedo = kAlbedoSigma;
+            const Scores by_pass = score(type, render, ref), with_albedo = score(everywhere, render, ref);
+            EXPECT_LT(by_pass.out, 0.99 * with_albedo.out) << type << " " << scene;
+            RecordProperty(std::string(type) + "_" + scene, std::to_string(by_pass.out / with_albedo.out));
+        }
+    // What the report says: the diffuse passes without it, the others at 0.1; Combined divided
+    // by the albedo (no light passes) keeps it.
+    ExrFile f = open_exr(fixture("glass_4spp.exr"));
+    FilterSettings s;
+    s.type = "separable";
+    const LayerResult r = denoise_layer(f, f.layers().at(0), s, false);
+    EXPECT_TRUE(r.diffuse_without_albedo);
+    EXPECT_FLOAT_EQ(r.sigma_albedo, kAlbedoSigma);
+    LoadedLayer combined_only = load_layer(f, f.layers().at(0));
+    combined_only.plan = fallback_plan(combined_only.passes, "test");
+    const LayerResult d = process_layer(std::move(combined_only), s, false);
+    EXPECT_EQ(d.plan.path, Path::Albedo);
+    EXPECT_FALSE(d.diffuse_without_albedo);
 }
 
 TEST(Accuracy, AutoNeverWorseFrom1To64Spp) {

@@ -132,7 +132,7 @@ std::map<std::string, LFFilterImpl::Value> default_params(const std::string& typ
     if (type == "bilateral" || type == "separable" || type == "manifold") {
         p["radius"] = b.radius;
         p["sigma_spatial"] = b.sigma_spatial;
-        p["sigma_albedo"] = b.sigmas.albedo;
+        p["sigma_albedo"] = b.sigmas.albedo;  // kAlbedoByPath
         p["sigma_normal"] = b.sigmas.normal;
         p["sigma_color"] = b.sigmas.color;
         p["sigma_depth"] = type == "manifold" ? d.manifold_sigma_depth : b.sigmas.depth;
@@ -141,7 +141,7 @@ std::map<std::string, LFFilterImpl::Value> default_params(const std::string& typ
     if (type == "atrous" || type == "auto") {
         p["sigma_luminance"] = a.sigma_luminance;
         p["variance_cap"] = a.variance_cap;
-        p["sigma_albedo"] = a.sigma_albedo;
+        p["sigma_albedo"] = a.sigma_albedo;  // kAlbedoByPath
         p["sigma_normal"] = a.sigma_normal;
         p["sigma_depth"] = a.sigma_depth;
         if (type == "atrous") p["levels"] = a.levels;
@@ -228,9 +228,13 @@ void validate(LFFilterImpl* f) {
     range("layers", 1, 16);
     range("fireflies", 0, 2);
     range("threads", 0, 4096);
-    for (const auto& [n, v] : f->params)
-        if (const float* x = std::get_if<float>(&v); x && (!std::isfinite(*x) || *x < 0))
-            throw invalid(n + " must be a finite value >= 0");
+    for (const auto& [n, v] : f->params) {
+        const float* x = std::get_if<float>(&v);
+        if (!x || (n == "sigma_albedo" && *x == lf::kAlbedoByPath)) continue;
+        if (!std::isfinite(*x) || *x < 0)
+            throw invalid(n + (n == "sigma_albedo" ? " must be a finite value >= 0, or -1 (by path)"
+                                                   : " must be a finite value >= 0"));
+    }
     if (f->pass_set) {
         const std::string layer = std::get<std::string>(f->params["layer"]);
         if (layer.empty()) return;
@@ -336,6 +340,8 @@ void execute_pass_set(LFFilterImpl* f, const lf::ProgressSink& progress, json& r
                    {"terms", terms},
                    {"warnings", r.plan.warnings},
                    {"nonfinite_repaired", r.nonfinite_repaired},
+                   {"sigma_albedo", r.sigma_albedo},
+                   {"sigma_albedo_diffuse", r.diffuse_without_albedo ? 0.0f : r.sigma_albedo},
                    {"timings_ms", {{"load", r.load_ms}, {"filter", r.filter_ms}, {"filter_stages", stages}}}};
         if (r.recombination_error >= 0) jl["recombination_error"] = r.recombination_error;
         layers.push_back(jl);

@@ -17,10 +17,33 @@ namespace lf {
 
 /// Every filter's parameters; `type` picks the filter: bilateral, separable, atrous, manifold
 /// or auto.
+/// sigma_albedo of every filter, by default: chosen per light pass. The diffuse passes
+/// (DiffDir, DiffInd) are illumination without the diffuse colour, which is what Denoising
+/// Albedo holds on a diffuse surface: an albedo term there adds only the albedo's own noise
+/// (and its defocus) to the weights, so it is off. The glossy and transmission passes carry
+/// the reflected and refracted scene, which Denoising Albedo follows through the specular
+/// bounce; Combined divided by the albedo keeps what the division misses: kAlbedoSigma.
+/// (Off everywhere was better at 4 spp but 4.4x worse on glossy_glass at 64 spp; README.)
+constexpr float kAlbedoByPath = -1.0f;
+constexpr float kAlbedoSigma = 0.1f;
+/// The bandwidth used: `set` if >= 0, else by the pass (diffuse_light: DiffDir or DiffInd).
+float albedo_sigma(float set, bool diffuse_light);
+bool is_diffuse_light(Pass p);
+
 struct FilterSettings {
     std::string type = "auto";
-    BilateralParams bilateral;  // bilateral, separable, and the filter inside manifold's layers
-    AtrousParams atrous;        // atrous, and auto
+    /// bilateral, separable, and the filter inside manifold's layers
+    BilateralParams bilateral = [] {
+        BilateralParams b;
+        b.sigmas.albedo = kAlbedoByPath;
+        return b;
+    }();
+    /// atrous, and auto
+    AtrousParams atrous = [] {
+        AtrousParams a;
+        a.sigma_albedo = kAlbedoByPath;
+        return a;
+    }();
     int manifold_layers = 2;    // 2 and 4 score about the same on the samples (bench); 2 costs less
     /// manifold: the per-pixel depth term inside its layers; 0 (off): the layers alone keep
     /// depths apart. Under depth of field a pixel's depth is a noisy mix over the lens, and a
@@ -36,11 +59,17 @@ struct FilterSettings {
 struct SharedGuides {
     FeatureStack full;            // albedo, normal, depth: bilateral, separable, manifold
     FeatureStack surface;         // albedo, normal (a-trous sigmas): atrous, noise estimation
+    /// The same without the albedo planes, for the diffuse light passes (kAlbedoByPath); empty
+    /// where they use the same planes as the others.
+    FeatureStack full_diffuse, surface_diffuse;
     Buffer log_depth; // atrous, noise estimation
     Image depth;                  // manifold
     std::vector<unsigned char> flat;  // where the guides are flat: noise estimation
 };
-SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int width, int height);
+/// light_passes: the stack holds light passes (the diffuse ones get full_diffuse and
+/// surface_diffuse).
+SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int width, int height,
+                                bool light_passes = false);
 
 struct TermResult {
     Term term;
@@ -61,6 +90,8 @@ struct LayerResult {
     std::vector<TermResult> terms;
     std::vector<std::string> passes_used;
     long long nonfinite_repaired = 0;
+    float sigma_albedo = 0.0f;            // the albedo bandwidth used (0: the term was off)
+    bool diffuse_without_albedo = false;  // the diffuse light passes were filtered without it
     double load_ms = 0.0, filter_ms = 0.0;
     /// filter_ms by stage, in order: prepare (guides, repair, recombination check), stack
     /// (illumination, fireflies, noise), filter, recombine.
@@ -116,9 +147,10 @@ struct StackResult {
 };
 /// Runs the filter named in `s` on a stack of light layers (RGB triple k is layers[k]'s
 /// illumination), all at once: each tap's weight (features, and the luminance of the layers'
-/// sum) is computed once and applied to every layer. `auto` chooses per layer.
+/// sum) is computed once and applied to every layer. `auto` chooses per layer. diffuse: the
+/// layers are diffuse light passes (guides.full_diffuse and surface_diffuse, where set).
 StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
-                       const SharedGuides& guides, const ProgressSink& progress = {});
+                       const SharedGuides& guides, const ProgressSink& progress = {}, bool diffuse = false);
 
 /// The same on one layer. For `auto`, `choice` (if not null) receives what was chosen and
 /// why; an empty result means "left as is"; `noise` as in StackLayer.

@@ -39,7 +39,10 @@
  *   bilateral, separable, manifold:
  *   int    radius         6     half width of the window, pixels (0..64)
  *   float  sigma_spatial  0     spatial standard deviation, pixels; 0 means radius/2
- *   float  sigma_albedo   0.1   bandwidth on albedo RGB differences; 0 turns the term off
+ *   float  sigma_albedo   -1    bandwidth on albedo RGB differences; 0 turns the term off;
+ *                               -1 chooses by what is filtered: off on the light passes
+ *                               (illumination without its colour: the term would add only
+ *                               the albedo's noise), 0.1 on Combined divided by the albedo
  *   float  sigma_normal   0.3   bandwidth on |n_i - n_j|
  *   float  sigma_depth    0.05  bandwidth on relative depth differences |log d_i - log d_j|
  *                               (manifold: 0, off; its layers keep depths apart)
@@ -53,7 +56,8 @@
  *   float  sigma_luminance 4    SVGF s_l: luminance difference over the noise's std. deviation
  *   float  variance_cap   8     the local variance estimate is at most (cap * the pass's
  *                               measured relative noise * local mean)^2; 0 turns the cap off
- *   float  sigma_albedo   0.1   Gaussian on albedo differences
+ *   float  sigma_albedo   -1    Gaussian on albedo differences; -1 chooses by what is filtered,
+ *                               as above
  *   float  sigma_normal   0.3   Gaussian on |n_i - n_j|
  *   float  sigma_depth    1     SVGF s_z: depth difference over the local depth gradient
  *   float  strength       1     auto: scales the measured noise the filter is sized to
