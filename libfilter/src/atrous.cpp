@@ -229,25 +229,31 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, 
         if (spans[j].begin < spans[j].end)
             all = {std::min(all.begin, spans[j].begin), std::max(all.end, spans[j].end)};
     }
-    // Each tap's feature and depth exponent over the union (where the tap reaches).
+    // Each tap's feature and depth exponent over the union (where the tap reaches); the layers
+    // with the albedo term read e_full where some leave it out (split_albedo).
+    const bool split = fs.splits_albedo();
+    float* const e_full = split ? e + 25 * size_t(kSegment) : e;
     for (int k = 0; k < t.n && all.begin < all.end; ++k) {
         const int x0 = std::max(all.begin, t.x0[k]), x1 = std::min(all.end, t.x1[k]);
         if (x0 >= x1) continue;
         float* ek = e + size_t(k) * kSegment;  // ek[x - xb] for x in the segment
+        float* ekf = e_full + size_t(k) * kSegment;
         const int dx = t.dx[k];
         const size_t rj = t.rj[k];
         const int tx = dx / step, ty = int((long(rj) - long(ri)) / W) / step;
         const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
         for (int x = x0; x < x1; ++x) ek[x - xb] = 0.0f;
-        add_feature_distances<N>(ek, fs, ri + size_t(xb), rj + size_t(xb), dx, x0 - xb, x1 - xb);
         if (!inv_z.empty()) {
             const float* zi = ld.data() + ri;
             const float* zj = ld.data() + rj;
             const float* iz = inv_z.data() + ri;
             for (int x = x0; x < x1; ++x) ek[x - xb] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
         }
+        split_albedo<N>(ek, ekf, fs, split, ri + size_t(xb), rj + size_t(xb), dx, x0 - xb, x1 - xb);
         const float log2h = std::log2(t.h[k]);
         for (int x = x0; x < x1; ++x) ek[x - xb] = ek[x - xb] * kLog2e - log2h;  // base 2, kernel weight in
+        if (split)
+            for (int x = x0; x < x1; ++x) ekf[x - xb] = ekf[x - xb] * kLog2e - log2h;
     }
     for (int j = 0; j < A; ++j) {
         const int k = layers[size_t(j)];
@@ -255,6 +261,7 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, 
         const int c = 3 * k, nc = std::min(3, C - c);
         auto plane = [&](const Image& im, int ch) { return ch < c + nc ? im.plane(ch) : nullptr; };
         const unsigned char* m = mask_of(k);
+        const float* e_layer = split && !fs.layer_without_albedo(size_t(k)) ? e_full : e;
         LayerRow r{(*lv.l)[size_t(k)].data() + ri, (*lv.inv_l)[size_t(k)].data() + ri,
                    (*lv.l)[size_t(k)].data(), (*lv.var)[size_t(k)].data(),
                    plane(cur, c), plane(cur, c + 1), plane(cur, c + 2), m,
@@ -285,10 +292,10 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, 
         for (int x = sp.begin; x < sp.end; x += N) {
             const int en = std::min(sp.end, x + N);
             if (en - x == N && x >= inner_b && en <= inner_e) {
-                if (m) block_kernel<N, true>(r, t, e, xb, x);
-                else block_kernel<N, false>(r, t, e, xb, x);
+                if (m) block_kernel<N, true>(r, t, e_layer, xb, x);
+                else block_kernel<N, false>(r, t, e_layer, xb, x);
             } else {
-                border_kernel<N>(r, t, e, xb, x, en, ri);
+                border_kernel<N>(r, t, e_layer, xb, x, en, ri);
             }
         }
     }
@@ -298,13 +305,16 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, 
 
 namespace {
 // One row of estimate_luminance_variance: each of the 3x3 taps' feature weight over the row
-// (E, 9 W), then per layer 16 pixels at a time with the sums in registers.
+// (E, 9 W; and E_full after it, for the layers with the albedo term where some leave it out),
+// then per layer N pixels at a time with the sums in registers.
 template <int N>
 LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs, const std::vector<float>& noise_cap,
                   std::vector<Buffer>& var, int y, float* E) {
     using V = Vf<N>;
     const int L = int(l.size());
     const size_t ri = size_t(y) * W;
+    const bool split = fs.splits_albedo();
+    float* const E_full = split ? E + 9 * size_t(W) : E;
     int nt = 0;
     size_t rj[9];
     int dxs[9], x0s[9], x1s[9];
@@ -314,12 +324,16 @@ LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const Fe
         for (int dx = -1; dx <= 1; ++dx, ++nt) {
             rj[nt] = size_t(yy) * W, dxs[nt] = dx, x0s[nt] = std::max(0, -dx), x1s[nt] = std::min(W, W - dx);
             float* e = E + size_t(nt) * W;
+            float* ef = E_full + size_t(nt) * W;
             for (int x = x0s[nt]; x < x1s[nt]; ++x) e[x] = 0.0f;
-            add_feature_distances<N>(e, fs, ri, rj[nt], dx, x0s[nt], x1s[nt]);
+            split_albedo<N>(e, ef, fs, split, ri, rj[nt], dx, x0s[nt], x1s[nt]);
             for (int x = x0s[nt]; x < x1s[nt]; ++x) e[x] = fast_exp_neg(-e[x]);
+            if (split)
+                for (int x = x0s[nt]; x < x1s[nt]; ++x) ef[x] = fast_exp_neg(-ef[x]);
         }
     }
     for (int k = 0; k < L; ++k) {
+        const float* E_k = split && !fs.layer_without_albedo(size_t(k)) ? E_full : E;
         const float* lk = l[size_t(k)].data();
         float* v = var[size_t(k)].data() + ri;
         const float cap = size_t(k) < noise_cap.size() ? noise_cap[size_t(k)] : 0.0f;
@@ -333,7 +347,7 @@ LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const Fe
                 for (int t = 0; t < nt; ++t) {
                     const V lj = vload<N>(lk + rj[t] + size_t(x + dxs[t]));
                     const auto set = lj < vsplat<V>(kOutside);  // off the layer's mask: no part
-                    const V w = set ? vload<N>(E + size_t(t) * W + x) : vsplat<V>(0.0f), d = set ? lj - c : vsplat<V>(0.0f);
+                    const V w = set ? vload<N>(E_k + size_t(t) * W + x) : vsplat<V>(0.0f), d = set ? lj - c : vsplat<V>(0.0f);
                     s0 += w;
                     s1 += w * d;
                     s2 += w * d * d;
@@ -345,7 +359,7 @@ LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const Fe
                     for (int i = std::max(x, x0s[t]); i < std::min(x + n, x1s[t]); ++i) {
                         const float lj = lk[rj[t] + size_t(i + dxs[t])];
                         const bool set = lj < kOutside;
-                        const float w = set ? E[size_t(t) * W + size_t(i)] : 0.0f, d = set ? lj - cs[i - x] : 0.0f;
+                        const float w = set ? E_k[size_t(t) * W + size_t(i)] : 0.0f, d = set ? lj - cs[i - x] : 0.0f;
                         a[0][i - x] += w;
                         a[1][i - x] += w * d;
                         a[2][i - x] += w * d * d;
@@ -374,7 +388,7 @@ std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, in
     std::vector<Buffer> var;
     for (int k = 0; k < L; ++k) var.emplace_back(l[size_t(k)].size());
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-        Buffer E(size_t(W) * 9);
+        Buffer E(size_t(W) * 9 * (fs.splits_albedo() ? 2 : 1));
         for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
             for (int y = rg.begin(); y < rg.end(); ++y)
                 variance_row<decltype(lanes)::value>(l, W, H, fs, noise_cap, var, y, E.data());
@@ -465,7 +479,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
         constexpr int kRun = 32;  // output rows per task
         const int runs = ((H + chains - 1) / chains + kRun - 1) / kRun;
         tbb::parallel_for(tbb::blocked_range<int>(0, segments * chains * runs), [&](const tbb::blocked_range<int>& rg) {
-            Buffer e(size_t(kSegment) * 25);
+            Buffer e(size_t(kSegment) * 25 * (fs.splits_albedo() ? 2 : 1));
             std::vector<Span> spans(active.size());
             for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
                 for (int task = rg.begin(); task < rg.end(); ++task) {

@@ -23,12 +23,13 @@ constexpr int kSegment = 256;
 
 // One output row: the sums over the (2r+1)^2 window, tap by tap, each tap a loop over a
 // segment of the row. The feature exponent of a tap is computed once for all the layers of the
-// stack. `scratch`: kSegment * (2 (C + L) + 2) floats.
+// stack (two, where some layers leave the albedo planes out: split_albedo). `scratch`:
+// kSegment * (2 (C + L) + 4) floats.
 template <int N>
 LF_INLINE void bilateral_row(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum, int r,
                    float inv2sd2, int y, Image& out, float* scratch) {
     const int W = color.width, H = color.height, C = color.channels, L = stack_layers(color);
-    const bool per_layer = !lum.empty();
+    const bool per_layer = !lum.empty(), split = fs.splits_albedo();
     const size_t S = kSegment;
     for (int xs = 0; xs < W; xs += kSegment) {
         const int xe = std::min(W, xs + kSegment);
@@ -38,7 +39,9 @@ LF_INLINE void bilateral_row(const Image& color, const FeatureStack& fs, const s
         float* acc = scratch;
         float* comp = scratch + S * size_t(C + L);
         float* ep = scratch + 2 * S * size_t(C + L);
-        float* w = ep + S;
+        float* w_plain = ep + S;
+        float* ep_full = ep + 2 * S;  // the layers with the albedo term
+        float* w_full = ep + 3 * S;
         std::fill(scratch, scratch + 2 * S * size_t(C + L), 0.0f);
         for (int dy = -r; dy <= r; ++dy) {
             const int yy = y + dy;
@@ -50,16 +53,22 @@ LF_INLINE void bilateral_row(const Image& color, const FeatureStack& fs, const s
                 if (x0 >= x1) continue;
                 // Exponent of the weight for every x of the segment, feature by feature.
                 for (int x = x0; x < x1; ++x) ep[x - xs] = spatial;
-                add_feature_distances<N>(ep, fs, ri + size_t(xs), rj + size_t(xs), dx, x0 - xs, x1 - xs);
+                split_albedo<N>(ep + (x0 - xs), ep_full + (x0 - xs), fs, split, ri + size_t(x0), rj + size_t(x0), dx, 0,
+                                x1 - x0);
                 if (!per_layer)
-                    for (int x = x0; x < x1; ++x) w[x - xs] = fast_exp_neg(-ep[x - xs]);
+                    for (int x = x0; x < x1; ++x) w_plain[x - xs] = fast_exp_neg(-ep[x - xs]);
+                if (!per_layer && split)
+                    for (int x = x0; x < x1; ++x) w_full[x - xs] = fast_exp_neg(-ep_full[x - xs]);
                 for (int k = 0; k < L; ++k) {
+                    const bool full = split && !fs.layer_without_albedo(size_t(k));
+                    float* const w = full ? w_full : w_plain;
+                    const float* const ek = full ? ep_full : ep;
                     if (per_layer) {
                         const float* li = lum[size_t(k)].data() + ri;
                         const float* lj = lum[size_t(k)].data() + rj;
                         for (int x = x0; x < x1; ++x) {
                             const float t = li[x] - lj[x + dx];
-                            w[x - xs] = fast_exp_neg(-(ep[x - xs] + t * t));
+                            w[x - xs] = fast_exp_neg(-(ek[x - xs] + t * t));
                         }
                     }
                     float* a = acc + S * size_t(k);
@@ -98,7 +107,7 @@ void bilateral(const Image& color, const FeatureStack& fs, const std::vector<Buf
     for (int y0 = 0; y0 < H; y0 += band) {
         const int y1 = std::min(H, y0 + band);
         tbb::parallel_for(tbb::blocked_range<int>(y0, y1), [&](const tbb::blocked_range<int>& rg) {
-            Buffer scratch(size_t(kSegment) * size_t(2 * (C + stack_layers(color)) + 2));
+            Buffer scratch(size_t(kSegment) * size_t(2 * (C + stack_layers(color)) + 4));
             for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
                 for (int y = rg.begin(); y < rg.end(); ++y)
                     bilateral_row<decltype(lanes)::value>(color, fs, lum, r, inv2sd2, y, out, scratch.data());

@@ -115,22 +115,12 @@ float albedo_sigma(float set, bool diffuse_light) { return set >= 0 ? set : diff
 
 bool is_diffuse_light(Pass p) { return p == Pass::DiffDir || p == Pass::DiffInd; }
 
-namespace {
-// A stack of guide planes without its albedo planes (make_guide_features puts them first).
-FeatureStack without_albedo(const FeatureStack& fs, bool has_albedo) {
-    FeatureStack r = fs;
-    if (has_albedo && r.planes.size() >= 3) r.planes.erase(r.planes.begin(), r.planes.begin() + 3);
-    return r;
-}
-}  // namespace
-
 SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W, int H, bool light_passes) {
     SharedGuides sg;
     const std::string& t = s.type;
     // Albedo/normal planes and log depth: atrous and auto filter with them, and every filter's
     // noise estimate (the flat-pixel mask) reads them, so they are made once, for all.
     const FeatureSigmas a{albedo_sigma(s.atrous.sigma_albedo, false), s.atrous.sigma_normal, 0.0f, 0.0f};
-    const bool albedo_planes = a.albedo > 0 && !g.albedo.empty();
     sg.surface = make_guide_features(g, a, W, H);
     sg.log_depth = log_depth_plane(g.depth);
     if (t == "bilateral" || t == "separable" || t == "manifold") {
@@ -140,15 +130,12 @@ SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W,
         if (b.albedo == a.albedo && b.normal == a.normal) {  // the same planes (the defaults)
             sg.full = make_guide_features(g, FeatureSigmas{0.0f, 0.0f, b.depth, 0.0f}, W, H, &sg.log_depth);
             sg.full.planes.insert(sg.full.planes.begin(), sg.surface.planes.begin(), sg.surface.planes.end());
+            sg.full.albedo_planes = sg.surface.albedo_planes;
         } else {
             sg.full = make_guide_features(g, b, W, H, &sg.log_depth);
         }
-        // The diffuse light passes' planes: the same without the albedo ones (by default).
-        if (light_passes && s.bilateral.sigmas.albedo == kAlbedoByPath)
-            sg.full_diffuse = without_albedo(sg.full, b.albedo > 0 && !g.albedo.empty());
     }
-    if (light_passes && s.atrous.sigma_albedo == kAlbedoByPath && (t == "atrous" || t == "auto"))
-        sg.surface_diffuse = without_albedo(sg.surface, albedo_planes);
+    sg.light_passes = light_passes;
     sg.flat = flat_pixels(sg.surface, sg.log_depth, W, H);
     if (t != "atrous" && t != "auto") sg.surface = FeatureStack();  // only the mask needed them
     if (t == "manifold") sg.depth = g.depth;
@@ -201,9 +188,14 @@ std::vector<unsigned char> term_mask(const Term& t, const PassImages& px) {
 }
 
 StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
-                       const SharedGuides& g, const ProgressSink& progress, bool diffuse) {
-    const FeatureStack& full = diffuse && g.full_diffuse.width ? g.full_diffuse : g.full;
-    const FeatureStack& surface = diffuse && g.surface_diffuse.width ? g.surface_diffuse : g.surface;
+                       const SharedGuides& g, const ProgressSink& progress) {
+    // The guide planes, and which layers leave their albedo planes out (kAlbedoByPath: the
+    // diffuse light passes).
+    FeatureStack full = g.full, surface = g.surface;
+    std::vector<unsigned char> diffuse;
+    for (const StackLayer& l : layers) diffuse.push_back(g.light_passes && is_diffuse_light(l.light));
+    if (s.bilateral.sigmas.albedo == kAlbedoByPath) full.without_albedo = diffuse;
+    if (s.atrous.sigma_albedo == kAlbedoByPath) surface.without_albedo = diffuse;
     std::vector<const unsigned char*> masks;
     for (const StackLayer& l : layers) masks.push_back(l.mask);
     StackResult r;
@@ -384,43 +376,25 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     const SharedGuides guides = make_shared_guides(g, s, W, H, res.plan.path == Path::LightPasses);
     const bool atrous_like = s.type == "atrous" || s.type == "auto";
     res.sigma_albedo = albedo_sigma(atrous_like ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo, false);
+    res.diffuse_without_albedo =
+        guides.light_passes && (atrous_like ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo) == kAlbedoByPath &&
+        std::any_of(to_filter.begin(), to_filter.end(), [&](size_t k) { return is_diffuse_light(res.plan.terms[k].light); });
     g = Guides();  // the shared guides hold all that the filters read of them
     progress.report(0.05);
     stage("prepare");
-    // The stacks: the diffuse light passes in one of their own where their guide planes differ
-    // (no albedo term, kAlbedoByPath), the other terms in the other. Group k holds to_filter
-    // [begin, end); each filters its layers at once, sharing their weights.
-    struct Group {
-        size_t begin, end;
-        bool diffuse;
-        Image stack;
-        std::vector<StackLayer> layers;
-        StackResult filtered;
-    };
-    const bool split = guides.full_diffuse.width || guides.surface_diffuse.width;
-    const size_t n_diffuse = size_t(
-        std::stable_partition(to_filter.begin(), to_filter.end(),
-                              [&](size_t k) { return split && is_diffuse_light(res.plan.terms[k].light); }) -
-        to_filter.begin());
-    res.diffuse_without_albedo = n_diffuse > 0;
-    std::vector<Group> groups;
-    if (n_diffuse > 0) groups.push_back({0, n_diffuse, true, {}, {}, {}});
-    if (n_diffuse < to_filter.size()) groups.push_back({n_diffuse, to_filter.size(), false, {}, {}, {}});
-    for (Group& gr : groups) gr.stack = Image::uninitialized(W, H, int(3 * (gr.end - gr.begin)));
-    auto group_of = [&](size_t j) -> Group& { return j < n_diffuse ? groups.front() : groups.back(); };
+    Image stack = Image::uninitialized(W, H, int(3 * to_filter.size()));
     // The terms one at a time each, in parallel (their helpers run in parallel inside, but
     // the noise and firefly statistics end in serial steps): each writes its own planes.
     tbb::parallel_for(size_t(0), to_filter.size(), [&](size_t j) {
         TermResult& tr = res.terms[to_filter[j]];
-        Group& gr = group_of(j);
-        const int c0 = int(3 * (j - gr.begin));
-        term_illumination(tr.term, px, {gr.stack.plane(c0), gr.stack.plane(c0 + 1), gr.stack.plane(c0 + 2)});
-        tr.fireflies = suppress_fireflies(gr.stack, s.fireflies, c0);
-        tr.noise = relative_noise(gr.stack, guides.flat, c0);
+        term_illumination(tr.term, px, {stack.plane(int(3 * j)), stack.plane(int(3 * j + 1)), stack.plane(int(3 * j + 2))});
+        tr.fireflies = suppress_fireflies(stack, s.fireflies, int(3 * j));
+        tr.noise = relative_noise(stack, guides.flat, int(3 * j));
     });
     // Where each term reaches (atrous and auto filter it there only), one mask per colour
     // pass (Direct and Indirect share theirs).
     std::map<Pass, std::vector<unsigned char>> masks;
+    std::vector<StackLayer> layers;
     for (size_t j = 0; j < to_filter.size(); ++j) {
         const TermResult& tr = res.terms[to_filter[j]];
         const unsigned char* m = nullptr;
@@ -428,7 +402,7 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
             if (!masks.count(tr.term.color)) masks[tr.term.color] = term_mask(tr.term, px);
             if (!masks[tr.term.color].empty()) m = masks[tr.term.color].data();
         }
-        group_of(j).layers.push_back({tr.term.light, tr.noise, m});
+        layers.push_back({tr.term.light, tr.noise, m});
     }
     // Only the colour passes (and the source, for the output) are read from here on.
     for (size_t k : to_filter) {
@@ -437,13 +411,12 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     }
 
     stage("stack");
-    for (Group& gr : groups) {
-        const double b = 0.1 + 0.85 * double(gr.begin) / double(to_filter.size());
-        const double e = 0.1 + 0.85 * double(gr.end) / double(to_filter.size());
-        gr.filtered = run_filter(s, gr.layers, gr.stack, guides, progress.sub(b, e), gr.diffuse);
-        if (gr.filtered.out.empty()) gr.filtered.out = std::move(gr.stack);  // auto: all noise-free
-        else gr.stack = Image();
-        repair_nonfinite(gr.filtered.out);
+    StackResult filtered;
+    if (!to_filter.empty()) {
+        filtered = run_filter(s, layers, stack, guides, progress.sub(0.1, 0.95));
+        if (filtered.out.empty()) filtered.out = std::move(stack);  // auto: all noise-free
+        else stack = Image();
+        repair_nonfinite(filtered.out);
     }
     stage("filter");
     // Terms left as is (noise-free: Emit, Env) keep their own illumination.
@@ -458,12 +431,9 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
         TermResult& tr = res.terms[k];
         const auto j = std::find(to_filter.begin(), to_filter.end(), k);
         if (j != to_filter.end()) {
-            const Group& gr = group_of(size_t(j - to_filter.begin()));
-            const size_t i = size_t(j - to_filter.begin()) - gr.begin;
-            const StackResult& filtered = gr.filtered;
-            const int c0 = int(3 * i);
-            tr.filtered = filtered.filtered[i];
-            tr.note = filtered.notes[i];
+            const int c0 = int(3 * (j - to_filter.begin()));
+            tr.filtered = filtered.filtered[size_t(c0 / 3)];
+            tr.note = filtered.notes[size_t(c0 / 3)];
             estimates.push_back({filtered.out.plane(c0), filtered.out.plane(c0 + 1), filtered.out.plane(c0 + 2)});
             if (keep_estimates) {
                 tr.estimate = Image(W, H, 3);

@@ -59,15 +59,12 @@ struct FilterSettings {
 struct SharedGuides {
     FeatureStack full;            // albedo, normal, depth: bilateral, separable, manifold
     FeatureStack surface;         // albedo, normal (a-trous sigmas): atrous, noise estimation
-    /// The same without the albedo planes, for the diffuse light passes (kAlbedoByPath); empty
-    /// where they use the same planes as the others.
-    FeatureStack full_diffuse, surface_diffuse;
+    bool light_passes = false;    // the stacks hold light passes (the diffuse ones: kAlbedoByPath)
     Buffer log_depth; // atrous, noise estimation
     Image depth;                  // manifold
     std::vector<unsigned char> flat;  // where the guides are flat: noise estimation
 };
-/// light_passes: the stack holds light passes (the diffuse ones get full_diffuse and
-/// surface_diffuse).
+/// light_passes: the stacks to filter hold light passes.
 SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int width, int height,
                                 bool light_passes = false);
 
@@ -147,10 +144,10 @@ struct StackResult {
 };
 /// Runs the filter named in `s` on a stack of light layers (RGB triple k is layers[k]'s
 /// illumination), all at once: each tap's weight (features, and the luminance of the layers'
-/// sum) is computed once and applied to every layer. `auto` chooses per layer. diffuse: the
-/// layers are diffuse light passes (guides.full_diffuse and surface_diffuse, where set).
+/// sum) is computed once and applied to every layer. `auto` chooses per layer. The diffuse
+/// light passes leave the albedo planes out of their weights (kAlbedoByPath).
 StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
-                       const SharedGuides& guides, const ProgressSink& progress = {}, bool diffuse = false);
+                       const SharedGuides& guides, const ProgressSink& progress = {});
 
 /// The same on one layer. For `auto`, `choice` (if not null) receives what was chosen and
 /// why; an empty result means "left as is"; `noise` as in StackLayer.

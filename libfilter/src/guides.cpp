@@ -197,6 +197,7 @@ FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int wi
     };
     if (s.albedo > 0 && !g.albedo.empty())
         for (int c = 0; c < 3; ++c) add_scaled(albedo_src, c, s.albedo);
+    fs.albedo_planes = fs.planes.size();
     if (s.normal > 0 && !g.normal.empty())
         for (int c = 0; c < 3; ++c) add_scaled(g.normal, c, s.normal);
     if (s.depth > 0 && !g.depth.empty()) {

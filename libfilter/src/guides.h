@@ -42,19 +42,36 @@ struct FeatureSigmas {
 struct FeatureStack {
     int width = 0, height = 0;
     std::vector<std::shared_ptr<const Buffer>> planes;
+    size_t albedo_planes = 0;  // the first planes are albedo (make_guide_features)
+    /// Per layer of the stack filtered with these planes: 1 leaves the albedo planes out of
+    /// its weights (a diffuse light pass, kAlbedoByPath); empty: every layer uses them all.
+    std::vector<unsigned char> without_albedo;
+    /// Whether some layer leaves the albedo planes out: its filter then sums the exponent in
+    /// two parts, the albedo planes and the rest (split_albedo), and each layer takes its own.
+    bool splits_albedo() const {
+        if (albedo_planes == 0) return false;
+        for (unsigned char w : without_albedo)
+            if (w) return true;
+        return false;
+    }
+    bool layer_without_albedo(size_t k) const { return k < without_albedo.size() && without_albedo[k]; }
 };
-/// e[x] += sum_k (f_k[ri + x] - f_k[rj + x + dx])^2 for x in [x0, x1): the feature part of a
-/// weight's exponent between the centre row at plane offset ri and the tap row at rj, shifted
-/// by dx (x0, x1 keep x + dx inside the row; the row pointers stay inside the plane).
+/// e[x] += sum_k (f_k[ri + x] - f_k[rj + x + dx])^2 for x in [x0, x1), over the planes k in
+/// [p0, p1) (all by default): the feature part of a weight's exponent between the centre row at
+/// plane offset ri and the tap row at rj, shifted by dx (x0, x1 keep x + dx inside the row; the
+/// row pointers stay inside the plane).
 template <int N>
-LF_INLINE void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, size_t rj, int dx, int x0, int x1) {
+LF_INLINE void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, size_t rj, int dx, int x0, int x1,
+                                     size_t p0 = 0, size_t p1 = size_t(-1)) {
     // N pixels at a time (vec.h), summing the planes in registers (one load and store of e per
     // block, not per plane), plane by plane in order as the loop for the tail does.
-    const size_t P = fs.planes.size();
+    p1 = p1 < fs.planes.size() ? p1 : fs.planes.size();
+    const size_t P = p1 > p0 ? p1 - p0 : 0;
     constexpr size_t kMaxPlanes = 8;
     if (P == 0) return;
     if (P > kMaxPlanes) {
-        for (const auto& plane : fs.planes) {
+        for (size_t k = p0; k < p1; ++k) {
+            const auto& plane = fs.planes[k];
             const float* fi = plane->data() + ri;
             const float* fj = plane->data() + rj;
             for (int x = x0; x < x1; ++x) {
@@ -66,7 +83,7 @@ LF_INLINE void add_feature_distances(float* e, const FeatureStack& fs, size_t ri
     }
     const float* fi[kMaxPlanes];
     const float* fj[kMaxPlanes];
-    for (size_t p = 0; p < P; ++p) fi[p] = fs.planes[p]->data() + ri, fj[p] = fs.planes[p]->data() + rj;
+    for (size_t p = 0; p < P; ++p) fi[p] = fs.planes[p0 + p]->data() + ri, fj[p] = fs.planes[p0 + p]->data() + rj;
     int x = x0;
     for (; x + N <= x1; x += N) {
         Vf<N> acc = vload<N>(e + x);
@@ -84,6 +101,21 @@ LF_INLINE void add_feature_distances(float* e, const FeatureStack& fs, size_t ri
         }
         e[x] = acc;
     }
+}
+
+/// The feature exponent of one tap for the layers that leave the albedo planes out (e, the
+/// planes after them) and for the others (e_full = e + the albedo planes), over [x0, x1); e
+/// holds the tap's other terms already. Without a split, e gets every plane and e_full is e.
+template <int N>
+LF_INLINE void split_albedo(float* e, float* e_full, const FeatureStack& fs, bool split, size_t ri, size_t rj, int dx,
+                            int x0, int x1) {
+    if (!split) {
+        add_feature_distances<N>(e, fs, ri, rj, dx, x0, x1);
+        return;
+    }
+    add_feature_distances<N>(e, fs, ri, rj, dx, x0, x1, fs.albedo_planes);
+    for (int x = x0; x < x1; ++x) e_full[x] = e[x];
+    add_feature_distances<N>(e_full, fs, ri, rj, dx, x0, x1, 0, fs.albedo_planes);
 }
 
 /// The albedo the albedo guide planes are made from: a 3x3 binomial blur over the neighbours

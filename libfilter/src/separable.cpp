@@ -61,8 +61,10 @@ __attribute__((always_inline)) inline void accumulate_tap(
 // (values stay in range); vertical (normalise): colour over the filtered mask.
 template <int N>
 LF_INLINE void pass_row(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int r, float inv2sd2,
-              bool horizontal, bool normalise, int y, Span span, float* ef, float* w, float* acc) {
+              bool horizontal, bool normalise, int y, Span span, float* ef, float* w_plain, float* acc,
+              float* ef_full, float* w_full) {
     const int L = (C + 2) / 3, xs = span.begin, xe = span.end;
+    const bool split = fs.splits_albedo();  // ef_full, w_full: the layers with the albedo term
     const bool per_layer = !pp.lum->empty(), masked = !pp.mask.empty();
     const size_t row = size_t(y) * W;
     for (float* o : pp.out_color) std::fill(o + row, o + row + xs, 0.0f), std::fill(o + row + std::max(xs, xe), o + row + W, 0.0f);
@@ -78,10 +80,15 @@ LF_INLINE void pass_row(const PassPlanes& pp, int C, int W, int H, const Feature
         const size_t ri = row, rj = size_t(yy) * W;
         const float spatial = float(d * d) * inv2sd2;
         for (int x = x0; x < x1; ++x) ef[x] = spatial;
-        add_feature_distances<N>(ef, fs, ri, rj, dx, x0, x1);
+        split_albedo<N>(ef, ef_full, fs, split, ri, rj, dx, x0, x1);
         if (!per_layer)
-            for (int x = x0; x < x1; ++x) w[x] = fast_exp_neg(-ef[x]);
+            for (int x = x0; x < x1; ++x) w_plain[x] = fast_exp_neg(-ef[x]);
+        if (!per_layer && split)
+            for (int x = x0; x < x1; ++x) w_full[x] = fast_exp_neg(-ef_full[x]);
         for (int k = 0; k < L; ++k) {
+            const bool full = split && !fs.layer_without_albedo(size_t(k));
+            float* const w = full ? w_full : w_plain;
+            const float* const ef_k = full ? ef_full : ef;
             float* wsum = acc + size_t(W) * (C + L + k);
             float* msum = acc + size_t(W) * (C + k);
             const float* m = masked ? pp.mask[std::min(size_t(k), pp.mask.size() - 1)] + rj : nullptr;
@@ -96,17 +103,17 @@ LF_INLINE void pass_row(const PassPlanes& pp, int C, int W, int H, const Feature
                             *s2 = pp.color[size_t(3 * k + 2)] + o;
                 float *ws = wsum + x0, *ms = msum + x0, *a1 = a + W, *a2 = a + 2 * size_t(W);
                 if (per_layer && masked && pp.premultiply)
-                    accumulate_tap<true, true, true>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                    accumulate_tap<true, true, true>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, mj, s0, s1, s2, n);
                 else if (per_layer && masked)
-                    accumulate_tap<true, true>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                    accumulate_tap<true, true>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, mj, s0, s1, s2, n);
                 else if (per_layer)
-                    accumulate_tap<true, false>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                    accumulate_tap<true, false>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, mj, s0, s1, s2, n);
                 else if (masked && pp.premultiply)
-                    accumulate_tap<false, true, true>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                    accumulate_tap<false, true, true>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, mj, s0, s1, s2, n);
                 else if (masked)
-                    accumulate_tap<false, true>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                    accumulate_tap<false, true>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, mj, s0, s1, s2, n);
                 else
-                    accumulate_tap<false, false>(ws, ms, a, a1, a2, ef + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                    accumulate_tap<false, false>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, mj, s0, s1, s2, n);
                 continue;
             }
             // A layer of fewer channels (a stack that is not RGB).
@@ -115,7 +122,7 @@ LF_INLINE void pass_row(const PassPlanes& pp, int C, int W, int H, const Feature
                 const float* lj = (*pp.lum)[size_t(k)].data() + rj;
                 for (int x = x0; x < x1; ++x) {
                     const float t = li[x] - lj[x + dx];
-                    w[x] = fast_exp_neg(-(ef[x] + t * t));
+                    w[x] = fast_exp_neg(-(ef_k[x] + t * t));
                 }
             }
             for (int x = x0; x < x1; ++x) {
@@ -274,15 +281,20 @@ LF_INLINE void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const 
         return false;
     };
     using V = Vf<N>;
+    // The layers with the albedo term read e_full (split_albedo), the others e.
+    const bool split = fs.splits_albedo();
+    float* e_full = split ? e + size_t(t.n) * kSegment : e;
     for (int xb = xs; xb < xe; xb += kSegment) {
         const int xend = std::min(xe, xb + kSegment);
         for (int k = 0; k < t.n; ++k) {
             const int x0 = std::max(xb, t.x0[size_t(k)]), x1 = std::min(xend, t.x1[size_t(k)]);
             float* ek = e + size_t(k) * kSegment;  // ek[x - xb] for x in the segment
             for (int x = x0; x < x1; ++x) ek[x - xb] = t.spatial[size_t(k)];
-            add_feature_distances<N>(ek, fs, ri + size_t(xb), t.rj[size_t(k)] + size_t(xb), t.dx[size_t(k)], x0 - xb, x1 - xb);
+            split_albedo<N>(ek, e_full + size_t(k) * kSegment, fs, split, ri + size_t(xb), t.rj[size_t(k)] + size_t(xb),
+                            t.dx[size_t(k)], x0 - xb, x1 - xb);
         }
         for (int l = 0; l < L; ++l) {
+            const float* e_layer = split && !fs.layer_without_albedo(size_t(l)) ? e_full : e;
             const float* lum = (*pp.lum)[size_t(l)].data();
             const float* m = masked ? pp.mask[std::min(size_t(l), pp.mask.size() - 1)] : nullptr;
             const float *s0 = pp.color[size_t(3 * l)], *s1 = pp.color[size_t(3 * l + 1)], *s2 = pp.color[size_t(3 * l + 2)];
@@ -296,11 +308,11 @@ LF_INLINE void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const 
                 }
                 Sums<N> s;
                 if (n == N && x >= inner_b && x + N <= inner_e) {
-                    if (masked && pp.premultiply) block_sums<N, true, true>(s, t, e, xb, x, lum, ri, m, s0, s1, s2);
-                    else if (masked) block_sums<N, true, false>(s, t, e, xb, x, lum, ri, m, s0, s1, s2);
-                    else block_sums<N, false, false>(s, t, e, xb, x, lum, ri, m, s0, s1, s2);
+                    if (masked && pp.premultiply) block_sums<N, true, true>(s, t, e_layer, xb, x, lum, ri, m, s0, s1, s2);
+                    else if (masked) block_sums<N, true, false>(s, t, e_layer, xb, x, lum, ri, m, s0, s1, s2);
+                    else block_sums<N, false, false>(s, t, e_layer, xb, x, lum, ri, m, s0, s1, s2);
                 } else {
-                    border_sums(s, t, e, xb, x, n, lum, ri, m, pp.premultiply, s0, s1, s2);
+                    border_sums(s, t, e_layer, xb, x, n, lum, ri, m, pp.premultiply, s0, s1, s2);
                 }
                 const V* a[3] = {&s.a0, &s.a1, &s.a2};
                 if (pp.comp_weight) {  // the manifold's composite (masked, vertical)
@@ -333,7 +345,7 @@ void pass(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int
     const bool blocks = !pp.lum->empty() && C % 3 == 0;
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
         if (blocks) {
-            Buffer e(size_t(kSegment) * size_t(2 * r + 1));
+            Buffer e(size_t(kSegment) * size_t(2 * r + 1) * (fs.splits_albedo() ? 2 : 1));
             PassTaps t;
             for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
                 for (int y = rg.begin(); y < rg.end(); ++y)
@@ -343,10 +355,12 @@ void pass(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int
             return;
         }
         Buffer ef(static_cast<size_t>(W)), w(static_cast<size_t>(W)), acc(size_t(W) * (C + 2 * L));
+        Buffer ef_full(fs.splits_albedo() ? size_t(W) : 0), w_full(fs.splits_albedo() ? size_t(W) : 0);
         for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
             for (int y = rg.begin(); y < rg.end(); ++y)
                 pass_row<decltype(lanes)::value>(pp, C, W, H, fs, r, inv2sd2, horizontal, normalise, y,
-                                                 spans.empty() ? Span{0, W} : spans[size_t(y)], ef.data(), w.data(), acc.data());
+                                                 spans.empty() ? Span{0, W} : spans[size_t(y)], ef.data(), w.data(), acc.data(),
+                                                 ef_full.data(), w_full.data());
         });
     });
 }
