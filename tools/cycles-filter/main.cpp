@@ -262,7 +262,7 @@ int main(int argc, char** argv) {
     const P filter_params[] = {
         {"radius", "bilateral, separable, manifold: half width of the window, pixels (default 6)"},
         {"sigma-spatial", "bilateral, separable, manifold: spatial standard deviation, pixels (0 = radius/2)"},
-        {"sigma-albedo", "bandwidth on albedo differences; 0 = off; default -1: off on the light passes (they hold no albedo), 0.1 on Combined / albedo"},
+        {"sigma-albedo", "bandwidth on albedo differences; 0 = off; default -1: by pass, off for Diffuse Direct/Indirect (they hold no albedo), 0.1 for the others and for Combined / albedo"},
         {"sigma-normal", "bandwidth on normal differences |n_i - n_j| (default 0.3)"},
         {"sigma-depth", "bilateral, separable: on relative depth differences (0.05); manifold: the same inside its layers (0, off); atrous, auto: SVGF s_z on the depth gradient (1.0)"},
         {"sigma-color", "bilateral, separable, manifold: on log luminance differences of the illumination, in units of the pass's measured noise (3)"},

@@ -40,9 +40,12 @@
  *   int    radius         6     half width of the window, pixels (0..64)
  *   float  sigma_spatial  0     spatial standard deviation, pixels; 0 means radius/2
  *   float  sigma_albedo   -1    bandwidth on albedo RGB differences; 0 turns the term off;
- *                               -1 chooses by what is filtered: off on the light passes
- *                               (illumination without its colour: the term would add only
- *                               the albedo's noise), 0.1 on Combined divided by the albedo
+ *                               -1 chooses per light pass: off for Diffuse Direct and
+ *                               Indirect (illumination without the diffuse colour, which
+ *                               is what the albedo holds there: the term would add only
+ *                               its noise), 0.1 for glossy and transmission passes (the
+ *                               albedo follows the reflected and refracted scene) and for
+ *                               Combined divided by the albedo
  *   float  sigma_normal   0.3   bandwidth on |n_i - n_j|
  *   float  sigma_depth    0.05  bandwidth on relative depth differences |log d_i - log d_j|
  *                               (manifold: 0, off; its layers keep depths apart)
@@ -56,7 +59,7 @@
  *   float  sigma_luminance 4    SVGF s_l: luminance difference over the noise's std. deviation
  *   float  variance_cap   8     the local variance estimate is at most (cap * the pass's
  *                               measured relative noise * local mean)^2; 0 turns the cap off
- *   float  sigma_albedo   -1    Gaussian on albedo differences; -1 chooses by what is filtered,
+ *   float  sigma_albedo   -1    Gaussian on albedo differences; -1 chooses per light pass,
  *                               as above
  *   float  sigma_normal   0.3   Gaussian on |n_i - n_j|
  *   float  sigma_depth    1     SVGF s_z: depth difference over the local depth gradient
