@@ -54,7 +54,7 @@ TEST(Api, UnknownAndMistypedParameters) {
     lfSetFilterInt(f, "radius", 5);
     expect_no_error();
     EXPECT_EQ(lfGetFilterInt(f, "radius"), 5);
-    EXPECT_FLOAT_EQ(lfGetFilterFloat(f, "sigma_albedo"), -1.0f);  // by path
+    EXPECT_FLOAT_EQ(lfGetFilterFloat(f, "sigma_albedo"), -1.0f);  // by pass
     lfSetFilterInt(f, "radius", -2);
     lfCommitFilter(f);
     expect_error("radius must be in 0..64");

@@ -207,7 +207,9 @@ TEST(Accuracy, ManifoldLayersKeepDepthsApartBetterThanAPerPixelDepthTerm) {
         EXPECT_LT(layers.out, layers.in) << spp;
         EXPECT_GT(layers.ssim_out, layers.ssim_in) << spp;
         // And the full bilateral at 4 spp (96 px: 0.92x; at 16 spp manifold is 6% behind it).
-        if (std::string(spp) == "4") EXPECT_LT(layers.out, 0.97 * score("bilateral", render, "dof_reference.exr").out);
+        if (std::string(spp) == "4") {
+            EXPECT_LT(layers.out, 0.97 * score("bilateral", render, "dof_reference.exr").out);
+        }
     }
 }
 

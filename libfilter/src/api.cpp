@@ -132,7 +132,7 @@ std::map<std::string, LFFilterImpl::Value> default_params(const std::string& typ
     if (type == "bilateral" || type == "separable" || type == "manifold") {
         p["radius"] = b.radius;
         p["sigma_spatial"] = b.sigma_spatial;
-        p["sigma_albedo"] = b.sigmas.albedo;  // kAlbedoByPath
+        p["sigma_albedo"] = b.sigmas.albedo;  // kAlbedoByPass
         p["sigma_normal"] = b.sigmas.normal;
         p["sigma_color"] = b.sigmas.color;
         p["sigma_depth"] = type == "manifold" ? d.manifold_sigma_depth : b.sigmas.depth;
@@ -141,7 +141,7 @@ std::map<std::string, LFFilterImpl::Value> default_params(const std::string& typ
     if (type == "atrous" || type == "auto") {
         p["sigma_luminance"] = a.sigma_luminance;
         p["variance_cap"] = a.variance_cap;
-        p["sigma_albedo"] = a.sigma_albedo;  // kAlbedoByPath
+        p["sigma_albedo"] = a.sigma_albedo;  // kAlbedoByPass
         p["sigma_normal"] = a.sigma_normal;
         p["sigma_depth"] = a.sigma_depth;
         if (type == "atrous") p["levels"] = a.levels;
@@ -230,9 +230,9 @@ void validate(LFFilterImpl* f) {
     range("threads", 0, 4096);
     for (const auto& [n, v] : f->params) {
         const float* x = std::get_if<float>(&v);
-        if (!x || (n == "sigma_albedo" && *x == lf::kAlbedoByPath)) continue;
+        if (!x || (n == "sigma_albedo" && *x == lf::kAlbedoByPass)) continue;
         if (!std::isfinite(*x) || *x < 0)
-            throw invalid(n + (n == "sigma_albedo" ? " must be a finite value >= 0, or -1 (by path)"
+            throw invalid(n + (n == "sigma_albedo" ? " must be a finite value >= 0, or -1 (by pass)"
                                                    : " must be a finite value >= 0"));
     }
     if (f->pass_set) {

@@ -189,13 +189,13 @@ std::vector<unsigned char> term_mask(const Term& t, const PassImages& px) {
 
 StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
                        const SharedGuides& g, const ProgressSink& progress) {
-    // The guide planes, and which layers leave their albedo planes out (kAlbedoByPath: the
+    // The guide planes, and which layers leave their albedo planes out (kAlbedoByPass: the
     // diffuse light passes).
     FeatureStack full = g.full, surface = g.surface;
     std::vector<unsigned char> diffuse;
     for (const StackLayer& l : layers) diffuse.push_back(g.light_passes && is_diffuse_light(l.light));
-    if (s.bilateral.sigmas.albedo == kAlbedoByPath) full.without_albedo = diffuse;
-    if (s.atrous.sigma_albedo == kAlbedoByPath) surface.without_albedo = diffuse;
+    if (s.bilateral.sigmas.albedo == kAlbedoByPass) full.without_albedo = diffuse;
+    if (s.atrous.sigma_albedo == kAlbedoByPass) surface.without_albedo = diffuse;
     std::vector<const unsigned char*> masks;
     for (const StackLayer& l : layers) masks.push_back(l.mask);
     StackResult r;
@@ -377,7 +377,7 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     const bool atrous_like = s.type == "atrous" || s.type == "auto";
     res.sigma_albedo = albedo_sigma(atrous_like ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo, false);
     res.diffuse_without_albedo =
-        guides.light_passes && (atrous_like ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo) == kAlbedoByPath &&
+        guides.light_passes && (atrous_like ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo) == kAlbedoByPass &&
         std::any_of(to_filter.begin(), to_filter.end(), [&](size_t k) { return is_diffuse_light(res.plan.terms[k].light); });
     g = Guides();  // the shared guides hold all that the filters read of them
     progress.report(0.05);

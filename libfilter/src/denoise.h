@@ -15,8 +15,6 @@
 
 namespace lf {
 
-/// Every filter's parameters; `type` picks the filter: bilateral, separable, atrous, manifold
-/// or auto.
 /// sigma_albedo of every filter, by default: chosen per light pass. The diffuse passes
 /// (DiffDir, DiffInd) are illumination without the diffuse colour, which is what Denoising
 /// Albedo holds on a diffuse surface: an albedo term there adds only the albedo's own noise
@@ -24,24 +22,26 @@ namespace lf {
 /// the reflected and refracted scene, which Denoising Albedo follows through the specular
 /// bounce; Combined divided by the albedo keeps what the division misses: kAlbedoSigma.
 /// (Off everywhere was better at 4 spp but 4.4x worse on glossy_glass at 64 spp; README.)
-constexpr float kAlbedoByPath = -1.0f;
+constexpr float kAlbedoByPass = -1.0f;
 constexpr float kAlbedoSigma = 0.1f;
 /// The bandwidth used: `set` if >= 0, else by the pass (diffuse_light: DiffDir or DiffInd).
 float albedo_sigma(float set, bool diffuse_light);
 bool is_diffuse_light(Pass p);
 
+/// Every filter's parameters; `type` picks the filter: bilateral, separable, atrous, manifold
+/// or auto.
 struct FilterSettings {
     std::string type = "auto";
     /// bilateral, separable, and the filter inside manifold's layers
     BilateralParams bilateral = [] {
         BilateralParams b;
-        b.sigmas.albedo = kAlbedoByPath;
+        b.sigmas.albedo = kAlbedoByPass;
         return b;
     }();
     /// atrous, and auto
     AtrousParams atrous = [] {
         AtrousParams a;
-        a.sigma_albedo = kAlbedoByPath;
+        a.sigma_albedo = kAlbedoByPass;
         return a;
     }();
     int manifold_layers = 2;    // 2 and 4 score about the same on the samples (bench); 2 costs less
@@ -59,7 +59,7 @@ struct FilterSettings {
 struct SharedGuides {
     FeatureStack full;            // albedo, normal, depth: bilateral, separable, manifold
     FeatureStack surface;         // albedo, normal (a-trous sigmas): atrous, noise estimation
-    bool light_passes = false;    // the stacks hold light passes (the diffuse ones: kAlbedoByPath)
+    bool light_passes = false;    // the stacks hold light passes (the diffuse ones: kAlbedoByPass)
     Buffer log_depth; // atrous, noise estimation
     Image depth;                  // manifold
     std::vector<unsigned char> flat;  // where the guides are flat: noise estimation
@@ -145,7 +145,7 @@ struct StackResult {
 /// Runs the filter named in `s` on a stack of light layers (RGB triple k is layers[k]'s
 /// illumination), all at once: each tap's weight (features, and the luminance of the layers'
 /// sum) is computed once and applied to every layer. `auto` chooses per layer. The diffuse
-/// light passes leave the albedo planes out of their weights (kAlbedoByPath).
+/// light passes leave the albedo planes out of their weights (kAlbedoByPass).
 StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
                        const SharedGuides& guides, const ProgressSink& progress = {});
 

@@ -44,7 +44,7 @@ struct FeatureStack {
     std::vector<std::shared_ptr<const Buffer>> planes;
     size_t albedo_planes = 0;  // the first planes are albedo (make_guide_features)
     /// Per layer of the stack filtered with these planes: 1 leaves the albedo planes out of
-    /// its weights (a diffuse light pass, kAlbedoByPath); empty: every layer uses them all.
+    /// its weights (a diffuse light pass, kAlbedoByPass); empty: every layer uses them all.
     std::vector<unsigned char> without_albedo;
     /// Whether some layer leaves the albedo planes out: its filter then sums the exponent in
     /// two parts, the albedo planes and the rest (split_albedo), and each layer takes its own.
