@@ -109,13 +109,47 @@ LF_INLINE void add_feature_distances(float* e, const FeatureStack& fs, size_t ri
 template <int N>
 LF_INLINE void split_albedo(float* e, float* e_full, const FeatureStack& fs, bool split, size_t ri, size_t rj, int dx,
                             int x0, int x1) {
-    if (!split) {
-        add_feature_distances<N>(e, fs, ri, rj, dx, x0, x1);
+    const size_t A = fs.albedo_planes, P = fs.planes.size();
+    constexpr size_t kMaxPlanes = 8;
+    if (!split || P > kMaxPlanes) {
+        add_feature_distances<N>(e, fs, ri, rj, dx, x0, x1, split ? A : 0);
+        if (!split) return;
+        for (int x = x0; x < x1; ++x) e_full[x] = e[x];
+        add_feature_distances<N>(e_full, fs, ri, rj, dx, x0, x1, 0, A);
         return;
     }
-    add_feature_distances<N>(e, fs, ri, rj, dx, x0, x1, fs.albedo_planes);
-    for (int x = x0; x < x1; ++x) e_full[x] = e[x];
-    add_feature_distances<N>(e_full, fs, ri, rj, dx, x0, x1, 0, fs.albedo_planes);
+    // One pass: the planes after the albedo ones into e, then the albedo ones on top into
+    // e_full (the same sums, in the same order, as the two calls above).
+    const float* fi[kMaxPlanes];
+    const float* fj[kMaxPlanes];
+    for (size_t p = 0; p < P; ++p) fi[p] = fs.planes[p]->data() + ri, fj[p] = fs.planes[p]->data() + rj;
+    int x = x0;
+    for (; x + N <= x1; x += N) {
+        Vf<N> acc = vload<N>(e + x);
+        for (size_t p = A; p < P; ++p) {
+            const Vf<N> d = vload<N>(fi[p] + x) - vload<N>(fj[p] + (x + dx));
+            acc += d * d;
+        }
+        vstore(e + x, acc);
+        for (size_t p = 0; p < A; ++p) {
+            const Vf<N> d = vload<N>(fi[p] + x) - vload<N>(fj[p] + (x + dx));
+            acc += d * d;
+        }
+        vstore(e_full + x, acc);
+    }
+    for (; x < x1; ++x) {
+        float acc = e[x];
+        for (size_t p = A; p < P; ++p) {
+            const float d = fi[p][x] - fj[p][x + dx];
+            acc += d * d;
+        }
+        e[x] = acc;
+        for (size_t p = 0; p < A; ++p) {
+            const float d = fi[p][x] - fj[p][x + dx];
+            acc += d * d;
+        }
+        e_full[x] = acc;
+    }
 }
 
 /// The albedo the albedo guide planes are made from: a 3x3 binomial blur over the neighbours
