@@ -115,6 +115,14 @@ float albedo_sigma(float set, bool diffuse_light) { return set >= 0 ? set : diff
 
 bool is_diffuse_light(Pass p) { return p == Pass::DiffDir || p == Pass::DiffInd; }
 
+namespace {
+// Whether a layer of light pass p leaves the albedo planes out of its weights, for a filter
+// whose sigma_albedo is `set`: kAlbedoByPass, on the diffuse light passes.
+bool leaves_albedo_out(float set, const SharedGuides& g, Pass p) {
+    return set == kAlbedoByPass && g.light_passes && is_diffuse_light(p);
+}
+}  // namespace
+
 SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W, int H, bool light_passes) {
     SharedGuides sg;
     const std::string& t = s.type;
@@ -192,10 +200,10 @@ StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& l
     // The guide planes, and which layers leave their albedo planes out (kAlbedoByPass: the
     // diffuse light passes).
     FeatureStack full = g.full, surface = g.surface;
-    std::vector<unsigned char> diffuse;
-    for (const StackLayer& l : layers) diffuse.push_back(g.light_passes && is_diffuse_light(l.light));
-    if (s.bilateral.sigmas.albedo == kAlbedoByPass) full.without_albedo = diffuse;
-    if (s.atrous.sigma_albedo == kAlbedoByPass) surface.without_albedo = diffuse;
+    for (const StackLayer& l : layers) {
+        full.without_albedo.push_back(leaves_albedo_out(s.bilateral.sigmas.albedo, g, l.light));
+        surface.without_albedo.push_back(leaves_albedo_out(s.atrous.sigma_albedo, g, l.light));
+    }
     std::vector<const unsigned char*> masks;
     for (const StackLayer& l : layers) masks.push_back(l.mask);
     StackResult r;
@@ -376,9 +384,10 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     const SharedGuides guides = make_shared_guides(g, s, W, H, res.plan.path == Path::LightPasses);
     const bool atrous_like = s.type == "atrous" || s.type == "auto";
     res.sigma_albedo = albedo_sigma(atrous_like ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo, false);
-    res.diffuse_without_albedo =
-        guides.light_passes && (atrous_like ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo) == kAlbedoByPass &&
-        std::any_of(to_filter.begin(), to_filter.end(), [&](size_t k) { return is_diffuse_light(res.plan.terms[k].light); });
+    res.diffuse_without_albedo = std::any_of(to_filter.begin(), to_filter.end(), [&](size_t k) {
+        return leaves_albedo_out(atrous_like ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo, guides,
+                                 res.plan.terms[k].light);
+    });
     g = Guides();  // the shared guides hold all that the filters read of them
     progress.report(0.05);
     stage("prepare");

@@ -56,51 +56,73 @@ struct FeatureStack {
     }
     bool layer_without_albedo(size_t k) const { return k < without_albedo.size() && without_albedo[k]; }
 };
-/// e[x] += sum_k (f_k[ri + x] - f_k[rj + x + dx])^2 for x in [x0, x1), over the planes k in
-/// [p0, p1) (all by default): the feature part of a weight's exponent between the centre row at
-/// plane offset ri and the tap row at rj, shifted by dx (x0, x1 keep x + dx inside the row; the
-/// row pointers stay inside the plane).
+/// e[x] += sum_k (f_k[ri + x] - f_k[rj + x + dx])^2 for x in [x0, x1) over the planes k in
+/// [first, P); then, if e_full is given, e_full[x] = e[x] + the same sum over [0, first): the
+/// feature part of a weight's exponent between the centre row at plane offset ri and the tap
+/// row at rj, shifted by dx (x0, x1 keep x + dx inside the row; the row pointers stay inside
+/// the plane). Both in one pass over the planes.
 template <int N>
-LF_INLINE void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, size_t rj, int dx, int x0, int x1,
-                                     size_t p0 = 0, size_t p1 = size_t(-1)) {
-    // N pixels at a time (vec.h), summing the planes in registers (one load and store of e per
-    // block, not per plane), plane by plane in order as the loop for the tail does.
-    p1 = p1 < fs.planes.size() ? p1 : fs.planes.size();
-    const size_t P = p1 > p0 ? p1 - p0 : 0;
+LF_INLINE void sum_feature_planes(float* e, float* e_full, const FeatureStack& fs, size_t first, size_t ri, size_t rj,
+                                  int dx, int x0, int x1) {
+    const size_t P = fs.planes.size();
     constexpr size_t kMaxPlanes = 8;
     if (P == 0) return;
-    if (P > kMaxPlanes) {
-        for (size_t k = p0; k < p1; ++k) {
-            const auto& plane = fs.planes[k];
-            const float* fi = plane->data() + ri;
-            const float* fj = plane->data() + rj;
-            for (int x = x0; x < x1; ++x) {
-                const float d = fi[x] - fj[x + dx];
-                e[x] += d * d;
+    if (P > kMaxPlanes) {  // plane by plane, in the same order
+        auto add = [&](float* out, size_t p0, size_t p1) {
+            for (size_t k = p0; k < p1; ++k) {
+                const float* fi = fs.planes[k]->data() + ri;
+                const float* fj = fs.planes[k]->data() + rj;
+                for (int x = x0; x < x1; ++x) {
+                    const float d = fi[x] - fj[x + dx];
+                    out[x] += d * d;
+                }
             }
-        }
+        };
+        add(e, first, P);
+        if (!e_full) return;
+        for (int x = x0; x < x1; ++x) e_full[x] = e[x];
+        add(e_full, 0, first);
         return;
     }
+    // N pixels at a time (vec.h), summing the planes in registers (one load and store of e per
+    // block, not per plane), plane by plane in order as the loop for the tail does.
     const float* fi[kMaxPlanes];
     const float* fj[kMaxPlanes];
-    for (size_t p = 0; p < P; ++p) fi[p] = fs.planes[p0 + p]->data() + ri, fj[p] = fs.planes[p0 + p]->data() + rj;
+    for (size_t p = 0; p < P; ++p) fi[p] = fs.planes[p]->data() + ri, fj[p] = fs.planes[p]->data() + rj;
     int x = x0;
     for (; x + N <= x1; x += N) {
         Vf<N> acc = vload<N>(e + x);
-        for (size_t p = 0; p < P; ++p) {
+        for (size_t p = first; p < P; ++p) {
             const Vf<N> d = vload<N>(fi[p] + x) - vload<N>(fj[p] + (x + dx));
             acc += d * d;
         }
         vstore(e + x, acc);
+        if (!e_full) continue;
+        for (size_t p = 0; p < first; ++p) {
+            const Vf<N> d = vload<N>(fi[p] + x) - vload<N>(fj[p] + (x + dx));
+            acc += d * d;
+        }
+        vstore(e_full + x, acc);
     }
     for (; x < x1; ++x) {
         float acc = e[x];
-        for (size_t p = 0; p < P; ++p) {
+        for (size_t p = first; p < P; ++p) {
             const float d = fi[p][x] - fj[p][x + dx];
             acc += d * d;
         }
         e[x] = acc;
+        if (!e_full) continue;
+        for (size_t p = 0; p < first; ++p) {
+            const float d = fi[p][x] - fj[p][x + dx];
+            acc += d * d;
+        }
+        e_full[x] = acc;
     }
+}
+/// Every plane into e (sum_feature_planes).
+template <int N>
+LF_INLINE void add_feature_distances(float* e, const FeatureStack& fs, size_t ri, size_t rj, int dx, int x0, int x1) {
+    sum_feature_planes<N>(e, nullptr, fs, 0, ri, rj, dx, x0, x1);
 }
 
 /// The feature exponent of one tap for the layers that leave the albedo planes out (e, the
@@ -109,47 +131,8 @@ LF_INLINE void add_feature_distances(float* e, const FeatureStack& fs, size_t ri
 template <int N>
 LF_INLINE void split_albedo(float* e, float* e_full, const FeatureStack& fs, bool split, size_t ri, size_t rj, int dx,
                             int x0, int x1) {
-    const size_t A = fs.albedo_planes, P = fs.planes.size();
-    constexpr size_t kMaxPlanes = 8;
-    if (!split || P > kMaxPlanes) {
-        add_feature_distances<N>(e, fs, ri, rj, dx, x0, x1, split ? A : 0);
-        if (!split) return;
-        for (int x = x0; x < x1; ++x) e_full[x] = e[x];
-        add_feature_distances<N>(e_full, fs, ri, rj, dx, x0, x1, 0, A);
-        return;
-    }
-    // One pass: the planes after the albedo ones into e, then the albedo ones on top into
-    // e_full (the same sums, in the same order, as the two calls above).
-    const float* fi[kMaxPlanes];
-    const float* fj[kMaxPlanes];
-    for (size_t p = 0; p < P; ++p) fi[p] = fs.planes[p]->data() + ri, fj[p] = fs.planes[p]->data() + rj;
-    int x = x0;
-    for (; x + N <= x1; x += N) {
-        Vf<N> acc = vload<N>(e + x);
-        for (size_t p = A; p < P; ++p) {
-            const Vf<N> d = vload<N>(fi[p] + x) - vload<N>(fj[p] + (x + dx));
-            acc += d * d;
-        }
-        vstore(e + x, acc);
-        for (size_t p = 0; p < A; ++p) {
-            const Vf<N> d = vload<N>(fi[p] + x) - vload<N>(fj[p] + (x + dx));
-            acc += d * d;
-        }
-        vstore(e_full + x, acc);
-    }
-    for (; x < x1; ++x) {
-        float acc = e[x];
-        for (size_t p = A; p < P; ++p) {
-            const float d = fi[p][x] - fj[p][x + dx];
-            acc += d * d;
-        }
-        e[x] = acc;
-        for (size_t p = 0; p < A; ++p) {
-            const float d = fi[p][x] - fj[p][x + dx];
-            acc += d * d;
-        }
-        e_full[x] = acc;
-    }
+    if (split) sum_feature_planes<N>(e, e_full, fs, fs.albedo_planes, ri, rj, dx, x0, x1);
+    else add_feature_distances<N>(e, fs, ri, rj, dx, x0, x1);
 }
 
 /// The albedo the albedo guide planes are made from: a 3x3 binomial blur over the neighbours
