@@ -327,6 +327,43 @@ TEST(Manifold, AssignmentIsSoftAndSumsToOne) {
     EXPECT_FLOAT_EQ(a.back()[0], 1.0f);  // misses are a layer of their own
 }
 
+TEST(Guides, PrefilteredAlbedoIsTheBinomialMeanOverItsSurface) {
+    // prefilter_albedo runs N pixels at a time, and pixel by pixel at the borders: at every
+    // width it is the 3x3 binomial mean over the neighbours with normals within dot 0.9 and
+    // depths within 5%, as written out here. 37 px: blocks and borders both.
+    const int w = 37, h = 9;
+    Guides g = random_guides(w, h, 5, 0.0f, 1.0f, 0.2f);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+            if ((x / 5 + y) % 3 != 0)  // most pixels share a normal, some do not
+                for (int c = 0; c < 3; ++c) g.normal.at(c, x, y) = c == 2 ? 1.0f : 0.0f;
+    Image want(w, h, 3);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            double ws = 0, sum[3] = {};
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) {
+                    const int xx = x + dx, yy = y + dy;
+                    if (xx < 0 || xx >= w || yy < 0 || yy >= h) continue;
+                    double dot = 0;
+                    for (int c = 0; c < 3; ++c) dot += double(g.normal.at(c, x, y)) * g.normal.at(c, xx, yy);
+                    const float di = g.depth.at(0, x, y), dj = g.depth.at(0, xx, yy);
+                    if (dot < 0.9 || std::abs(di - dj) > 0.05f * std::max(di, dj)) continue;
+                    const double wt = (2 - std::abs(dx)) * (2 - std::abs(dy));
+                    ws += wt;
+                    for (int c = 0; c < 3; ++c) sum[c] += wt * g.albedo.at(c, xx, yy);
+                }
+            for (int c = 0; c < 3; ++c) want.at(c, x, y) = ws > 0 ? float(sum[c] / ws) : g.albedo.at(c, x, y);
+        }
+    for (int lanes : {16, 8, 4}) {
+        if (lanes > machine_lanes()) continue;
+        limit_machine_lanes(lanes);
+        const Image got = prefilter_albedo(g);
+        for (size_t i = 0; i < want.data.size(); ++i) ASSERT_NEAR(got.data[i], want.data[i], 1e-5f) << lanes << " lanes, " << i;
+    }
+    limit_machine_lanes(0);
+}
+
 TEST(Noise, GrowsWithNoiseAndIgnoresScale) {
     Image clean(64, 64, 3, 1.0f);
     Image a = noise_image(64, 64, 1, 0.05f), b = noise_image(64, 64, 2, 0.5f);

@@ -313,15 +313,22 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     const LayerPasses& lp = res.passes;
     const int W = in.width, H = in.height;
 
-    // Guides: the Denoising passes, else the plain Normal and Depth passes.
+    // Guides: the Denoising passes, else the plain Normal and Depth passes. What the decoder's
+    // scan found finite is not scanned again.
+    auto finite = [&](Pass p) {
+        auto it = in.scans.find(p);
+        return it != in.scans.end() && std::all_of(it->second.begin(), it->second.end(),
+                                                   [](const ValueScan& v) { return v.nonfinite == 0; });
+    };
     Guides g;
+    const bool albedo_finite = finite(Pass::DenoisingAlbedo);
     if (px.count(Pass::DenoisingAlbedo)) g.albedo = px[Pass::DenoisingAlbedo];
-    if (px.count(Pass::DenoisingNormal)) g.normal = std::move(px[Pass::DenoisingNormal]);
-    else if (px.count(Pass::Normal)) g.normal = std::move(px[Pass::Normal]);
+    const Pass normal = px.count(Pass::DenoisingNormal) ? Pass::DenoisingNormal : Pass::Normal;
+    if (px.count(normal)) g.normal = std::move(px[normal]);
     if (px.count(Pass::DenoisingDepth)) g.depth = std::move(px[Pass::DenoisingDepth]);
     else if (px.count(Pass::Depth)) g.depth = std::move(px[Pass::Depth]);
     for (Pass p : {Pass::DenoisingNormal, Pass::Normal, Pass::DenoisingDepth, Pass::Depth}) px.erase(p);
-    sanitize_guides(g);
+    sanitize_guides(g, albedo_finite, finite(normal));
 
     // Repair what the decoder's scan found; keep each pass's peak, and the source's mean, to
     // find the terms too faint to filter.
@@ -337,7 +344,7 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     std::vector<double> source_mean;
     for (int c = 0; c < 3 && c < px.at(res.plan.source).channels; ++c)
         source_mean.push_back(mean_abs(px.at(res.plan.source).plane(c), size_t(W) * H));
-    if (px.count(Pass::DenoisingAlbedo)) px[Pass::DenoisingAlbedo] = g.albedo;
+    if (px.count(Pass::DenoisingAlbedo) && !albedo_finite) px[Pass::DenoisingAlbedo] = g.albedo;  // as repaired
     const Image& source = px.at(res.plan.source);  // RGBA; the terms read its RGB
 
     if (res.plan.path == Path::LightPasses) {

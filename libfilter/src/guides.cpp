@@ -8,8 +8,9 @@
 
 namespace lf {
 
-void sanitize_guides(Guides& g) {
+void sanitize_guides(Guides& g, bool albedo_finite, bool normal_finite) {
     for (Image* im : {&g.albedo, &g.normal, &g.depth}) {
+        if ((im == &g.albedo && albedo_finite) || (im == &g.normal && normal_finite)) continue;
         float* d = im->data.data();
         const bool depth = im == &g.depth;
         parallel_chunks(im->data.size(), size_t(std::max(1, im->width)), [&](size_t b, size_t e) {
@@ -100,46 +101,68 @@ double mean_abs(const float* l, size_t n, const unsigned char* mask) {
 // noisy guide stops the filter at its own noise; geometric edges stay sharp. (Demodulation
 // keeps the albedo as rendered, so the recombination is exact.)
 namespace {
-// One row y of prefilter_albedo into sum (3 W) and wsum (W); w: W floats of scratch.
-LF_ROW_KERNEL
-void prefilter_row(const Guides& g, int W, int H, int C, int y, float* wsum, float* sum, float* w) {
+// One row y of prefilter_albedo into out (its first 3 planes), N pixels at a time: the 9 taps'
+// weights (binomial, 0 off the surface) and sums in registers; near the left and right borders
+// the same sums pixel by pixel, over the taps inside the image.
+template <int N>
+LF_INLINE void prefilter_row(const Guides& g, int W, int H, int C, int y, Image& out) {
+    using V = Vf<N>;
     const Image& albedo = g.albedo;
     const bool has_n = !g.normal.empty(), has_d = !g.depth.empty();
-    std::fill(wsum, wsum + W, 0.0f);
-    std::fill(sum, sum + size_t(W) * 3, 0.0f);
     const size_t ri = size_t(y) * W;
-    // Tap by tap, each a branch-free loop over the row.
-    for (int dy = -1; dy <= 1; ++dy) {
-        const int yy = y + dy;
-        if (yy < 0 || yy >= H) continue;
-        const size_t rj = size_t(yy) * W;
-        for (int dx = -1; dx <= 1; ++dx) {
-            const int x0 = std::max(0, -dx), x1 = std::min(W, W - dx);
-            const float wt = float((2 - std::abs(dx)) * (2 - std::abs(dy)));
-            for (int x = x0; x < x1; ++x) w[x] = wt;
-            if (has_n) {
-                const float *a0 = g.normal.plane(0), *a1 = g.normal.plane(1), *a2 = g.normal.plane(2);
-                for (int x = x0; x < x1; ++x) {
-                    const size_t i = ri + size_t(x), j = rj + size_t(x + dx);
-                    const float dot = a0[i] * a0[j] + a1[i] * a1[j] + a2[i] * a2[j];
-                    w[x] = dot < 0.9f ? 0.0f : w[x];
+    const float* n[3] = {has_n ? g.normal.plane(0) : nullptr, has_n ? g.normal.plane(1) : nullptr,
+                         has_n ? g.normal.plane(2) : nullptr};
+    const float* d = has_d ? g.depth.plane(0) : nullptr;
+    const float* a[3] = {albedo.plane(0), albedo.plane(std::min(1, C - 1)), albedo.plane(std::min(2, C - 1))};
+    const int y0 = std::max(0, y - 1), y1 = std::min(H - 1, y + 1);
+    // The weight of the tap at j for the centre i: the same tests as the loop below.
+    auto pixel = [&](int x) {
+        const size_t i = ri + size_t(x);
+        float wsum = 0.0f, sum[3] = {};
+        for (int yy = y0; yy <= y1; ++yy)
+            for (int dx = -1; dx <= 1; ++dx) {
+                const int xx = x + dx;
+                if (xx < 0 || xx >= W) continue;
+                const size_t j = size_t(yy) * W + size_t(xx);
+                float w = float((2 - std::abs(dx)) * (2 - std::abs(yy - y)));
+                if (has_n) w = n[0][i] * n[0][j] + n[1][i] * n[1][j] + n[2][i] * n[2][j] < 0.9f ? 0.0f : w;
+                if (has_d) w = std::abs(d[i] - d[j]) > 0.05f * std::max(d[i], d[j]) ? 0.0f : w;
+                wsum += w;
+                for (int c = 0; c < C; ++c) sum[c] += w * a[c][j];
+            }
+        for (int c = 0; c < C; ++c) out.plane(c)[i] = wsum > 0 ? sum[c] / wsum : a[c][i];
+    };
+    int x = 0;
+    for (; x < std::min(W, 1); ++x) pixel(x);
+    for (; x + N <= W - 1; x += N) {
+        const size_t i = ri + size_t(x);
+        V n0{}, n1{}, n2{}, di{};
+        if (has_n) n0 = vload<N>(n[0] + i), n1 = vload<N>(n[1] + i), n2 = vload<N>(n[2] + i);
+        if (has_d) di = vload<N>(d + i);
+        V wsum{}, s0{}, s1{}, s2{};  // a[1], a[2] repeat a[0] where C < 3; only C are stored
+        for (int yy = y0; yy <= y1; ++yy)
+            for (int dx = -1; dx <= 1; ++dx) {
+                const size_t j = size_t(yy) * W + size_t(x + dx);
+                V w = vsplat<V>(float((2 - std::abs(dx)) * (2 - std::abs(yy - y))));
+                if (has_n) {
+                    const V dot = n0 * vload<N>(n[0] + j) + n1 * vload<N>(n[1] + j) + n2 * vload<N>(n[2] + j);
+                    w = dot < vsplat<V>(0.9f) ? vsplat<V>(0.0f) : w;
                 }
-            }
-            if (has_d) {
-                const float* d = g.depth.plane(0);
-                for (int x = x0; x < x1; ++x) {
-                    const float di = d[ri + size_t(x)], dj = d[rj + size_t(x + dx)];
-                    w[x] = std::abs(di - dj) > 0.05f * std::max(di, dj) ? 0.0f : w[x];
+                if (has_d) {
+                    const V dj = vload<N>(d + j);
+                    w = vabs(di - dj) > 0.05f * (di > dj ? di : dj) ? vsplat<V>(0.0f) : w;
                 }
+                wsum += w;
+                s0 += w * vload<N>(a[0] + j);
+                s1 += w * vload<N>(a[1] + j);
+                s2 += w * vload<N>(a[2] + j);
             }
-            for (int x = x0; x < x1; ++x) wsum[x] += w[x];
-            for (int c = 0; c < C; ++c) {
-                const float* p = albedo.plane(c) + rj + dx;
-                float* sc = sum + size_t(W) * c;
-                for (int x = x0; x < x1; ++x) sc[x] += w[x] * p[x];
-            }
-        }
+        const auto on = wsum > vsplat<V>(0.0f);
+        const V inv = on ? vsplat<V>(1.0f) / wsum : vsplat<V>(0.0f);
+        const V sum[3] = {s0, s1, s2};
+        for (int c = 0; c < C; ++c) vstore(out.plane(c) + i, on ? sum[c] * inv : vload<N>(a[c] + i));
     }
+    for (; x < W; ++x) pixel(x);
 }
 }  // namespace
 
@@ -148,21 +171,12 @@ Image prefilter_albedo(const Guides& g) {
     const int W = albedo.width, H = albedo.height, C = std::min(3, albedo.channels);
     Image out = Image::uninitialized(W, H, albedo.channels);
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-        std::vector<float> wsum(static_cast<size_t>(W)), sum(size_t(W) * 3), w(static_cast<size_t>(W));
-        for (int y = rg.begin(); y < rg.end(); ++y) {
-            prefilter_row(g, W, H, C, y, wsum.data(), sum.data(), w.data());
-            const size_t ri = size_t(y) * W;
-            for (int c = 0; c < albedo.channels; ++c) {
-                const float* a = albedo.plane(c) + ri;
-                float* o = out.plane(c) + ri;
-                if (c >= 3) {
-                    std::copy(a, a + W, o);
-                    continue;
-                }
-                const float* sc = sum.data() + size_t(W) * c;
-                for (int x = 0; x < W; ++x) o[x] = wsum[size_t(x)] > 0 ? sc[x] / wsum[size_t(x)] : a[x];
-            }
-        }
+        for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
+            for (int y = rg.begin(); y < rg.end(); ++y) prefilter_row<decltype(lanes)::value>(g, W, H, C, y, out);
+        });
+        for (int c = 3; c < albedo.channels; ++c)
+            std::copy(albedo.plane(c) + size_t(rg.begin()) * W, albedo.plane(c) + size_t(rg.end()) * W,
+                      out.plane(c) + size_t(rg.begin()) * W);
     });
     return out;
 }
@@ -172,7 +186,9 @@ Buffer log_depth_plane(const Image& depth) {
     Buffer ld(depth.pixels());
     const float* d = depth.plane(0);
     parallel_chunks(ld.size(), size_t(depth.width), [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) ld[i] = d[i] > 0.0f ? std::log(d[i]) : kMissLogDepth;
+        // fast_log: depths here are finite (sanitized) and normal (flushed on load; a denormal
+        // would give about log 2^-127, still far from every hit).
+        for (size_t i = b; i < e; ++i) ld[i] = d[i] > 0.0f ? fast_log(d[i]) : kMissLogDepth;
     });
     return ld;
 }

@@ -21,8 +21,9 @@ struct Guides {
     Image depth;   // 1 channel, or empty; 0 (or >= 1e9) where nothing was hit
 };
 
-/// Replaces NaN/Inf by 0 and maps "no hit" depths (1e10 of the Depth pass) to 0.
-void sanitize_guides(Guides& g);
+/// Replaces NaN/Inf by 0 and maps "no hit" depths (1e10 of the Depth pass) to 0. The albedo
+/// or normal is left as it is where the decoder's scan found it finite already.
+void sanitize_guides(Guides& g, bool albedo_finite = false, bool normal_finite = false);
 
 /// Bandwidths of the feature terms of a cross-bilateral weight (lecture 15, slide 24):
 ///   w(i,j) = exp(-|p_i-p_j|^2/2s_d^2) * prod_k exp(-|f_ki - f_kj|^2 / 2 s_k^2).

@@ -34,7 +34,11 @@ LF_INLINE void flat_row(const FeatureStack& fs, const Buffer& ld, int W, int y, 
 }
 }  // namespace
 
-int noise_sample_step(int W, int H) { return size_t(W / 2) * size_t(H / 2) > 600000 ? 4 : 2; }
+int noise_sample_step(int W, int H) {
+    int step = 2;
+    while (size_t(W / step) * size_t(H / step) > 150000) step *= 2;
+    return step;
+}
 
 namespace {
 int sampled_rows(int H, int step) { return H < 3 ? 0 : (H - 3) / step + 1; }  // y = 1 + step k <= H - 2

@@ -17,8 +17,9 @@ namespace lf {
 double relative_noise(const Image& illum, const std::vector<unsigned char>& flat = {}, int c0 = 0);
 
 /// The pixels relative_noise samples: every noise_sample_step-th in x and y from (1, 1), at
-/// odd positions. 2 up to ~600k samples (1080p: 518k), 4 above (2160p: 518k): a median needs
-/// a number of samples, not a share of the image, so the estimate costs the same at any size.
+/// odd positions. The smallest of 2, 4, 8, ... that keeps them to 150k (1080p: 4, 130k; 2160p:
+/// 8, 130k): a median needs a number of samples, not a share of the image (its relative error
+/// is ~1.25 / sqrt(n), 0.3% here), so the estimate costs the same at any size.
 int noise_sample_step(int width, int height);
 
 /// The sampled pixels (noise_sample_step) whose 3x3 neighbourhood is flat in the guides: the

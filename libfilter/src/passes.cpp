@@ -310,9 +310,11 @@ void recombination_row_error(const std::vector<Term>& terms, const std::vector<s
 double recombination_error(const std::vector<Term>& terms, const PassImages& px,
                            const Image& reference) {
     // The noisy terms recombined, row by row: colour * light (a demodulated term gives its
-    // light back), against the reference; sums per row, added in order. Every 4th row: a
-    // missing pass shows in any of them, at a quarter of the memory traffic.
-    const size_t W = size_t(reference.width), nb = (size_t(reference.height) + 3) / 4;
+    // light back), against the reference; sums per row, added in order. Every 8th row: a
+    // missing pass shows in any of them (one 8 rows high is always seen), at an eighth of the
+    // memory traffic.
+    constexpr size_t kRowStep = 8;
+    const size_t W = size_t(reference.width), nb = (size_t(reference.height) + kRowStep - 1) / kRowStep;
     std::vector<double> diff(nb, 0.0), norm(nb, 0.0);
     std::vector<std::array<const float*, 3>> light(terms.size()), color(terms.size());
     for (size_t t = 0; t < terms.size(); ++t)
@@ -322,7 +324,7 @@ double recombination_error(const std::vector<Term>& terms, const PassImages& px,
         }
     tbb::parallel_for(size_t(0), nb, [&](size_t k) {
         std::vector<float> sum(W);
-        recombination_row_error(terms, light, color, reference, 4 * k * W, W, sum.data(), diff[k], norm[k]);
+        recombination_row_error(terms, light, color, reference, kRowStep * k * W, W, sum.data(), diff[k], norm[k]);
     });
     double d = 0.0, m = 0.0;
     for (size_t k = 0; k < nb; ++k) d += diff[k], m += norm[k];
