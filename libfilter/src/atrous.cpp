@@ -425,7 +425,8 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
         }
     };
     for (int k = 0; k < L; ++k) mark_off_mask(k);
-    std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap), var_next(static_cast<size_t>(L), Buffer(n));
+    std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap), var_next;
+    for (int k = 0; k < L; ++k) var_next.emplace_back(n);  // not a copy of one: that is a serial memcpy each
 
     // Depth term denominators: s_z * |grad z_p| per pixel (central differences of log depth).
     Buffer inv_z;

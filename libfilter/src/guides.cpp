@@ -23,11 +23,12 @@ void sanitize_guides(Guides& g, bool albedo_finite, bool normal_finite) {
 }
 
 Buffer layer_luminance(const Image& im, int k) {
-    Buffer l(im.pixels(), 0.0f);
+    Buffer l(im.pixels());  // written in full below, by all threads
     const int c0 = 3 * k, nc = std::min(3, im.channels - c0);
     parallel_chunks(l.size(), size_t(im.width), [&](size_t b, size_t e) {
         if (nc < 3) {
             if (nc > 0) std::copy(im.plane(c0) + b, im.plane(c0) + e, l.data() + b);
+            else std::fill(l.data() + b, l.data() + e, 0.0f);
         } else {
             const float *r = im.plane(c0), *g = im.plane(c0 + 1), *bl = im.plane(c0 + 2);
             for (size_t i = b; i < e; ++i) l[i] = 0.2126f * r[i] + 0.7152f * g[i] + 0.0722f * bl[i];

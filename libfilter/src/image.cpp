@@ -4,6 +4,9 @@
 #include <cmath>
 #include <limits>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <sys/mman.h>
 #include <unistd.h>
 
@@ -92,6 +95,16 @@ void trim_buffer_pool() {
 }
 
 LF_ROW_KERNEL
+Image Image::zeros(int w, int h, int c) {
+    Image im = uninitialized(w, h, c);
+    constexpr size_t kChunk = size_t(1) << 16;
+    const size_t n = im.data.size();
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, (n + kChunk - 1) / kChunk), [&](const tbb::blocked_range<size_t>& r) {
+        std::fill(im.data.data() + r.begin() * kChunk, im.data.data() + std::min(n, r.end() * kChunk), 0.0f);
+    });
+    return im;
+}
+
 ValueScan scan_values(float* p, size_t n) {
     // The peak as the bits of a float: floats >= 0 order as their bits do, and a max over
     // ints vectorises (one over floats would not, for NaN). NaN and Inf count as 0.

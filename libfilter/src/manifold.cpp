@@ -1,5 +1,8 @@
 #include "manifold.h"
 
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -8,26 +11,42 @@
 namespace lf {
 
 std::vector<Buffer> manifold_assignment(const Image& depth, int layers) {
-    const size_t n = depth.pixels();
+    const size_t n = depth.pixels(), W = size_t(std::max(1, depth.width));
     const float* d = depth.plane(0);
-    // Quantiles of the log depth of the hits, from a histogram (exact enough for centres
-    // that merge when closer than 0.05).
-    float lo = 1e30f, hi = -1e30f;
-    size_t hits = 0;
-    for (size_t i = 0; i < n; ++i)
-        if (d[i] > 0.0f) {
-            const float l = std::log(d[i]);
-            lo = std::min(lo, l), hi = std::max(hi, l);
-            ++hits;
+    // Log depth once (fast_log: depths are finite and normal here), and its range over the hits,
+    // per block of rows then over the blocks (min, max and counts: the same for any order).
+    Buffer ld(n);
+    const size_t block = W * 16, nb = (n + block - 1) / block;
+    std::vector<float> lo_b(nb, 1e30f), hi_b(nb, -1e30f);
+    std::vector<size_t> hits_b(nb, 0);
+    tbb::parallel_for(size_t(0), nb, [&](size_t k) {
+        for (size_t i = k * block; i < std::min(n, (k + 1) * block); ++i) {
+            const bool hit = d[i] > 0.0f;
+            ld[i] = hit ? fast_log(d[i]) : 0.0f;
+            lo_b[k] = hit ? std::min(lo_b[k], ld[i]) : lo_b[k];
+            hi_b[k] = hit ? std::max(hi_b[k], ld[i]) : hi_b[k];
+            hits_b[k] += hit;
         }
+    });
+    const float lo = *std::min_element(lo_b.begin(), lo_b.end()), hi = *std::max_element(hi_b.begin(), hi_b.end());
+    size_t hits = 0;
+    for (size_t h : hits_b) hits += h;
     std::vector<Buffer> a;
     const bool any_miss = hits < n;
     if (hits) {
+        // Quantiles of the log depth of the hits, from a histogram (exact enough for centres
+        // that merge when closer than 0.05); per block, then added (counts: any order).
         constexpr int kBins = 4096;
         const float bin = std::max(hi - lo, 1e-6f) / kBins;
+        tbb::enumerable_thread_specific<std::vector<size_t>> local(std::vector<size_t>(kBins + 1, 0));
+        tbb::parallel_for(size_t(0), nb, [&](size_t k) {
+            std::vector<size_t>& h = local.local();
+            for (size_t i = k * block; i < std::min(n, (k + 1) * block); ++i)
+                if (d[i] > 0.0f) ++h[size_t(std::clamp(int((ld[i] - lo) / bin), 0, kBins))];
+        });
         std::vector<size_t> hist(kBins + 1, 0);
-        for (size_t i = 0; i < n; ++i)
-            if (d[i] > 0.0f) ++hist[size_t(std::clamp(int((std::log(d[i]) - lo) / bin), 0, kBins))];
+        for (const std::vector<size_t>& h : local)
+            for (size_t b = 0; b <= size_t(kBins); ++b) hist[b] += h[b];
         Buffer centres;
         size_t cum = 0;
         int b = 0;
@@ -40,21 +59,23 @@ std::vector<Buffer> manifold_assignment(const Image& depth, int layers) {
         const float spread = centres.size() > 1 ? (centres.back() - centres.front()) / float(centres.size() - 1) : 1.0f;
         const float inv2s2 = 1.0f / (2.0f * 0.5f * spread * 0.5f * spread);
         const size_t K = centres.size();
-        a.assign(K, Buffer(n, 0.0f));
-        parallel_chunks(n, size_t(depth.width), [&](size_t b0, size_t b1) {
+        for (size_t k = 0; k < K; ++k) a.emplace_back(n);  // every pixel is written below
+        parallel_chunks(n, W, [&](size_t b0, size_t b1) {
             float w[64];
             for (size_t i = b0; i < b1; ++i) {
-                if (!(d[i] > 0.0f)) continue;
-                const float ld = std::log(d[i]);
+                if (!(d[i] > 0.0f)) {  // a miss: the miss layer's
+                    for (size_t k = 0; k < K; ++k) a[k][i] = 0.0f;
+                    continue;
+                }
                 float sum = 0;
                 for (size_t k = 0; k < K; ++k) {
-                    const float t = ld - centres[k];
+                    const float t = ld[i] - centres[k];
                     w[k] = fast_exp_neg(-t * t * inv2s2);
                     sum += w[k];
                 }
                 if (sum < 1e-30f) {  // beyond the outer centres: the nearest layer takes it
-                    const size_t k = ld < centres.front() ? 0 : K - 1;
-                    a[k][i] = 1.0f;
+                    const size_t nearest = ld[i] < centres.front() ? 0 : K - 1;
+                    for (size_t k = 0; k < K; ++k) a[k][i] = k == nearest ? 1.0f : 0.0f;
                     continue;
                 }
                 // Shares under 1e-3 are dropped, so that each layer covers only part of the
@@ -69,8 +90,10 @@ std::vector<Buffer> manifold_assignment(const Image& depth, int layers) {
         });
     }
     if (any_miss) {
-        Buffer miss(n, 0.0f);
-        for (size_t i = 0; i < n; ++i) miss[i] = d[i] > 0.0f ? 0.0f : 1.0f;
+        Buffer miss(n);
+        parallel_chunks(n, W, [&](size_t b0, size_t b1) {
+            for (size_t i = b0; i < b1; ++i) miss[i] = d[i] > 0.0f ? 0.0f : 1.0f;
+        });
         a.push_back(std::move(miss));
     }
     return a;
@@ -85,7 +108,7 @@ void manifold(const Image& color, const FeatureStack& fs, const std::vector<Buff
         return;
     }
     const auto a = manifold_assignment(depth, p.layers);
-    Image out(color.width, color.height, C), norm(color.width, color.height, stack_layers(color));
+    Image out = Image::zeros(color.width, color.height, C), norm = Image::zeros(color.width, color.height, stack_layers(color));
     for (size_t k = 0; k < a.size(); ++k) {
         separable_composite(color, fs, lum, p.filter, a[k].data(), out, norm);
         progress.report(double(k + 1) / a.size());

@@ -241,8 +241,9 @@ Image term_illumination(const Term& t, const PassImages& px) {
 
 Image recombine(const std::vector<Term>& terms, const std::vector<ConstPlanes3>& illumination,
                 const PassImages& px, int width, int height) {
-    Image out(width, height, 3);
+    Image out = Image::uninitialized(width, height, 3);
     parallel_chunks(out.pixels(), size_t(width), [&](size_t b, size_t e) {
+        for (int c = 0; c < 3; ++c) std::fill(out.plane(c) + b, out.plane(c) + e, 0.0f);
         for (size_t k = 0; k < terms.size(); ++k) {
             const Term& t = terms[k];
             for (int c = 0; c < 3; ++c) {
