@@ -116,7 +116,8 @@ LF_INLINE void prefilter_row(const Guides& g, int W, int H, int C, int y, Image&
     const float* d = has_d ? g.depth.plane(0) : nullptr;
     const float* a[3] = {albedo.plane(0), albedo.plane(std::min(1, C - 1)), albedo.plane(std::min(2, C - 1))};
     const int y0 = std::max(0, y - 1), y1 = std::min(H - 1, y + 1);
-    // The weight of the tap at j for the centre i: the same tests as the loop below.
+    // One pixel's sums, tap by tap over the taps inside the image (the borders): the same
+    // weights as the blocks below.
     auto pixel = [&](int x) {
         const size_t i = ri + size_t(x);
         float wsum = 0.0f, sum[3] = {};

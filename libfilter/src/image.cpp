@@ -94,7 +94,6 @@ void trim_buffer_pool() {
     p.kept = 0;
 }
 
-LF_ROW_KERNEL
 Image Image::zeros(int w, int h, int c) {
     Image im = uninitialized(w, h, c);
     constexpr size_t kChunk = size_t(1) << 16;
@@ -105,6 +104,7 @@ Image Image::zeros(int w, int h, int c) {
     return im;
 }
 
+LF_ROW_KERNEL
 ValueScan scan_values(float* p, size_t n) {
     // The peak as the bits of a float: floats >= 0 order as their bits do, and a max over
     // ints vectorises (one over floats would not, for NaN). NaN and Inf count as 0.

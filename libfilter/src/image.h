@@ -106,8 +106,8 @@ struct Image {
         im.data = Buffer(size_t(w) * h * c);
         return im;
     }
-    /// Filled with 0 by all threads (the constructor fills on one: 20 planes at 1080p took
-    /// ~15 ms of serial time before the manifold filter).
+    /// Filled with 0 by all threads; the constructor fills on one (the manifold filter's 20
+    /// accumulation planes at 1080p are 166 MB).
     static Image zeros(int w, int h, int c);
 
     size_t pixels() const { return size_t(width) * height; }
