@@ -146,7 +146,6 @@ SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W,
     sg.light_passes = light_passes;
     sg.flat = flat_pixels(sg.surface, sg.log_depth, W, H);
     if (t != "atrous" && t != "auto") sg.surface = FeatureStack();  // only the mask needed them
-    if (t == "manifold") sg.depth = g.depth;
     return sg;
 }
 
@@ -221,7 +220,7 @@ StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& l
         ManifoldParams mp{s.manifold_layers, s.bilateral};
         // The guide planes (full) hold a depth term only if manifold_sigma_depth is set: by
         // default the soft layers alone keep depths apart.
-        manifold(stack, full, color_features(stack, color_sigmas(s, layers, stack, g)), g.depth, mp, r.out, progress);
+        manifold(stack, full, color_features(stack, color_sigmas(s, layers, stack, g)), g.log_depth, mp, r.out, progress);
     } else if (t == "auto") {
         // Levels per layer from its own noise; a layer left as is gets 0 levels (its planes
         // pass through).

@@ -60,8 +60,7 @@ struct SharedGuides {
     FeatureStack full;            // albedo, normal, depth: bilateral, separable, manifold
     FeatureStack surface;         // albedo, normal (a-trous sigmas): atrous, noise estimation
     bool light_passes = false;    // the stacks hold light passes (the diffuse ones: kAlbedoByPass)
-    Buffer log_depth; // atrous, noise estimation
-    Image depth;                  // manifold
+    Buffer log_depth; // atrous, manifold, noise estimation
     std::vector<unsigned char> flat;  // where the guides are flat: noise estimation
 };
 /// light_passes: the stacks to filter hold light passes.

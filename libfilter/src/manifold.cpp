@@ -11,21 +11,23 @@
 namespace lf {
 
 std::vector<Buffer> manifold_assignment(const Image& depth, int layers) {
-    const size_t n = depth.pixels(), W = size_t(std::max(1, depth.width));
-    const float* d = depth.plane(0);
-    // Log depth once (fast_log: depths are finite and normal here), and its range over the hits,
-    // per block of rows then over the blocks (min, max and counts: the same for any order).
-    Buffer ld(n);
+    return manifold_assignment(log_depth_plane(depth), depth.width, layers);
+}
+
+std::vector<Buffer> manifold_assignment(const Buffer& ld, int width, int layers) {
+    const size_t n = ld.size(), W = size_t(std::max(1, width));
+    auto hit = [&](size_t i) { return ld[i] != kMissLogDepth; };
+    // The log depth's range over the hits, per block of rows then over the blocks (min, max
+    // and counts: the same for any order).
     const size_t block = W * 16, nb = (n + block - 1) / block;
     std::vector<float> lo_b(nb, 1e30f), hi_b(nb, -1e30f);
     std::vector<size_t> hits_b(nb, 0);
     tbb::parallel_for(size_t(0), nb, [&](size_t k) {
         for (size_t i = k * block; i < std::min(n, (k + 1) * block); ++i) {
-            const bool hit = d[i] > 0.0f;
-            ld[i] = hit ? fast_log(d[i]) : 0.0f;
-            lo_b[k] = hit ? std::min(lo_b[k], ld[i]) : lo_b[k];
-            hi_b[k] = hit ? std::max(hi_b[k], ld[i]) : hi_b[k];
-            hits_b[k] += hit;
+            const bool h = hit(i);
+            lo_b[k] = h ? std::min(lo_b[k], ld[i]) : lo_b[k];
+            hi_b[k] = h ? std::max(hi_b[k], ld[i]) : hi_b[k];
+            hits_b[k] += h;
         }
     });
     const float lo = *std::min_element(lo_b.begin(), lo_b.end()), hi = *std::max_element(hi_b.begin(), hi_b.end());
@@ -42,7 +44,7 @@ std::vector<Buffer> manifold_assignment(const Image& depth, int layers) {
         tbb::parallel_for(size_t(0), nb, [&](size_t k) {
             std::vector<size_t>& h = local.local();
             for (size_t i = k * block; i < std::min(n, (k + 1) * block); ++i)
-                if (d[i] > 0.0f) ++h[size_t(std::clamp(int((ld[i] - lo) / bin), 0, kBins))];
+                if (hit(i)) ++h[size_t(std::clamp(int((ld[i] - lo) / bin), 0, kBins))];
         });
         std::vector<size_t> hist(kBins + 1, 0);
         for (const std::vector<size_t>& h : local)
@@ -63,7 +65,7 @@ std::vector<Buffer> manifold_assignment(const Image& depth, int layers) {
         parallel_chunks(n, W, [&](size_t b0, size_t b1) {
             float w[64];
             for (size_t i = b0; i < b1; ++i) {
-                if (!(d[i] > 0.0f)) {  // a miss: the miss layer's
+                if (!hit(i)) {  // a miss: the miss layer's
                     for (size_t k = 0; k < K; ++k) a[k][i] = 0.0f;
                     continue;
                 }
@@ -92,22 +94,22 @@ std::vector<Buffer> manifold_assignment(const Image& depth, int layers) {
     if (any_miss) {
         Buffer miss(n);
         parallel_chunks(n, W, [&](size_t b0, size_t b1) {
-            for (size_t i = b0; i < b1; ++i) miss[i] = d[i] > 0.0f ? 0.0f : 1.0f;
+            for (size_t i = b0; i < b1; ++i) miss[i] = hit(i) ? 0.0f : 1.0f;
         });
         a.push_back(std::move(miss));
     }
     return a;
 }
 
-void manifold(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum, const Image& depth,
+void manifold(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum, const Buffer& log_depth,
               const ManifoldParams& p, Image& dst, const ProgressSink& progress) {
     const size_t n = color.pixels();
     const int C = color.channels;
-    if (depth.empty()) {  // no depth: one layer, the separable filter
+    if (log_depth.empty()) {  // no depth: one layer, the separable filter
         separable_bilateral(color, fs, lum, p.filter, dst);
         return;
     }
-    const auto a = manifold_assignment(depth, p.layers);
+    const auto a = manifold_assignment(log_depth, color.width, p.layers);
     Image out = Image::zeros(color.width, color.height, C), norm = Image::zeros(color.width, color.height, stack_layers(color));
     for (size_t k = 0; k < a.size(); ++k) {
         separable_composite(color, fs, lum, p.filter, a[k].data(), out, norm);

@@ -20,11 +20,14 @@ struct ManifoldParams {
 /// own layers, so a foreground edge never bleeds into the background behind it; and unlike a
 /// narrow per-pixel depth term, the soft layers do not stop at the noise of a depth that the
 /// lens has mixed from foreground and background.
-/// `color` is a stack of layers and `lum` their colour features, as in separable_bilateral.
+/// `color` is a stack of layers and `lum` their colour features, as in separable_bilateral;
+/// `log_depth` is log_depth_plane of the depth (kMissLogDepth where nothing was hit).
 void manifold(const Image& color, const FeatureStack& features, const std::vector<Buffer>& lum,
-              const Image& depth, const ManifoldParams& p, Image& dst, const ProgressSink& progress = {});
+              const Buffer& log_depth, const ManifoldParams& p, Image& dst, const ProgressSink& progress = {});
 
-/// The soft assignment planes (one per layer, misses last), exposed for tests.
+/// The soft assignment planes (one per layer, misses last), from the log depth of `width`-wide
+/// rows; and from a depth image (its log_depth_plane), for tests.
+std::vector<Buffer> manifold_assignment(const Buffer& log_depth, int width, int layers);
 std::vector<Buffer> manifold_assignment(const Image& depth, int layers);
 
 }  // namespace lf
