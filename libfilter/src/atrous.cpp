@@ -125,7 +125,11 @@ LF_INLINE void block_kernel(const LayerRow& r, const Taps& t, const float* e, in
     using V = Vf<N>;
     V a0{}, a1{}, a2{}, ws{}, vs{};
     const V li = vload<N>(r.li + x), il = vload<N>(r.il + x) * kLog2e;
-    for (int k = 0; k < t.n; ++k) {
+    // do-while: the centre row is always there (t.n >= 5). With a loop that might not run,
+    // GCC 12 joins the two paths with a PHI of the selects' mask below and lowers it to one
+    // branch per lane.
+    int k = 0;
+    do {
         const size_t o = t.rj[k] + size_t(x + t.dx[k]);
         const V d = vabs(li - vload<N>(r.l + o));
         const V arg = -(vload<N>(e + size_t(k) * kSegment + (x - xb)) + d * il);
@@ -136,18 +140,22 @@ LF_INLINE void block_kernel(const LayerRow& r, const Taps& t, const float* e, in
         a0 += w * vload<N>(r.s0 + o);
         a1 += w * vload<N>(r.s1 + o);
         a2 += w * vload<N>(r.s2 + o);
-    }
+    } while (++k < t.n);
     if constexpr (kMask) {
-        const auto set = li < vsplat<V>(kOutside);
-        const auto on = set & (ws > vsplat<V>(0.0f));
-        const V inv = on ? vsplat<V>(1.0f) / ws : vsplat<V>(0.0f);
-        const V o0 = on ? a0 * inv : vload<N>(r.c0 + x), o1 = on ? a1 * inv : vload<N>(r.c1 + x),
-                 o2 = on ? a2 * inv : vload<N>(r.c2 + x);
+        // Filtered where the mask is set and some tap counts, that is where inv > 0 (1 / ws is
+        // finite: a weight is 0 or normal). Every select tests one comparison of its own: GCC
+        // 12 cannot blend on the & of two comparisons in 16 lanes, and falls back to one
+        // branch per lane (it made the masked kernel's epilogue longer than its 25 taps).
+        // The product is not folded into such a select: x 0 is not 0 for every x.
+        const V inv = (ws > vsplat<V>(0.0f) ? vsplat<V>(1.0f) / ws : vsplat<V>(0.0f)) *
+                      (li < vsplat<V>(kOutside) ? vsplat<V>(1.0f) : vsplat<V>(0.0f));
+        const V o0 = inv > 0.0f ? a0 * inv : vload<N>(r.c0 + x), o1 = inv > 0.0f ? a1 * inv : vload<N>(r.c1 + x),
+                 o2 = inv > 0.0f ? a2 * inv : vload<N>(r.c2 + x);
         vstore(r.o0 + x, o0);
         vstore(r.o1 + x, o1);
         vstore(r.o2 + x, o2);
-        vstore(r.vo + x, on ? vs * inv * inv : vload<N>(r.vi + x));
-        if (r.lo) vstore(r.lo + x, set ? vluminance(o0, o1, o2) : vsplat<V>(kOutside));
+        vstore(r.vo + x, inv > 0.0f ? vs * inv * inv : vload<N>(r.vi + x));
+        if (r.lo) vstore(r.lo + x, li < vsplat<V>(kOutside) ? vluminance(o0, o1, o2) : vsplat<V>(kOutside));
     } else {
         const V o0 = a0 / ws, o1 = a1 / ws, o2 = a2 / ws;
         vstore(r.o0 + x, o0);

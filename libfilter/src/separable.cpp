@@ -212,6 +212,40 @@ LF_INLINE void block_sums(Sums<N>& s, const PassTaps& t, const float* e, int xb,
     }
 }
 
+// The manifold's composite for one block of n <= N pixels at i of layer l: where the pixel
+// is in the manifold layer (weight wk > 0) and the layer covers it (ms / ws > 1e-20), its
+// weight into the norm and its weighted colour into the sums. A full block is vector code
+// without a branch: a select there tests one comparison, because GCC 12 lowers a select on
+// the & of two comparisons, or on one joined from two paths, to a branch per lane.
+template <int N>
+LF_INLINE void composite_block(const PassPlanes& pp, const Sums<N>& s, int l, size_t i, int n) {
+    using V = Vf<N>;
+    const V* a[3] = {&s.a0, &s.a1, &s.a2};
+    float* norm = pp.comp_norm[size_t(l)] + i;
+    if (n == N) {
+        const V wk = vload<N>(pp.comp_weight + i);
+        const V on = (wk > vsplat<V>(0.0f) ? vsplat<V>(1.0f) : vsplat<V>(0.0f)) *
+                     (s.ms / s.ws > vsplat<V>(1e-20f) ? vsplat<V>(1.0f) : vsplat<V>(0.0f));
+        vstore(norm, vload<N>(norm) + (on > 0.0f ? wk : vsplat<V>(0.0f)));
+        for (int c = 0; c < 3; ++c) {
+            float* o = pp.comp_color[size_t(3 * l + c)] + i;
+            const V v = s.ms > vsplat<V>(1e-30f) ? *a[c] / s.ms : vsplat<V>(0.0f);
+            const V prev = vload<N>(o);
+            vstore(o, on > 0.0f ? prev + wk * v : prev);
+        }
+        return;
+    }
+    float ms[N], ws[N], ac[3][N];
+    vstore(ms, s.ms), vstore(ws, s.ws);
+    for (int c = 0; c < 3; ++c) vstore(ac[c], *a[c]);
+    for (int j = 0; j < n; ++j) {
+        const float wk = pp.comp_weight[i + size_t(j)];
+        if (!(wk > 0.0f && ms[j] / ws[j] > 1e-20f)) continue;
+        norm[j] += wk;
+        for (int c = 0; c < 3; ++c) pp.comp_color[size_t(3 * l + c)][i + size_t(j)] += wk * (ms[j] > 1e-30f ? ac[c][j] / ms[j] : 0.0f);
+    }
+}
+
 // The same for n <= N pixels where some taps fall outside the image: tap by tap, over the
 // pixels each reaches, into lanes.
 template <int N>
@@ -316,16 +350,7 @@ LF_INLINE void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const 
                 }
                 const V* a[3] = {&s.a0, &s.a1, &s.a2};
                 if (pp.comp_weight) {  // the manifold's composite (masked, vertical)
-                    const V wk = vload_upto<N>(pp.comp_weight + ri + x, n);
-                    const auto on = (wk > vsplat<V>(0.0f)) & (s.ms / s.ws > vsplat<V>(1e-20f));
-                    float* norm = pp.comp_norm[size_t(l)] + ri + x;
-                    vstore_upto(norm, vload_upto<N>(norm, n) + (on ? wk : vsplat<V>(0.0f)), n);
-                    const auto has = s.ms > vsplat<V>(1e-30f);
-                    for (int c = 0; c < 3; ++c) {
-                        float* o = pp.comp_color[size_t(3 * l + c)] + ri + x;
-                        const V v = has ? *a[c] / s.ms : vsplat<V>(0.0f);
-                        vstore_upto(o, on ? vload_upto<N>(o, n) + wk * v : vload_upto<N>(o, n), n);
-                    }
+                    composite_block<N>(pp, s, l, ri + size_t(x), n);
                     continue;
                 }
                 for (int c = 0; c < 3; ++c) {

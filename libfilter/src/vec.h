@@ -85,19 +85,39 @@ LF_INLINE V vabs(const V& v) {
     std::memcpy(&x, &i, sizeof x);
     return x;
 }
-/// fast_exp2_neg (guides.h), lane by lane, the same operations.
+/// 2^f for f in (-1, 0], as fast_exp2_neg's polynomial.
 template <class V>
-LF_INLINE V vexp2_neg(const V& v) {
-    V t = v;
-    t = t < vsplat<V>(-125.9f) ? vsplat<V>(-125.9f) : t;
-    using I = IntsOf<V>;
-    const I i = __builtin_convertvector(t, I);  // truncation, as int(t)
-    const V f = t - __builtin_convertvector(i, V);
+LF_INLINE V vexp2_poly(const V& f) {
     V p = vsplat<V>(6.76744349e-3f);
     p = p * f + 5.30748167e-2f;
     p = p * f + 2.39341571e-1f;
     p = p * f + 6.93030310e-1f;
-    p = p * f + 9.99997411e-1f;
+    return p * f + 9.99997411e-1f;
+}
+/// fast_exp2_neg (guides.h), lane by lane: the same result, to the bit.
+///
+/// With 16 lanes (AVX-512) the integer part is split off and put back with vrndscaleps and
+/// vscalefps: 3 instructions where the conversions to and from integers, the exponent's bits
+/// and the product take 6. The exponent is at least -125, so p 2^i is normal and exact either
+/// way. They are written as inline assembly because the intrinsics cannot be inlined into a
+/// kernel template that has no target of its own (only its 16-lane entry point has one, and
+/// only AVX-512 machines run it; see for_machine_width).
+template <class V>
+LF_INLINE V vexp2_neg(const V& v) {
+    V t = v;
+    t = t < vsplat<V>(-125.9f) ? vsplat<V>(-125.9f) : t;
+#if defined(__x86_64__)
+    if constexpr (lanes_of<V> == 16) {
+        V ti, r;
+        asm("vrndscaleps $11, %1, %0" : "=v"(ti) : "v"(t));  // toward zero, as int(t); no exceptions
+        const V p = vexp2_poly(t - ti);
+        asm("vscalefps %2, %1, %0" : "=v"(r) : "v"(p), "v"(ti));  // p 2^ti
+        return r;
+    }
+#endif
+    using I = IntsOf<V>;
+    const I i = __builtin_convertvector(t, I);  // truncation, as int(t)
+    const V p = vexp2_poly(t - __builtin_convertvector(i, V));
     const I bits = (i + 127) << 23;
     V scale;
     std::memcpy(&scale, &bits, sizeof scale);
