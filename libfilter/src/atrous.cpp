@@ -132,9 +132,9 @@ LF_INLINE void block_kernel(const LayerRow& r, const Taps& t, const float* e, in
     do {
         const size_t o = t.rj[k] + size_t(x + t.dx[k]);
         const V d = vabs(li - vload<N>(r.l + o));
-        const V arg = -(vload<N>(e + size_t(k) * kSegment + (x - xb)) + d * il);
-        V w = vexp2_neg(arg);
-        if constexpr (kMask) w = arg < vsplat<V>(-125.9f) ? vsplat<V>(0.0f) : w;
+        const V arg = vload<N>(e + size_t(k) * kSegment + (x - xb)) + d * il;  // the weight is 2^-arg
+        V w = vexp2_negx(arg);
+        if constexpr (kMask) w = arg > vsplat<V>(125.9f) ? vsplat<V>(0.0f) : w;
         ws += w;
         vs += w * w * vload<N>(r.var + o);
         a0 += w * vload<N>(r.s0 + o);

@@ -123,6 +123,30 @@ LF_INLINE V vexp2_neg(const V& v) {
     std::memcpy(&scale, &bits, sizeof scale);
     return p * scale;
 }
+/// 2^-x for x >= 0: vexp2_neg(-x), to the bit (but a NaN gives 2^-125.9), in fewer
+/// instructions at 16 lanes. The clamp is one vminps (GCC makes a compare and a blend of the
+/// select); with i = trunc(x) and g = x - i = -f, p(f) is Horner's rule in g with the odd
+/// coefficients negated (each step gives +-p_k exactly); only the exponent is negated.
+template <class V>
+LF_INLINE V vexp2_negx(const V& x) {
+#if defined(__x86_64__)
+    if constexpr (lanes_of<V> == 16) {
+        V c, xi, r;
+        asm("vminps %2, %1, %0" : "=v"(c) : "v"(x), "v"(vsplat<V>(125.9f)));  // x < 125.9 ? x : 125.9
+        asm("vrndscaleps $11, %1, %0" : "=v"(xi) : "v"(c));
+        const V g = c - xi;
+        V p = vsplat<V>(6.76744349e-3f);
+        p = p * g - 5.30748167e-2f;
+        p = p * g + 2.39341571e-1f;
+        p = p * g - 6.93030310e-1f;
+        p = p * g + 9.99997411e-1f;
+        const V ni = -xi;
+        asm("vscalefps %2, %1, %0" : "=v"(r) : "v"(p), "v"(ni));
+        return r;
+    }
+#endif
+    return vexp2_neg(-x);
+}
 /// fast_exp_neg (guides.h), lane by lane.
 template <class V>
 LF_INLINE V vexp_neg(const V& x) {
