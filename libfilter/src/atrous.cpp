@@ -199,6 +199,65 @@ LF_INLINE void border_kernel(const LayerRow& r, const Taps& t, const float* e, i
     }
 }
 
+// One tap's exponents (atrous_segment) for the pixels [b, en) of a row segment, in one pass:
+// its depth term |z_i - z_j| / (s_z |grad z_i|) / distance (none without ld), plus its feature
+// planes as split_albedo sums them (e without the albedo planes where the stack splits them,
+// e_full with every plane), each then in base 2 with the kernel weight folded in. ci and cj
+// are the centre and tap rows' offsets of the segment's first pixel in the planes; e and
+// e_full are indexed from it. The same operations in the same order as a pass per term.
+template <int N>
+LF_INLINE void tap_exponents(float* e, float* e_full, const FeatureStack& fs, bool split, const float* ld,
+                             const float* inv_z, size_t ci, size_t cj, int dx, float inv_dist, float log2h, int b, int en) {
+    constexpr size_t kMaxPlanes = 8;
+    const size_t P = fs.planes.size(), first = split ? fs.albedo_planes : 0;
+    if (P > kMaxPlanes) {  // plane by plane (sum_feature_planes), then the conversion
+        for (int x = b; x < en; ++x) e[x] = ld ? std::abs(ld[ci + x] - ld[cj + size_t(x + dx)]) * inv_z[ci + x] * inv_dist : 0.0f;
+        split_albedo<N>(e, e_full, fs, split, ci, cj, dx, b, en);
+        for (int x = b; x < en; ++x) e[x] = e[x] * kLog2e - log2h;
+        if (split)
+            for (int x = b; x < en; ++x) e_full[x] = e_full[x] * kLog2e - log2h;
+        return;
+    }
+    const float* fi[kMaxPlanes];
+    const float* fj[kMaxPlanes];
+    for (size_t p = 0; p < P; ++p) fi[p] = fs.planes[p]->data() + ci, fj[p] = fs.planes[p]->data() + cj + dx;
+    const float* zi = ld ? ld + ci : nullptr;
+    const float* zj = ld ? ld + cj + dx : nullptr;
+    const float* iz = inv_z ? inv_z + ci : nullptr;
+    auto pixels = [&](auto lanes, int x) LF_LAMBDA_INLINE {
+        constexpr int M = decltype(lanes)::value;  // N, or 1 for the tail
+        using V = std::conditional_t<M == 1, float, Vf<M>>;
+        auto load = [](const float* q) LF_LAMBDA_INLINE {
+            if constexpr (M == 1) return *q;
+            else return vload<M>(q);
+        };
+        auto store = [](float* q, const V& v) LF_LAMBDA_INLINE {
+            if constexpr (M == 1) *q = v;
+            else vstore(q, v);
+        };
+        auto absv = [](const V& v) LF_LAMBDA_INLINE {
+            if constexpr (M == 1) return std::abs(v);
+            else return vabs(v);
+        };
+        V acc = V{} + 0.0f;
+        if (zi) acc = absv(load(zi + x) - load(zj + x)) * load(iz + x) * inv_dist;
+        for (size_t p = first; p < P; ++p) {
+            const V d = load(fi[p] + x) - load(fj[p] + x);
+            acc += d * d;
+        }
+        store(e + x, acc * kLog2e - log2h);
+        if (!split) return;
+        for (size_t p = 0; p < first; ++p) {
+            const V d = load(fi[p] + x) - load(fj[p] + x);
+            acc += d * d;
+        }
+        store(e_full + x, acc * kLog2e - log2h);
+    };
+    int x = b;
+    for (; x + N <= en; x += N) pixels(std::integral_constant<int, N>{}, x);
+    for (; x < en; ++x) pixels(std::integral_constant<int, 1>{}, x);
+}
+
 // One output row segment [xb, xe) of one level: 25 taps of the dilated B3 kernel. The feature
 // and depth part of each tap's exponent is computed once for every layer of the stack; each
 // layer then adds its luminance term and keeps its sums and variance. A layer with a mask is
@@ -250,18 +309,8 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, 
         const size_t rj = t.rj[k];
         const int tx = dx / step, ty = int((long(rj) - long(ri)) / W) / step;
         const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
-        for (int x = x0; x < x1; ++x) ek[x - xb] = 0.0f;
-        if (!inv_z.empty()) {
-            const float* zi = ld.data() + ri;
-            const float* zj = ld.data() + rj;
-            const float* iz = inv_z.data() + ri;
-            for (int x = x0; x < x1; ++x) ek[x - xb] += std::abs(zi[x] - zj[x + dx]) * iz[x] * inv_dist;
-        }
-        split_albedo<N>(ek, ekf, fs, split, ri + size_t(xb), rj + size_t(xb), dx, x0 - xb, x1 - xb);
-        const float log2h = std::log2(t.h[k]);
-        for (int x = x0; x < x1; ++x) ek[x - xb] = ek[x - xb] * kLog2e - log2h;  // base 2, kernel weight in
-        if (split)
-            for (int x = x0; x < x1; ++x) ekf[x - xb] = ekf[x - xb] * kLog2e - log2h;
+        tap_exponents<N>(ek, ekf, fs, split, inv_z.empty() ? nullptr : ld.data(), inv_z.empty() ? nullptr : inv_z.data(),
+                         ri + size_t(xb), rj + size_t(xb), dx, inv_dist, std::log2(t.h[k]), x0 - xb, x1 - xb);
     }
     for (int j = 0; j < A; ++j) {
         const int k = layers[size_t(j)];
