@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include "vec.h"
@@ -76,7 +78,15 @@ struct Span {
 Span mask_span(const unsigned char* m, int xb, int xe) {
     if (!m) return {xb, xe};
     int b = xb, e = xe;
+    // 8 bytes at a time over the unset runs (a byte loop was 4% of the level's time).
+    auto zero8 = [&](int i) {
+        std::uint64_t v;
+        std::memcpy(&v, m + i, sizeof v);
+        return v == 0;
+    };
+    while (b + 8 <= e && zero8(b)) b += 8;
     while (b < e && !m[b]) ++b;
+    while (e - 8 >= b && zero8(e - 8)) e -= 8;
     while (e > b && !m[e - 1]) --e;
     return {b, e};
 }
