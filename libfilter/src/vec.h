@@ -123,34 +123,58 @@ LF_INLINE V vexp2_neg(const V& v) {
     std::memcpy(&scale, &bits, sizeof scale);
     return p * scale;
 }
-/// 2^-x for x >= 0: vexp2_neg(-x), to the bit (but a NaN gives 2^-125.9), in fewer
-/// instructions at 16 lanes. The clamp is one vminps (GCC makes a compare and a blend of the
-/// select); with i = trunc(x) and g = x - i = -f, p(f) is Horner's rule in g with the odd
-/// coefficients negated (each step gives +-p_k exactly); only the exponent is negated.
-template <class V>
-LF_INLINE V vexp2_negx(const V& x) {
-#if defined(__x86_64__)
-    if constexpr (lanes_of<V> == 16) {
-        V c, xi, r;
-        asm("vminps %2, %1, %0" : "=v"(c) : "v"(x), "v"(vsplat<V>(125.9f)));  // x < 125.9 ? x : 125.9
-        asm("vrndscaleps $11, %1, %0" : "=v"(xi) : "v"(c));
-        const V g = c - xi;
-        V p = vsplat<V>(6.76744349e-3f);
-        p = p * g - 5.30748167e-2f;
-        p = p * g + 2.39341571e-1f;
-        p = p * g - 6.93030310e-1f;
-        p = p * g + 9.99997411e-1f;
-        const V ni = -xi;
-        asm("vscalefps %2, %1, %0" : "=v"(r) : "v"(p), "v"(ni));
-        return r;
-    }
-#endif
-    return vexp2_neg(-x);
-}
 /// fast_exp_neg (guides.h), lane by lane.
 template <class V>
 LF_INLINE V vexp_neg(const V& x) {
     return vexp2_neg((x < vsplat<V>(-87.0f) ? vsplat<V>(-87.0f) : x) * 1.44269504f);
+}
+#if defined(__x86_64__)
+namespace detail {
+/// 2^-c for c in [0, 125.9] in 16 lanes: with i = trunc(c) and g = c - i = -f, fast_exp2_neg's
+/// p(f) is Horner's rule in g with the odd coefficients negated (each step gives +-p_k
+/// exactly); only the exponent is negated.
+LF_INLINE Vf<16> exp2_neg16(const Vf<16>& c) {
+    using V = Vf<16>;
+    V xi, r;
+    asm("vrndscaleps $11, %1, %0" : "=v"(xi) : "v"(c));
+    const V g = c - xi;
+    V p = vsplat<V>(6.76744349e-3f);
+    p = p * g - 5.30748167e-2f;
+    p = p * g + 2.39341571e-1f;
+    p = p * g - 6.93030310e-1f;
+    p = p * g + 9.99997411e-1f;
+    const V ni = -xi;
+    asm("vscalefps %2, %1, %0" : "=v"(r) : "v"(p), "v"(ni));
+    return r;
+}
+/// min(x, c) in 16 lanes, x < c ? x : c (a NaN gives c): one vminps, where GCC makes a
+/// compare and a blend of the select.
+LF_INLINE Vf<16> min16(const Vf<16>& x, float c) {
+    Vf<16> r;
+    asm("vminps %2, %1, %0" : "=v"(r) : "v"(x), "v"(vsplat<Vf<16>>(c)));
+    return r;
+}
+}  // namespace detail
+#endif
+
+/// 2^-x for x >= 0: vexp2_neg(-x), to the bit (but a NaN gives 2^-125.9), in fewer
+/// instructions at 16 lanes: the clamp is one min, and no sign is flipped but the exponent's.
+template <class V>
+LF_INLINE V vexp2_negx(const V& x) {
+#if defined(__x86_64__)
+    if constexpr (lanes_of<V> == 16) return detail::exp2_neg16(detail::min16(x, 125.9f));
+#endif
+    return vexp2_neg(-x);
+}
+/// exp(-x) for x >= 0: vexp_neg(-x), to the bit (but a NaN gives exp(-87)). At 16 lanes one
+/// min clamps x log2(e) at 87 log2(e) (the same as clamping x at 87 first: the product is
+/// monotonic), and 2^-125.9 is never reached.
+template <class V>
+LF_INLINE V vexp_negx(const V& x) {
+#if defined(__x86_64__)
+    if constexpr (lanes_of<V> == 16) return detail::exp2_neg16(detail::min16(x * 1.44269504f, 87.0f * 1.44269504f));
+#endif
+    return vexp_neg(-x);
 }
 
 /// The machine's vector width in lanes (16, 8 or 4), at most the limit set below; read once.
