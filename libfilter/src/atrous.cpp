@@ -62,6 +62,7 @@ struct Level {
     std::vector<Buffer>* l_next;  // the next level's luminance, written here (null: last level)
     bool copy_outside;            // write what passes through (from level 2 on it is there)
     int step;
+    const std::vector<unsigned char>* last;  // per layer: this is its last level (no variance out)
 };
 
 // The luminance of a masked layer where its mask is not set (atrous_row).
@@ -110,7 +111,7 @@ struct LayerRow {
     const float *l, *var, *s0, *s1, *s2;  // whole planes
     const unsigned char* m;         // whole plane, or null
     const float *c0, *c1, *c2, *vi;  // the level's input at ri (what passes through)
-    float *o0, *o1, *o2, *vo;       // the level's output at ri
+    float *o0, *o1, *o2, *vo;       // the level's output at ri (vo null: no variance at the last level)
     float* lo;                      // its luminance at ri for the next level, or null
 };
 
@@ -130,7 +131,9 @@ inline float luminance(float r, float g, float b) {
 // weight h exp(-(f + |l_i - l_j| / sigma_i)) is 2^-(e + |l_i - l_j| log2(e) / sigma_i).
 // kMask: the layer's luminance is kOutside where its mask is not set, so that those taps'
 // exponents fall below -125.9 and their weights are flushed to 0 (no mask is read per tap).
-template <int N, bool kMask>
+// kVar: the variance propagated (SVGF eq. 2-3: the squared weights' sum of the taps' variances),
+// at every level but a layer's last, after which nothing reads it.
+template <int N, bool kMask, bool kVar>
 LF_INLINE void block_kernel(const LayerRow& r, const Taps& t, const float* e, int xb, int x) {
     using V = Vf<N>;
     V a0{}, a1{}, a2{}, ws{}, vs{};
@@ -146,7 +149,7 @@ LF_INLINE void block_kernel(const LayerRow& r, const Taps& t, const float* e, in
         V w = vexp2_negx(arg);
         if constexpr (kMask) w = arg > vsplat<V>(125.9f) ? vsplat<V>(0.0f) : w;
         ws += w;
-        vs += w * w * vload<N>(r.var + o);
+        if constexpr (kVar) vs += w * w * vload<N>(r.var + o);
         a0 += w * vload<N>(r.s0 + o);
         a1 += w * vload<N>(r.s1 + o);
         a2 += w * vload<N>(r.s2 + o);
@@ -164,14 +167,14 @@ LF_INLINE void block_kernel(const LayerRow& r, const Taps& t, const float* e, in
         vstore(r.o0 + x, o0);
         vstore(r.o1 + x, o1);
         vstore(r.o2 + x, o2);
-        vstore(r.vo + x, inv > 0.0f ? vs * inv * inv : vload<N>(r.vi + x));
+        if constexpr (kVar) vstore(r.vo + x, inv > 0.0f ? vs * inv * inv : vload<N>(r.vi + x));
         if (r.lo) vstore(r.lo + x, li < vsplat<V>(kOutside) ? vluminance(o0, o1, o2) : vsplat<V>(kOutside));
     } else {
         const V o0 = a0 / ws, o1 = a1 / ws, o2 = a2 / ws;
         vstore(r.o0 + x, o0);
         vstore(r.o1 + x, o1);
         vstore(r.o2 + x, o2);
-        vstore(r.vo + x, vs / (ws * ws));
+        if constexpr (kVar) vstore(r.vo + x, vs / (ws * ws));
         if (r.lo) vstore(r.lo + x, vluminance(o0, o1, o2));
     }
 }
@@ -204,7 +207,7 @@ LF_INLINE void border_kernel(const LayerRow& r, const Taps& t, const float* e, i
         r.o0[x] = on ? a[0][i] * inv : r.c0[x];
         r.o1[x] = on ? a[1][i] * inv : r.c1[x];
         r.o2[x] = on ? a[2][i] * inv : r.c2[x];
-        r.vo[x] = on ? a[4][i] * inv * inv : r.vi[x];
+        if (r.vo) r.vo[x] = on ? a[4][i] * inv * inv : r.vi[x];
         if (r.lo) r.lo[x] = r.m && !r.m[ri + x] ? kOutside : luminance(r.o0[x], r.o1[x], r.o2[x]);
     }
 }
@@ -333,7 +336,8 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, 
                    (*lv.l)[size_t(k)].data(), (*lv.var)[size_t(k)].data(),
                    plane(cur, c), plane(cur, c + 1), plane(cur, c + 2), m,
                    cur.plane(c) + ri, nullptr, nullptr, (*lv.var)[size_t(k)].data() + ri,
-                   next.plane(c) + ri, nullptr, nullptr, (*lv.var_next)[size_t(k)].data() + ri,
+                   next.plane(c) + ri, nullptr, nullptr,
+                   (*lv.last)[size_t(k)] ? nullptr : (*lv.var_next)[size_t(k)].data() + ri,
                    lv.l_next && nc == 3 && !(*lv.l_next)[size_t(k)].empty() ? (*lv.l_next)[size_t(k)].data() + ri : nullptr};
         // A layer of fewer channels (not an RGB stack) reads and writes its first channel
         // in place of the missing ones, into a scratch row.
@@ -353,14 +357,16 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, 
             std::copy(r.c0 + b, r.c0 + en, r.o0 + b);
             if (nc > 1) std::copy(r.c1 + b, r.c1 + en, r.o1 + b);
             if (nc > 2) std::copy(r.c2 + b, r.c2 + en, r.o2 + b);
-            std::copy(r.vi + b, r.vi + en, r.vo + b);
+            if (r.vo) std::copy(r.vi + b, r.vi + en, r.vo + b);
             if (r.lo) std::fill(r.lo + b, r.lo + en, kOutside);
         }
         for (int x = sp.begin; x < sp.end; x += N) {
             const int en = std::min(sp.end, x + N);
             if (en - x == N && x >= inner_b && en <= inner_e) {
-                if (m) block_kernel<N, true>(r, t, e_layer, xb, x);
-                else block_kernel<N, false>(r, t, e_layer, xb, x);
+                if (m && r.vo) block_kernel<N, true, true>(r, t, e_layer, xb, x);
+                else if (m) block_kernel<N, true, false>(r, t, e_layer, xb, x);
+                else if (r.vo) block_kernel<N, false, true>(r, t, e_layer, xb, x);
+                else block_kernel<N, false, false>(r, t, e_layer, xb, x);
             } else {
                 border_kernel<N>(r, t, e_layer, xb, x, en, ri);
             }
@@ -519,6 +525,8 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
     for (int level = 0; level < max_levels; ++level) {
         const int step = 1 << level;
         std::vector<int> active;
+        std::vector<unsigned char> last(static_cast<size_t>(L));
+        for (int k = 0; k < L; ++k) last[size_t(k)] = level + 1 >= levels_of(k);
         if (next->empty()) *next = Image::uninitialized(W, H, C);
         for (int k = 0; k < L; ++k) {
             if (level >= levels_of(k)) {  // done: its planes pass through
@@ -538,7 +546,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
             inv_luminance_sigma(var[size_t(k)], W, H, p.sigma_luminance, lum_eps[size_t(k)], inv_l[size_t(k)]);
         }
         const Level lv{cur, next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, &masks,
-                       level + 1 < max_levels ? &l_next : nullptr, level < 2, step};
+                       level + 1 < max_levels ? &l_next : nullptr, level < 2, step, &last};
         // The rows of a segment are visited a step apart (y, y + step, ...), so that four of the
         // five rows an output row's taps read were read for the row before it and are still
         // in cache; in plain order they would be read again only 'step' rows later. Each task
