@@ -130,7 +130,8 @@ inline float luminance(float r, float g, float b) {
 // feature and depth exponent f and the B3 weight h, e = f log2(e) - log2(h), so that a tap's
 // weight h exp(-(f + |l_i - l_j| / sigma_i)) is 2^-(e + |l_i - l_j| log2(e) / sigma_i).
 // kMask: the layer's luminance is kOutside where its mask is not set, so that those taps'
-// exponents fall below -125.9 and their weights are flushed to 0 (no mask is read per tap).
+// exponents (the weight is 2^-arg) exceed 125.9 and their weights are flushed to 0 (no mask
+// is read per tap).
 // kVar: the variance propagated (SVGF eq. 2-3: the squared weights' sum of the taps' variances),
 // at every level but a layer's last, after which nothing reads it.
 template <int N, bool kMask, bool kVar>
@@ -139,8 +140,9 @@ LF_INLINE void block_kernel(const LayerRow& r, const Taps& t, const float* e, in
     V a0{}, a1{}, a2{}, ws{}, vs{};
     const V li = vload<N>(r.li + x), il = vload<N>(r.il + x) * kLog2e;
     // do-while: the centre row is always there (t.n >= 5). With a loop that might not run,
-    // GCC 12 joins the two paths with a PHI of the selects' mask below and lowers it to one
-    // branch per lane.
+    // GCC 12 gives the empty loop's sums a path of their own, joins the epilogue's compare
+    // masks from both paths, and lowers that to one branch per lane (checked: a for loop here
+    // brings back 32 scalar compares in the 16-lane kernel).
     int k = 0;
     do {
         const size_t o = t.rj[k] + size_t(x + t.dx[k]);
