@@ -4,12 +4,16 @@
 #include <tbb/task_arena.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstring>
+#include <limits>
+#include <vector>
 #include <random>
 
 #include "bilateral.h"
 #include "denoise.h"
 #include "synthetic.h"
+#include "vec.h"
 
 using namespace lf;
 
@@ -37,6 +41,46 @@ TEST(Bilateral, FastLogMatchesLog) {
     for (float x = 1.2e-38f; x < 3e38f; x *= 1.37f) ASSERT_NEAR(fast_log(x), std::log(x), 2e-6f + 1e-6f * std::abs(std::log(x))) << x;
     for (float m = 1.40f; m < 1.43f; m += 1e-4f) ASSERT_NEAR(fast_log(m), std::log(m), 3e-7f) << m;
     for (float m = 0.99f; m < 1.01f; m += 1e-5f) ASSERT_NEAR(fast_log(m), std::log(m), 3e-7f) << m;
+}
+
+TEST(Bilateral, VectorExpOfPositiveArgumentsIsTheSameToTheBit) {
+    // vexp2_negx(x) and vexp_negx(x) compute vexp2_neg(-x) and vexp_neg(-x) in fewer
+    // instructions at 16 lanes (a min for the clamp, the sign folded into the polynomial); at
+    // every width the results must agree to the bit, clamps and infinities included.
+    std::vector<float> xs;
+    for (float x = 0.0f; x < 200.0f; x += 0.00731f) xs.push_back(x);
+    for (float x : {0.5f, 1.0f, 86.99f, 87.0f, 87.01f, 125.5f, 125.9f, 125.91f, 126.0f, 1e30f, 3.4e38f,
+                    std::numeric_limits<float>::infinity()})
+        xs.push_back(x);
+    while (xs.size() % 16) xs.push_back(1.0f);
+    const size_t n = xs.size();
+    auto bits = [](float f) {
+        std::uint32_t u;
+        std::memcpy(&u, &f, sizeof u);
+        return u;
+    };
+    for (int lanes : {16, 8, 4}) {
+        if (lanes > machine_lanes()) continue;
+        limit_machine_lanes(lanes);
+        std::vector<float> a(n), b(n), c(n), d(n);
+        for_machine_width([&](auto width) LF_LAMBDA_INLINE {
+            constexpr int N = decltype(width)::value;
+            for (size_t i = 0; i < n; i += N) {
+                const Vf<N> x = vload<N>(xs.data() + i);
+                vstore(a.data() + i, vexp2_negx(x));
+                vstore(b.data() + i, vexp2_neg(-x));
+                vstore(c.data() + i, vexp_negx(x));
+                vstore(d.data() + i, vexp_neg(-x));
+            }
+        });
+        for (size_t i = 0; i < n; ++i) {
+            ASSERT_EQ(bits(a[i]), bits(b[i])) << lanes << " lanes, 2^-x at x = " << xs[i];
+            ASSERT_EQ(bits(c[i]), bits(d[i])) << lanes << " lanes, e^-x at x = " << xs[i];
+            const double want = std::exp2(-double(std::min(xs[i], 125.9f)));
+            ASSERT_NEAR(a[i], want, 3e-6 * want) << lanes << " lanes, x = " << xs[i];
+        }
+    }
+    limit_machine_lanes(0);
 }
 
 TEST(Bilateral, FastExpMatchesExp) {
