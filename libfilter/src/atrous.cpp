@@ -79,7 +79,7 @@ struct Span {
 Span mask_span(const unsigned char* m, int xb, int xe) {
     if (!m) return {xb, xe};
     int b = xb, e = xe;
-    // 8 bytes at a time over the unset runs (a byte loop was 4% of the level's time).
+    // 8 bytes at a time over the unset runs (a byte loop was 5% of the level's time).
     auto zero8 = [&](int i) {
         std::uint64_t v;
         std::memcpy(&v, m + i, sizeof v);
