@@ -85,6 +85,15 @@ LF_INLINE V vabs(const V& v) {
     std::memcpy(&x, &i, sizeof x);
     return x;
 }
+/// The 16-lane exp paths below use inline assembly on zmm registers. GCC checks an asm's
+/// operands where the function is compiled for AVX-512 (the kernels' 16-lane entry points);
+/// Clang checks them in the template itself, where a 64-byte operand fits no register, so
+/// Clang builds (the fuzzers) take the generic code, which gives the same results.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define LF_ZMM_ASM 1
+#else
+#define LF_ZMM_ASM 0
+#endif
 /// 2^f for f in (-1, 0], as fast_exp2_neg's polynomial.
 template <class V>
 LF_INLINE V vexp2_poly(const V& f) {
@@ -106,7 +115,7 @@ template <class V>
 LF_INLINE V vexp2_neg(const V& v) {
     V t = v;
     t = t < vsplat<V>(-125.9f) ? vsplat<V>(-125.9f) : t;
-#if defined(__x86_64__)
+#if LF_ZMM_ASM
     if constexpr (lanes_of<V> == 16) {
         V ti, r;
         asm("vrndscaleps $11, %1, %0" : "=v"(ti) : "v"(t));  // toward zero, as int(t); no exceptions
@@ -128,7 +137,7 @@ template <class V>
 LF_INLINE V vexp_neg(const V& x) {
     return vexp2_neg((x < vsplat<V>(-87.0f) ? vsplat<V>(-87.0f) : x) * 1.44269504f);
 }
-#if defined(__x86_64__)
+#if LF_ZMM_ASM
 namespace detail {
 /// 2^-c for c in [0, 125.9] in 16 lanes: with i = trunc(c) and g = c - i = -f, fast_exp2_neg's
 /// p(f) is Horner's rule in g with the odd coefficients negated (each step gives +-p_k
@@ -161,7 +170,7 @@ LF_INLINE Vf<16> min16(const Vf<16>& x, float c) {
 /// instructions at 16 lanes: the clamp is one min, and no sign is flipped but the exponent's.
 template <class V>
 LF_INLINE V vexp2_negx(const V& x) {
-#if defined(__x86_64__)
+#if LF_ZMM_ASM
     if constexpr (lanes_of<V> == 16) return detail::exp2_neg16(detail::min16(x, 125.9f));
 #endif
     return vexp2_neg(-x);
@@ -171,7 +180,7 @@ LF_INLINE V vexp2_negx(const V& x) {
 /// monotonic), and 2^-125.9 is never reached.
 template <class V>
 LF_INLINE V vexp_negx(const V& x) {
-#if defined(__x86_64__)
+#if LF_ZMM_ASM
     if constexpr (lanes_of<V> == 16) return detail::exp2_neg16(detail::min16(x * 1.44269504f, 87.0f * 1.44269504f));
 #endif
     return vexp_neg(-x);
