@@ -524,6 +524,8 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
     int max_levels = 0;
     for (int k = 0; k < L; ++k) max_levels = std::max(max_levels, levels_of(k));
     std::vector<Buffer> inv_l(static_cast<size_t>(L)), l_next(static_cast<size_t>(L));
+    // Where each layer's result is: the input (no levels), or the stack its last level wrote.
+    std::vector<const Image*> done_in(static_cast<size_t>(L), &color);
     for (int level = 0; level < max_levels; ++level) {
         const int step = 1 << level;
         std::vector<int> active;
@@ -531,10 +533,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
         for (int k = 0; k < L; ++k) last[size_t(k)] = level + 1 >= levels_of(k);
         if (next->empty()) *next = Image::uninitialized(W, H, C);
         for (int k = 0; k < L; ++k) {
-            if (level >= levels_of(k)) {  // done: its planes pass through
-                for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) std::copy(cur->plane(c), cur->plane(c) + n, next->plane(c));
-                continue;
-            }
+            if (level >= levels_of(k)) continue;  // done: its planes stay where its last level wrote them
             active.push_back(k);
             // The luminance: the previous level wrote it with its output (RGB layers); at
             // level 0, from the input.
@@ -568,13 +567,27 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
                 }
             });
         });
+        for (int k : active) done_in[size_t(k)] = next;
         cur = next;
         next = next == &buf[0] ? &buf[1] : &buf[0];
         for (int k : active) std::swap(var[size_t(k)], var_next[size_t(k)]);
         progress.report(double(level + 1) / max_levels);
     }
-    if (cur == &color) dst = color;
-    else dst = std::move(cur == &buf[0] ? buf[0] : buf[1]);
+    if (cur == &color) {
+        dst = color;
+        return;
+    }
+    // The layers that stopped before the last level (auto) go into the output once, where each
+    // level used to copy them forward.
+    Image& out = cur == &buf[0] ? buf[0] : buf[1];
+    for (int k = 0; k < L; ++k)
+        if (done_in[size_t(k)] != &out)
+            for (int c = 3 * k; c < std::min(C, 3 * k + 3); ++c) {
+                const float* from = done_in[size_t(k)]->plane(c);
+                float* to = out.plane(c);
+                parallel_chunks(n, size_t(W), [&](size_t b, size_t e) { std::copy(from + b, from + e, to + b); });
+            }
+    dst = std::move(out);
 }
 
 }  // namespace lf
