@@ -239,38 +239,26 @@ LF_INLINE void tap_exponents(float* e, float* e_full, const FeatureStack& fs, bo
     const float* zi = ld ? ld + ci : nullptr;
     const float* zj = ld ? ld + cj + dx : nullptr;
     const float* iz = inv_z ? inv_z + ci : nullptr;
-    auto pixels = [&](auto lanes, int x) LF_LAMBDA_INLINE {
-        constexpr int M = decltype(lanes)::value;  // N, or 1 for the tail
-        using V = std::conditional_t<M == 1, float, Vf<M>>;
-        auto load = [](const float* q) LF_LAMBDA_INLINE {
-            if constexpr (M == 1) return *q;
-            else return vload<M>(q);
-        };
-        auto store = [](float* q, const V& v) LF_LAMBDA_INLINE {
-            if constexpr (M == 1) *q = v;
-            else vstore(q, v);
-        };
-        auto absv = [](const V& v) LF_LAMBDA_INLINE {
-            if constexpr (M == 1) return std::abs(v);
-            else return vabs(v);
-        };
-        V acc = V{} + 0.0f;
-        if (zi) acc = absv(load(zi + x) - load(zj + x)) * load(iz + x) * inv_dist;
+    using V = Vf<N>;
+    // m pixels at x: N, or fewer for the last block (only its pixels are read and written).
+    auto block = [&](int x, int m) LF_LAMBDA_INLINE {
+        V acc{};
+        if (zi) acc = vabs(vload_upto<N>(zi + x, m) - vload_upto<N>(zj + x, m)) * vload_upto<N>(iz + x, m) * inv_dist;
         for (size_t p = first; p < P; ++p) {
-            const V d = load(fi[p] + x) - load(fj[p] + x);
+            const V d = vload_upto<N>(fi[p] + x, m) - vload_upto<N>(fj[p] + x, m);
             acc += d * d;
         }
-        store(e + x, acc * kLog2e - log2h);
+        vstore_upto(e + x, acc * kLog2e - log2h, m);
         if (!split) return;
         for (size_t p = 0; p < first; ++p) {
-            const V d = load(fi[p] + x) - load(fj[p] + x);
+            const V d = vload_upto<N>(fi[p] + x, m) - vload_upto<N>(fj[p] + x, m);
             acc += d * d;
         }
-        store(e_full + x, acc * kLog2e - log2h);
+        vstore_upto(e_full + x, acc * kLog2e - log2h, m);
     };
     int x = b;
-    for (; x + N <= en; x += N) pixels(std::integral_constant<int, N>{}, x);
-    for (; x < en; ++x) pixels(std::integral_constant<int, 1>{}, x);
+    for (; x + N <= en; x += N) block(x, N);
+    if (x < en) block(x, en - x);
 }
 
 // One output row segment [xb, xe) of one level: 25 taps of the dilated B3 kernel. The feature

@@ -94,39 +94,20 @@ LF_INLINE V vabs(const V& v) {
 #else
 #define LF_ZMM_ASM 0
 #endif
-/// 2^f for f in (-1, 0], as fast_exp2_neg's polynomial.
-template <class V>
-LF_INLINE V vexp2_poly(const V& f) {
-    V p = vsplat<V>(6.76744349e-3f);
-    p = p * f + 5.30748167e-2f;
-    p = p * f + 2.39341571e-1f;
-    p = p * f + 6.93030310e-1f;
-    return p * f + 9.99997411e-1f;
-}
-/// fast_exp2_neg (guides.h), lane by lane: the same result, to the bit.
-///
-/// With 16 lanes (AVX-512) the integer part is split off and put back with vrndscaleps and
-/// vscalefps: 3 instructions where the conversions to and from integers, the exponent's bits
-/// and the product take 6. The exponent is at least -125, so p 2^i is normal and exact either
-/// way. They are written as inline assembly because the intrinsics cannot be inlined into a
-/// kernel template that has no target of its own (only its 16-lane entry point has one, and
-/// only AVX-512 machines run it; see for_machine_width).
+/// fast_exp2_neg (guides.h), lane by lane, the same operations: the reference the 16-lane
+/// forms below (vexp2_negx, vexp_negx) match to the bit.
 template <class V>
 LF_INLINE V vexp2_neg(const V& v) {
     V t = v;
     t = t < vsplat<V>(-125.9f) ? vsplat<V>(-125.9f) : t;
-#if LF_ZMM_ASM
-    if constexpr (lanes_of<V> == 16) {
-        V ti, r;
-        asm("vrndscaleps $11, %1, %0" : "=v"(ti) : "v"(t));  // toward zero, as int(t); no exceptions
-        const V p = vexp2_poly(t - ti);
-        asm("vscalefps %2, %1, %0" : "=v"(r) : "v"(p), "v"(ti));  // p 2^ti
-        return r;
-    }
-#endif
     using I = IntsOf<V>;
     const I i = __builtin_convertvector(t, I);  // truncation, as int(t)
-    const V p = vexp2_poly(t - __builtin_convertvector(i, V));
+    const V f = t - __builtin_convertvector(i, V);
+    V p = vsplat<V>(6.76744349e-3f);
+    p = p * f + 5.30748167e-2f;
+    p = p * f + 2.39341571e-1f;
+    p = p * f + 6.93030310e-1f;
+    p = p * f + 9.99997411e-1f;
     const I bits = (i + 127) << 23;
     V scale;
     std::memcpy(&scale, &bits, sizeof scale);
@@ -141,7 +122,11 @@ LF_INLINE V vexp_neg(const V& x) {
 namespace detail {
 /// 2^-c for c in [0, 125.9] in 16 lanes: with i = trunc(c) and g = c - i = -f, fast_exp2_neg's
 /// p(f) is Horner's rule in g with the odd coefficients negated (each step gives +-p_k
-/// exactly); only the exponent is negated.
+/// exactly); only the exponent is negated. vrndscaleps and vscalefps split off the integer
+/// part and put it back: 3 instructions where the conversions to and from integers, the
+/// exponent's bits and the product take 6 (i <= 125, so p 2^-i is normal and exact either
+/// way). Inline assembly, because the intrinsics cannot be inlined into a kernel template that
+/// has no target of its own (only its 16-lane entry point has one; see for_machine_width).
 LF_INLINE Vf<16> exp2_neg16(const Vf<16>& c) {
     using V = Vf<16>;
     V xi, r;
