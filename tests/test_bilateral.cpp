@@ -43,17 +43,17 @@ TEST(Bilateral, FastLogMatchesLog) {
     for (float m = 0.99f; m < 1.01f; m += 1e-5f) ASSERT_NEAR(fast_log(m), std::log(m), 3e-7f) << m;
 }
 
-TEST(Bilateral, VectorExpOfPositiveArgumentsIsTheSameToTheBit) {
-    // vexp2_negx(x) and vexp_negx(x) compute vexp2_neg(-x) and vexp_neg(-x) in fewer
-    // instructions at 16 lanes (a min for the clamp, the sign folded into the polynomial); at
-    // every width the results must agree to the bit, clamps and infinities included.
-    std::vector<float> xs;
-    for (float x = 0.0f; x < 200.0f; x += 0.00731f) xs.push_back(x);
+TEST(Bilateral, VectorExpIsTheSameToTheBitAtEveryWidth) {
+    // vexp2_neg, vexp_neg and vexp2_neg_or_zero take fewer instructions at 16 lanes (a max for
+    // the clamp, vrndscaleps and vscalefps, a zero-masked scalef); at every width the results
+    // must agree with the lane-by-lane reference to the bit, clamps and infinities included.
+    std::vector<float> ts;
+    for (float x = 0.0f; x < 200.0f; x += 0.00731f) ts.push_back(-x);
     for (float x : {0.5f, 1.0f, 86.99f, 87.0f, 87.01f, 125.5f, 125.9f, 125.91f, 126.0f, 1e30f, 3.4e38f,
                     std::numeric_limits<float>::infinity()})
-        xs.push_back(x);
-    while (xs.size() % 16) xs.push_back(1.0f);
-    const size_t n = xs.size();
+        ts.push_back(-x);
+    while (ts.size() % 16) ts.push_back(-1.0f);
+    const size_t n = ts.size();
     auto bits = [](float f) {
         std::uint32_t u;
         std::memcpy(&u, &f, sizeof u);
@@ -62,22 +62,26 @@ TEST(Bilateral, VectorExpOfPositiveArgumentsIsTheSameToTheBit) {
     for (int lanes : {16, 8, 4}) {
         if (lanes > machine_lanes()) continue;
         limit_machine_lanes(lanes);
-        std::vector<float> a(n), b(n), c(n), d(n);
+        std::vector<float> a(n), b(n), c(n), d(n), e(n), f(n);
         for_machine_width([&](auto width) LF_LAMBDA_INLINE {
             constexpr int N = decltype(width)::value;
             for (size_t i = 0; i < n; i += N) {
-                const Vf<N> x = vload<N>(xs.data() + i);
-                vstore(a.data() + i, vexp2_negx(x));
-                vstore(b.data() + i, vexp2_neg(-x));
-                vstore(c.data() + i, vexp_negx(x));
-                vstore(d.data() + i, vexp_neg(-x));
+                const Vf<N> t = vload<N>(ts.data() + i);
+                vstore(a.data() + i, vexp2_neg(t));
+                vstore(b.data() + i, detail::vexp2_neg_ref(t));
+                vstore(c.data() + i, vexp_neg(t));
+                vstore(d.data() + i, detail::vexp_neg_ref(t));
+                vstore(e.data() + i, vexp2_neg_or_zero(t));
+                vstore(f.data() + i, detail::vexp2_neg_or_zero_ref(t));
             }
         });
         for (size_t i = 0; i < n; ++i) {
-            ASSERT_EQ(bits(a[i]), bits(b[i])) << lanes << " lanes, 2^-x at x = " << xs[i];
-            ASSERT_EQ(bits(c[i]), bits(d[i])) << lanes << " lanes, e^-x at x = " << xs[i];
-            const double want = std::exp2(-double(std::min(xs[i], 125.9f)));
-            ASSERT_NEAR(a[i], want, 3e-6 * want) << lanes << " lanes, x = " << xs[i];
+            ASSERT_EQ(bits(a[i]), bits(b[i])) << lanes << " lanes, 2^t at t = " << ts[i];
+            ASSERT_EQ(bits(c[i]), bits(d[i])) << lanes << " lanes, e^t at t = " << ts[i];
+            ASSERT_EQ(bits(e[i]), bits(f[i])) << lanes << " lanes, 2^t or 0 at t = " << ts[i];
+            const double want = std::exp2(double(std::max(ts[i], -125.9f)));
+            ASSERT_NEAR(a[i], want, 3e-6 * want) << lanes << " lanes, t = " << ts[i];
+            ASSERT_EQ(e[i] == 0.0f, ts[i] < -125.9f) << lanes << " lanes, t = " << ts[i];
         }
     }
     limit_machine_lanes(0);

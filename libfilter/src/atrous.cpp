@@ -48,6 +48,11 @@ void inv_luminance_sigma(const Buffer& var, int W, int H, float sl, float eps, B
     });
 }
 
+// The part [begin, end) of a row segment that holds every pixel of a mask (mask_span).
+struct Span {
+    int begin, end;
+};
+
 // The planes one a-trous level reads, and the planes it writes. Per layer k of the stack:
 // its luminance l[k], the luminance term's 1 / (s_l sqrt(g(Var)) + e) inv_l[k], its variance.
 struct Level {
@@ -63,6 +68,7 @@ struct Level {
     bool copy_outside;            // write what passes through (from level 2 on it is there)
     int step;
     const std::vector<unsigned char>* last;  // per layer: this is its last level (no variance out)
+    const Span* spans;  // per row, segment and layer: where its mask is set (mask_spans)
 };
 
 // The luminance of a masked layer where its mask is not set (atrous_row).
@@ -72,10 +78,7 @@ constexpr float kOutside = std::numeric_limits<float>::max();
 // cache while every layer reads them.
 constexpr int kSegment = 256;
 
-// The part [begin, end) of the row segment [xb, xe) that holds every pixel of a mask.
-struct Span {
-    int begin, end;
-};
+// The part of the row segment [xb, xe) that holds every pixel of a mask.
 Span mask_span(const unsigned char* m, int xb, int xe) {
     if (!m) return {xb, xe};
     int b = xb, e = xe;
@@ -91,6 +94,21 @@ Span mask_span(const unsigned char* m, int xb, int xe) {
     while (e > b && !m[e - 1]) --e;
     return {b, e};
 }
+// Every row segment's span per layer, [(y * segments + segment) * L + k]: the masks are the
+// same at every level.
+std::vector<Span> mask_spans(const std::vector<const unsigned char*>& masks, int W, int H) {
+    const int segments = (W + kSegment - 1) / kSegment, L = int(masks.size());
+    std::vector<Span> spans(size_t(H) * segments * L);
+    tbb::parallel_for(0, H, [&](int y) {
+        for (int seg = 0; seg < segments; ++seg)
+            for (int k = 0; k < L; ++k) {
+                const unsigned char* m = masks[size_t(k)];
+                const int xb = seg * kSegment, xe = std::min(W, xb + kSegment);
+                spans[(size_t(y) * segments + seg) * L + k] = mask_span(m ? m + size_t(y) * W : nullptr, xb, xe);
+            }
+    });
+    return spans;
+}
 
 // The 25 taps of a level, for one output row: each tap's feature and depth exponent over the
 // row segment (e, kSegment each), its kernel weight, offsets, and the x range where it is
@@ -100,6 +118,7 @@ struct Taps {
     size_t rj[25];
     int dx[25], x0[25], x1[25];
     float h[25];
+    float log2h[25], inv_dist[25];  // log2(h); the depth term's 1 / distance
 };
 
 // One layer's planes for one output row, as the kernels below read and write them: the block
@@ -130,8 +149,7 @@ inline float luminance(float r, float g, float b) {
 // feature and depth exponent f and the B3 weight h, e = f log2(e) - log2(h), so that a tap's
 // weight h exp(-(f + |l_i - l_j| / sigma_i)) is 2^-(e + |l_i - l_j| log2(e) / sigma_i).
 // kMask: the layer's luminance is kOutside where its mask is not set, so that those taps'
-// exponents (the weight is 2^-arg) exceed 125.9 and their weights are flushed to 0 (no mask
-// is read per tap).
+// exponents fall below -125.9 and their weights are flushed to 0 (no mask is read per tap).
 // kVar: the variance propagated (SVGF eq. 2-3: the squared weights' sum of the taps' variances),
 // at every level but a layer's last, after which nothing reads it.
 template <int N, bool kMask, bool kVar>
@@ -147,9 +165,8 @@ LF_INLINE void block_kernel(const LayerRow& r, const Taps& t, const float* e, in
     do {
         const size_t o = t.rj[k] + size_t(x + t.dx[k]);
         const V d = vabs(li - vload<N>(r.l + o));
-        const V arg = vload<N>(e + size_t(k) * kSegment + (x - xb)) + d * il;  // the weight is 2^-arg
-        V w = vexp2_negx(arg);
-        if constexpr (kMask) w = arg > vsplat<V>(125.9f) ? vsplat<V>(0.0f) : w;
+        const V t = -(d * il) - vload<N>(e + size_t(k) * kSegment + (x - xb));  // the weight is 2^t
+        const V w = kMask ? vexp2_neg_or_zero(t) : vexp2_neg(t);
         ws += w;
         if constexpr (kVar) vs += w * w * vload<N>(r.var + o);
         a0 += w * vload<N>(r.s0 + o);
@@ -261,13 +278,50 @@ LF_INLINE void tap_exponents(float* e, float* e_full, const FeatureStack& fs, bo
     if (x < en) block(x, en - x);
 }
 
+// tap_exponents for every tap at once, over the pixels [b, en) of the segment where all of
+// them reach: the centre's planes are read once per block for all the taps, where a pass per
+// tap read them again for each. P planes, the first kFirst of them albedo where the stack
+// splits them (0: it does not); the same operations in the same order.
+template <int N, int P, int kFirst>
+LF_INLINE void all_tap_exponents(float* e, float* e_full, const FeatureStack& fs, const float* ld, const float* inv_z,
+                                 const Taps& t, size_t ci, const size_t* cj, int b, int en) {
+    using V = Vf<N>;
+    const float* f[P];
+    for (int p = 0; p < P; ++p) f[p] = fs.planes[size_t(p)]->data();
+    auto block = [&](int x, int m) LF_LAMBDA_INLINE {
+        V fi[P], zi{}, iz{};
+        for (int p = 0; p < P; ++p) fi[p] = vload_upto<N>(f[p] + ci + x, m);
+        if (ld) zi = vload_upto<N>(ld + ci + x, m), iz = vload_upto<N>(inv_z + ci + x, m);
+        for (int k = 0; k < t.n; ++k) {
+            const size_t o = cj[k] + size_t(x);
+            V acc{};
+            if (ld) acc = vabs(zi - vload_upto<N>(ld + o, m)) * iz * t.inv_dist[k];
+            for (int p = kFirst; p < P; ++p) {
+                const V d = fi[p] - vload_upto<N>(f[p] + o, m);
+                acc += d * d;
+            }
+            vstore_upto(e + size_t(k) * kSegment + x, acc * kLog2e - t.log2h[k], m);
+            if constexpr (kFirst > 0) {
+                for (int p = 0; p < kFirst; ++p) {
+                    const V d = fi[p] - vload_upto<N>(f[p] + o, m);
+                    acc += d * d;
+                }
+                vstore_upto(e_full + size_t(k) * kSegment + x, acc * kLog2e - t.log2h[k], m);
+            }
+        }
+    };
+    int x = b;
+    for (; x + N <= en; x += N) block(x, N);
+    if (x < en) block(x, en - x);
+}
+
 // One output row segment [xb, xe) of one level: 25 taps of the dilated B3 kernel. The feature
 // and depth part of each tap's exponent is computed once for every layer of the stack; each
 // layer then adds its luminance term and keeps its sums and variance. A layer with a mask is
 // filtered only where the mask is set, from taps where it is set; elsewhere its values pass
 // through (they are multiplied by a colour of 0 when the terms are recombined).
 template <int N>
-LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, Span* spans) {
+LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e) {
     const Image& cur = *lv.cur;
     Image& next = *lv.next;
     const FeatureStack& fs = *lv.fs;
@@ -289,35 +343,51 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, 
             t.x0[k] = std::max(0, -t.dx[k]);
             t.x1[k] = std::min(W, W - t.dx[k]);
             t.h[k] = kB3[tx + 2] * kB3[ty + 2];
+            t.log2h[k] = std::log2(t.h[k]);
+            t.inv_dist[k] = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
         }
     }
     auto mask_of = [&](int k) { return (*lv.masks)[size_t(k)]; };
+    const int L = int(lv.masks->size());
+    const Span* spans = lv.spans + (size_t(y) * ((W + kSegment - 1) / kSegment) + size_t(xb / kSegment)) * L;
     Span all{xe, xb};  // the union of the layers' spans
-    for (int j = 0; j < A; ++j) {
-        const unsigned char* m = mask_of(layers[size_t(j)]);
-        spans[j] = mask_span(m ? m + ri : nullptr, xb, xe);
-        if (spans[j].begin < spans[j].end)
-            all = {std::min(all.begin, spans[j].begin), std::max(all.end, spans[j].end)};
+    for (int k : layers) {
+        const Span sp = spans[k];
+        if (sp.begin < sp.end) all = {std::min(all.begin, sp.begin), std::max(all.end, sp.end)};
     }
     // Each tap's feature and depth exponent over the union (where the tap reaches); the layers
     // with the albedo term read e_full where some leave it out (split_albedo).
     const bool split = fs.splits_albedo();
     float* const e_full = split ? e + 25 * size_t(kSegment) : e;
+    const float* ldp = inv_z.empty() ? nullptr : ld.data();
+    const float* izp = inv_z.empty() ? nullptr : inv_z.data();
+    // Where every tap reaches, all the taps in one pass (for the usual feature planes: albedo
+    // and normal, or one of them); each tap on its own over what is left of its range.
+    const size_t P = fs.planes.size(), first = split ? fs.albedo_planes : 0;
+    const int cb = std::max(all.begin, inner_b), ce = std::min(all.end, inner_e);
+    const bool fused = cb < ce && ((P == 6 && (first == 0 || first == 3)) || (P == 3 && first == 0));
+    if (fused) {
+        size_t cj[25];
+        for (int k = 0; k < t.n; ++k) cj[k] = t.rj[k] + size_t(xb + t.dx[k]);
+        const size_t ci = ri + size_t(xb);
+        if (P == 3) all_tap_exponents<N, 3, 0>(e, e_full, fs, ldp, izp, t, ci, cj, cb - xb, ce - xb);
+        else if (first == 3) all_tap_exponents<N, 6, 3>(e, e_full, fs, ldp, izp, t, ci, cj, cb - xb, ce - xb);
+        else all_tap_exponents<N, 6, 0>(e, e_full, fs, ldp, izp, t, ci, cj, cb - xb, ce - xb);
+    }
     for (int k = 0; k < t.n && all.begin < all.end; ++k) {
         const int x0 = std::max(all.begin, t.x0[k]), x1 = std::min(all.end, t.x1[k]);
-        if (x0 >= x1) continue;
         float* ek = e + size_t(k) * kSegment;  // ek[x - xb] for x in the segment
         float* ekf = e_full + size_t(k) * kSegment;
-        const int dx = t.dx[k];
-        const size_t rj = t.rj[k];
-        const int tx = dx / step, ty = int((long(rj) - long(ri)) / W) / step;
-        const float inv_dist = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
-        tap_exponents<N>(ek, ekf, fs, split, inv_z.empty() ? nullptr : ld.data(), inv_z.empty() ? nullptr : inv_z.data(),
-                         ri + size_t(xb), rj + size_t(xb), dx, inv_dist, std::log2(t.h[k]), x0 - xb, x1 - xb);
+        const Span left = fused ? Span{x0, std::min(x1, cb)} : Span{x0, x1};
+        const Span right = fused ? Span{std::max(x0, ce), x1} : Span{x1, x1};
+        for (auto [b, en] : {left, right})
+            if (b < en)
+                tap_exponents<N>(ek, ekf, fs, split, ldp, izp, ri + size_t(xb), t.rj[k] + size_t(xb), t.dx[k], t.inv_dist[k],
+                                 t.log2h[k], b - xb, en - xb);
     }
     for (int j = 0; j < A; ++j) {
         const int k = layers[size_t(j)];
-        const Span sp = spans[j];
+        const Span sp = spans[k];
         const int c = 3 * k, nc = std::min(3, C - c);
         auto plane = [&](const Image& im, int ch) { return ch < c + nc ? im.plane(ch) : nullptr; };
         const unsigned char* m = mask_of(k);
@@ -488,6 +558,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
         }
     };
     for (int k = 0; k < L; ++k) mark_off_mask(k);
+    const std::vector<Span> spans = mask_spans(masks, W, H);
     std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap), var_next;
     for (int k = 0; k < L; ++k) var_next.emplace_back(n);  // not a copy of one: that is a serial memcpy each
 
@@ -534,8 +605,8 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
             if (level + 1 < levels_of(k) && C - 3 * k >= 3 && l_next[size_t(k)].empty()) l_next[size_t(k)].resize(n);
             inv_luminance_sigma(var[size_t(k)], W, H, p.sigma_luminance, lum_eps[size_t(k)], inv_l[size_t(k)]);
         }
-        const Level lv{cur, next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, &masks,
-                       level + 1 < max_levels ? &l_next : nullptr, level < 2, step, &last};
+            const Level lv{cur, next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, &masks,
+                       level + 1 < max_levels ? &l_next : nullptr, level < 2, step, &last, spans.data()};
         // The rows of a segment are visited a step apart (y, y + step, ...), so that four of the
         // five rows an output row's taps read were read for the row before it and are still
         // in cache; in plain order they would be read again only 'step' rows later. Each task
@@ -545,17 +616,16 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
         const int runs = ((H + chains - 1) / chains + kRun - 1) / kRun;
         tbb::parallel_for(tbb::blocked_range<int>(0, segments * chains * runs), [&](const tbb::blocked_range<int>& rg) {
             Buffer e(size_t(kSegment) * 25 * (fs.splits_albedo() ? 2 : 1));
-            std::vector<Span> spans(active.size());
             for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
                 for (int task = rg.begin(); task < rg.end(); ++task) {
                     const int seg = task % segments, chain = task / segments % chains, run = task / (segments * chains);
                     const int xb = seg * kSegment, xe = std::min(W, xb + kSegment);
                     for (int y = chain + run * kRun * chains, i = 0; y < H && i < kRun; y += chains, ++i)
-                        atrous_segment<decltype(lanes)::value>(lv, y, xb, xe, e.data(), spans.data());
+                        atrous_segment<decltype(lanes)::value>(lv, y, xb, xe, e.data());
                 }
             });
         });
-        for (int k : active) done_in[size_t(k)] = next;
+            for (int k : active) done_in[size_t(k)] = next;
         cur = next;
         next = next == &buf[0] ? &buf[1] : &buf[0];
         for (int k : active) std::swap(var[size_t(k)], var_next[size_t(k)]);

@@ -199,7 +199,7 @@ LF_INLINE void block_sums(Sums<N>& s, const PassTaps& t, const float* e, int xb,
     for (int k = 0; k < t.n; ++k) {
         const size_t o = t.rj[size_t(k)] + size_t(x + t.dx[size_t(k)]);
         const V d = li - vload<N>(lum + o);
-        V w = vexp_negx(vload<N>(e + size_t(k) * kSegment + (x - xb)) + d * d);
+        V w = vexp_neg(-(d * d) - vload<N>(e + size_t(k) * kSegment + (x - xb)));
         s.ws += w;
         if constexpr (kMask) {
             const V mj = vload<N>(m + o);

@@ -94,10 +94,11 @@ LF_INLINE V vabs(const V& v) {
 #else
 #define LF_ZMM_ASM 0
 #endif
-/// fast_exp2_neg (guides.h), lane by lane, the same operations: the reference the 16-lane
-/// forms below (vexp2_negx, vexp_negx) match to the bit.
+namespace detail {
+/// fast_exp2_neg (guides.h), lane by lane, the same operations: the reference that the
+/// 16-lane forms of vexp2_neg, vexp_neg and vexp2_neg_or_zero match to the bit.
 template <class V>
-LF_INLINE V vexp2_neg(const V& v) {
+LF_INLINE V vexp2_neg_ref(const V& v) {
     V t = v;
     t = t < vsplat<V>(-125.9f) ? vsplat<V>(-125.9f) : t;
     using I = IntsOf<V>;
@@ -115,60 +116,82 @@ LF_INLINE V vexp2_neg(const V& v) {
 }
 /// fast_exp_neg (guides.h), lane by lane.
 template <class V>
-LF_INLINE V vexp_neg(const V& x) {
-    return vexp2_neg((x < vsplat<V>(-87.0f) ? vsplat<V>(-87.0f) : x) * 1.44269504f);
+LF_INLINE V vexp_neg_ref(const V& x) {
+    return vexp2_neg_ref((x < vsplat<V>(-87.0f) ? vsplat<V>(-87.0f) : x) * 1.44269504f);
 }
-#if LF_ZMM_ASM
-namespace detail {
-/// 2^-c for c in [0, 125.9] in 16 lanes: with i = trunc(c) and g = c - i = -f, fast_exp2_neg's
-/// p(f) is Horner's rule in g with the odd coefficients negated (each step gives +-p_k
-/// exactly); only the exponent is negated. vrndscaleps and vscalefps split off the integer
-/// part and put it back: 3 instructions where the conversions to and from integers, the
-/// exponent's bits and the product take 6 (i <= 125, so p 2^-i is normal and exact either
-/// way). Inline assembly, because the intrinsics cannot be inlined into a kernel template that
-/// has no target of its own (only its 16-lane entry point has one; see for_machine_width).
-LF_INLINE Vf<16> exp2_neg16(const Vf<16>& c) {
-    using V = Vf<16>;
-    V xi, r;
-    asm("vrndscaleps $11, %1, %0" : "=v"(xi) : "v"(c));
-    const V g = c - xi;
-    V p = vsplat<V>(6.76744349e-3f);
-    p = p * g - 5.30748167e-2f;
-    p = p * g + 2.39341571e-1f;
-    p = p * g - 6.93030310e-1f;
-    p = p * g + 9.99997411e-1f;
-    const V ni = -xi;
-    asm("vscalefps %2, %1, %0" : "=v"(r) : "v"(p), "v"(ni));
-    return r;
+template <class V>
+LF_INLINE V vexp2_neg_or_zero_ref(const V& t) {
+    return t < vsplat<V>(-125.9f) ? vsplat<V>(0.0f) : vexp2_neg_ref(t);
 }
-/// min(x, c) in 16 lanes, x < c ? x : c (a NaN gives c): one vminps, where GCC makes a
-/// compare and a blend of the select.
-LF_INLINE Vf<16> min16(const Vf<16>& x, float c) {
-    Vf<16> r;
-    asm("vminps %2, %1, %0" : "=v"(r) : "v"(x), "v"(vsplat<Vf<16>>(c)));
-    return r;
-}
-}  // namespace detail
-#endif
 
-/// 2^-x for x >= 0: vexp2_neg(-x), to the bit (but a NaN gives 2^-125.9), in fewer
-/// instructions at 16 lanes: the clamp is one min, and no sign is flipped but the exponent's.
-template <class V>
-LF_INLINE V vexp2_negx(const V& x) {
 #if LF_ZMM_ASM
-    if constexpr (lanes_of<V> == 16) return detail::exp2_neg16(detail::min16(x, 125.9f));
-#endif
-    return vexp2_neg(-x);
+/// The polynomial of fast_exp2_neg at f = t - trunc(t), in 16 lanes.
+LF_INLINE Vf<16> exp2_poly16(const Vf<16>& t, Vf<16>& ti) {
+    using V = Vf<16>;
+    asm("vrndscaleps $11, %1, %0" : "=v"(ti) : "v"(t));  // trunc(t), as a float
+    const V f = t - ti;
+    V p = vsplat<V>(6.76744349e-3f);
+    p = p * f + 5.30748167e-2f;
+    p = p * f + 2.39341571e-1f;
+    p = p * f + 6.93030310e-1f;
+    p = p * f + 9.99997411e-1f;
+    return p;
 }
-/// exp(-x) for x >= 0: vexp_neg(-x), to the bit (but a NaN gives exp(-87)). At 16 lanes one
-/// min clamps x log2(e) at 87 log2(e) (the same as clamping x at 87 first: the product is
-/// monotonic), and 2^-125.9 is never reached.
-template <class V>
-LF_INLINE V vexp_negx(const V& x) {
-#if LF_ZMM_ASM
-    if constexpr (lanes_of<V> == 16) return detail::exp2_neg16(detail::min16(x * 1.44269504f, 87.0f * 1.44269504f));
+/// 2^t for t in [-125.9, 0]: vrndscaleps and vscalefps split off trunc(t) and put it back, 2
+/// instructions where the conversions to and from integers, the exponent's bits and the
+/// product take 5 (trunc(t) >= -125, so p 2^trunc(t) is normal and exact either way). Inline
+/// assembly, because the intrinsics cannot be inlined into a kernel template that has no
+/// target of its own (only its 16-lane entry point has one; see for_machine_width).
+LF_INLINE Vf<16> exp2_16(const Vf<16>& t) {
+    Vf<16> ti, r;
+    const Vf<16> p = exp2_poly16(t, ti);
+    asm("vscalefps %2, %1, %0" : "=v"(r) : "v"(p), "v"(ti));
+    return r;
+}
+/// max(x, c) in 16 lanes, x > c ? x : c (a NaN gives c): one vmaxps, where GCC makes a
+/// compare and a blend of the select.
+LF_INLINE Vf<16> max16(const Vf<16>& x, float c) {
+    Vf<16> r;
+    asm("vmaxps %2, %1, %0" : "=v"(r) : "v"(x), "v"(vsplat<Vf<16>>(c)));
+    return r;
+}
 #endif
-    return vexp_neg(-x);
+}  // namespace detail
+
+/// 2^t for t <= 0, clamped at 2^-125.9 (fast_exp2_neg, lane by lane).
+template <class V>
+LF_INLINE V vexp2_neg(const V& t) {
+#if LF_ZMM_ASM
+    if constexpr (lanes_of<V> == 16) return detail::exp2_16(detail::max16(t, -125.9f));
+#endif
+    return detail::vexp2_neg_ref(t);
+}
+/// exp(x) for x <= 0, clamped at exp(-87) (fast_exp_neg, lane by lane). At 16 lanes one max
+/// clamps x log2(e) at -87 log2(e) (the same as clamping x at -87 first: the product is
+/// monotonic), and the clamp at 2^-125.9 is never reached.
+template <class V>
+LF_INLINE V vexp_neg(const V& x) {
+#if LF_ZMM_ASM
+    if constexpr (lanes_of<V> == 16) return detail::exp2_16(detail::max16(x * 1.44269504f, -87.0f * 1.44269504f));
+#endif
+    return detail::vexp_neg_ref(x);
+}
+/// t < -125.9 ? 0 : vexp2_neg(t). At 16 lanes the compare writes a mask register and the
+/// scalef zeroes the lanes outside it: 2 instructions where the clamp, the compare and the
+/// blend take 3. The lanes outside may hold any value (-inf, NaN), since none is kept.
+template <class V>
+LF_INLINE V vexp2_neg_or_zero(const V& t) {
+#if LF_ZMM_ASM
+    if constexpr (lanes_of<V> == 16) {
+        Vf<16> ti, r;
+        const Vf<16> p = detail::exp2_poly16(t, ti);
+        unsigned short k;
+        asm("vcmpps $29, %2, %1, %0" : "=Yk"(k) : "v"(t), "v"(vsplat<Vf<16>>(-125.9f)));  // t >= -125.9 (GE_OQ)
+        asm("vscalefps %2, %1, %0%{%3%}%{z%}" : "=v"(r) : "v"(p), "v"(ti), "Yk"(k));
+        return r;
+    }
+#endif
+    return detail::vexp2_neg_or_zero_ref(t);
 }
 
 /// The machine's vector width in lanes (16, 8 or 4), at most the limit set below; read once.
