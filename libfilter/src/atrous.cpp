@@ -278,43 +278,6 @@ LF_INLINE void tap_exponents(float* e, float* e_full, const FeatureStack& fs, bo
     if (x < en) block(x, en - x);
 }
 
-// tap_exponents for every tap at once, over the pixels [b, en) of the segment where all of
-// them reach: the centre's planes are read once per block for all the taps, where a pass per
-// tap read them again for each. P planes, the first kFirst of them albedo where the stack
-// splits them (0: it does not); the same operations in the same order.
-template <int N, int P, int kFirst>
-LF_INLINE void all_tap_exponents(float* e, float* e_full, const FeatureStack& fs, const float* ld, const float* inv_z,
-                                 const Taps& t, size_t ci, const size_t* cj, int b, int en) {
-    using V = Vf<N>;
-    const float* f[P];
-    for (int p = 0; p < P; ++p) f[p] = fs.planes[size_t(p)]->data();
-    auto block = [&](int x, int m) LF_LAMBDA_INLINE {
-        V fi[P], zi{}, iz{};
-        for (int p = 0; p < P; ++p) fi[p] = vload_upto<N>(f[p] + ci + x, m);
-        if (ld) zi = vload_upto<N>(ld + ci + x, m), iz = vload_upto<N>(inv_z + ci + x, m);
-        for (int k = 0; k < t.n; ++k) {
-            const size_t o = cj[k] + size_t(x);
-            V acc{};
-            if (ld) acc = vabs(zi - vload_upto<N>(ld + o, m)) * iz * t.inv_dist[k];
-            for (int p = kFirst; p < P; ++p) {
-                const V d = fi[p] - vload_upto<N>(f[p] + o, m);
-                acc += d * d;
-            }
-            vstore_upto(e + size_t(k) * kSegment + x, acc * kLog2e - t.log2h[k], m);
-            if constexpr (kFirst > 0) {
-                for (int p = 0; p < kFirst; ++p) {
-                    const V d = fi[p] - vload_upto<N>(f[p] + o, m);
-                    acc += d * d;
-                }
-                vstore_upto(e_full + size_t(k) * kSegment + x, acc * kLog2e - t.log2h[k], m);
-            }
-        }
-    };
-    int x = b;
-    for (; x + N <= en; x += N) block(x, N);
-    if (x < en) block(x, en - x);
-}
-
 // One output row segment [xb, xe) of one level: 25 taps of the dilated B3 kernel. The feature
 // and depth part of each tap's exponent is computed once for every layer of the stack; each
 // layer then adds its luminance term and keeps its sums and variance. A layer with a mask is
@@ -361,19 +324,30 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e) 
     float* const e_full = split ? e + 25 * size_t(kSegment) : e;
     const float* ldp = inv_z.empty() ? nullptr : ld.data();
     const float* izp = inv_z.empty() ? nullptr : inv_z.data();
-    // Where every tap reaches, all the taps in one pass (for the usual feature planes: albedo
-    // and normal, or one of them); each tap on its own over what is left of its range.
-    const size_t P = fs.planes.size(), first = split ? fs.albedo_planes : 0;
+    // Where every tap reaches, all the taps at once, a block at a time (split_albedo_taps, for
+    // the usual feature planes); each tap on its own over what is left of its range.
     const int cb = std::max(all.begin, inner_b), ce = std::min(all.end, inner_e);
-    const bool fused = cb < ce && ((P == 6 && (first == 0 || first == 3)) || (P == 3 && first == 0));
-    if (fused) {
+    const bool fused = cb < ce && with_feature_planes(fs, split, [&](auto P, auto first) LF_LAMBDA_INLINE {
+        using V = Vf<N>;
         size_t cj[25];
-        for (int k = 0; k < t.n; ++k) cj[k] = t.rj[k] + size_t(xb + t.dx[k]);
-        const size_t ci = ri + size_t(xb);
-        if (P == 3) all_tap_exponents<N, 3, 0>(e, e_full, fs, ldp, izp, t, ci, cj, cb - xb, ce - xb);
-        else if (first == 3) all_tap_exponents<N, 6, 3>(e, e_full, fs, ldp, izp, t, ci, cj, cb - xb, ce - xb);
-        else all_tap_exponents<N, 6, 0>(e, e_full, fs, ldp, izp, t, ci, cj, cb - xb, ce - xb);
-    }
+        for (int k = 0; k < t.n; ++k) cj[k] = t.rj[k] + size_t(t.dx[k]);
+        auto block = [&](int x, int m) LF_LAMBDA_INLINE {
+            V zi{}, iz{};
+            if (ldp) zi = vload_upto<N>(ldp + ri + x, m), iz = vload_upto<N>(izp + ri + x, m);
+            auto depth = [&](int k) LF_LAMBDA_INLINE {  // the exponent's depth term
+                return ldp ? vabs(zi - vload_upto<N>(ldp + cj[k] + size_t(x), m)) * iz * t.inv_dist[k] : V{};
+            };
+            auto store = [&](int k, const V& f, const V& f_full) LF_LAMBDA_INLINE {
+                vstore_upto(e + size_t(k) * kSegment + (x - xb), f * kLog2e - t.log2h[k], m);
+                if constexpr (decltype(first)::value > 0)
+                    vstore_upto(e_full + size_t(k) * kSegment + (x - xb), f_full * kLog2e - t.log2h[k], m);
+            };
+            split_albedo_taps<N, decltype(P)::value, decltype(first)::value>(fs, ri, cj, t.n, x, m, depth, store);
+        };
+        int x = cb;
+        for (; x + N <= ce; x += N) block(x, N);
+        if (x < ce) block(x, ce - x);
+    });
     for (int k = 0; k < t.n && all.begin < all.end; ++k) {
         const int x0 = std::max(all.begin, t.x0[k]), x1 = std::min(all.end, t.x1[k]);
         float* ek = e + size_t(k) * kSegment;  // ek[x - xb] for x in the segment
@@ -439,7 +413,7 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e) 
 namespace {
 // One row of estimate_luminance_variance: each of the 3x3 taps' feature weight over the row
 // (E, 9 W; and E_full after it, for the layers with the albedo term where some leave it out),
-// then per layer N pixels at a time with the sums in registers.
+// all the taps in one pass, then per layer N pixels at a time with the sums in registers.
 template <int N>
 LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs, const std::vector<float>& noise_cap,
                   std::vector<Buffer>& var, int y, float* E) {
@@ -456,13 +430,36 @@ LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const Fe
         if (yy < 0 || yy >= H) continue;
         for (int dx = -1; dx <= 1; ++dx, ++nt) {
             rj[nt] = size_t(yy) * W, dxs[nt] = dx, x0s[nt] = std::max(0, -dx), x1s[nt] = std::min(W, W - dx);
-            float* e = E + size_t(nt) * W;
-            float* ef = E_full + size_t(nt) * W;
-            for (int x = x0s[nt]; x < x1s[nt]; ++x) e[x] = 0.0f;
-            split_albedo<N>(e, ef, fs, split, ri, rj[nt], dx, x0s[nt], x1s[nt]);
-            for (int x = x0s[nt]; x < x1s[nt]; ++x) e[x] = fast_exp_neg(-e[x]);
+        }
+    }
+    // Where every tap reaches (1 <= x < W - 1), all the taps at once, a block at a time
+    // (split_albedo_taps, for the usual feature planes); each tap on its own elsewhere.
+    const bool fused = W > 2 && with_feature_planes(fs, split, [&](auto P, auto first) LF_LAMBDA_INLINE {
+        size_t cj[9];
+        for (int t = 0; t < nt; ++t) cj[t] = rj[t] + size_t(dxs[t]);
+        auto block = [&](int x, int m) LF_LAMBDA_INLINE {
+            auto zero = [](int) LF_LAMBDA_INLINE { return V{}; };
+            auto store = [&](int t, const V& f, const V& f_full) LF_LAMBDA_INLINE {
+                vstore_upto(E + size_t(t) * W + size_t(x), vexp_neg(-f), m);
+                if constexpr (decltype(first)::value > 0) vstore_upto(E_full + size_t(t) * W + size_t(x), vexp_neg(-f_full), m);
+            };
+            split_albedo_taps<N, decltype(P)::value, decltype(first)::value>(fs, ri, cj, nt, x, m, zero, store);
+        };
+        int x = 1;
+        for (; x + N <= W - 1; x += N) block(x, N);
+        if (x < W - 1) block(x, W - 1 - x);
+    });
+    for (int t = 0; t < nt; ++t) {
+        float* e = E + size_t(t) * W;
+        float* ef = E_full + size_t(t) * W;
+        const Span left = fused ? Span{x0s[t], 1} : Span{x0s[t], x1s[t]};
+        const Span right = fused ? Span{W - 1, x1s[t]} : Span{x1s[t], x1s[t]};
+        for (auto [b, en] : {left, right}) {
+            for (int x = b; x < en; ++x) e[x] = 0.0f;
+            split_albedo<N>(e, ef, fs, split, ri, rj[t], dxs[t], b, en);
+            for (int x = b; x < en; ++x) e[x] = fast_exp_neg(-e[x]);
             if (split)
-                for (int x = x0s[nt]; x < x1s[nt]; ++x) ef[x] = fast_exp_neg(-ef[x]);
+                for (int x = b; x < en; ++x) ef[x] = fast_exp_neg(-ef[x]);
         }
     }
     for (int k = 0; k < L; ++k) {

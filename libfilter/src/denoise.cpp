@@ -123,7 +123,7 @@ bool leaves_albedo_out(float set, const SharedGuides& g, Pass p) {
 }
 }  // namespace
 
-SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W, int H, bool light_passes) {
+SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W, int H) {
     SharedGuides sg;
     const std::string& t = s.type;
     // Albedo/normal planes and log depth: atrous and auto filter with them, and every filter's
@@ -143,7 +143,6 @@ SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W,
             sg.full = make_guide_features(g, b, W, H, &sg.log_depth);
         }
     }
-    sg.light_passes = light_passes;
     sg.flat = flat_pixels(sg.surface, sg.log_depth, W, H);
     if (t != "atrous" && t != "auto") sg.surface = FeatureStack();  // only the mask needed them
     return sg;
@@ -321,13 +320,19 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     };
     Guides g;
     const bool albedo_finite = finite(Pass::DenoisingAlbedo);
-    if (px.count(Pass::DenoisingAlbedo)) g.albedo = px[Pass::DenoisingAlbedo];
+    const bool has_albedo = px.count(Pass::DenoisingAlbedo) > 0;
+    if (has_albedo) g.albedo = std::move(px[Pass::DenoisingAlbedo]);  // back below, as repaired
     const Pass normal = px.count(Pass::DenoisingNormal) ? Pass::DenoisingNormal : Pass::Normal;
     if (px.count(normal)) g.normal = std::move(px[normal]);
     if (px.count(Pass::DenoisingDepth)) g.depth = std::move(px[Pass::DenoisingDepth]);
     else if (px.count(Pass::Depth)) g.depth = std::move(px[Pass::Depth]);
     for (Pass p : {Pass::DenoisingNormal, Pass::Normal, Pass::DenoisingDepth, Pass::Depth}) px.erase(p);
     sanitize_guides(g, albedo_finite, finite(normal));
+    // The shared guides hold all that the filters read of the guides; the albedo goes back to
+    // the passes (a colour to demodulate by), where a copy of it cost a serial 25 MB at 1080p.
+    SharedGuides guides = make_shared_guides(g, s, W, H);
+    if (has_albedo) px[Pass::DenoisingAlbedo] = std::move(g.albedo);
+    g = Guides();
 
     // Repair what the decoder's scan found; keep each pass's peak, and the source's mean, to
     // find the terms too faint to filter.
@@ -343,7 +348,6 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     std::vector<double> source_mean;
     for (int c = 0; c < 3 && c < px.at(res.plan.source).channels; ++c)
         source_mean.push_back(mean_abs(px.at(res.plan.source).plane(c), size_t(W) * H));
-    if (px.count(Pass::DenoisingAlbedo) && !albedo_finite) px[Pass::DenoisingAlbedo] = g.albedo;  // as repaired
     const Image& source = px.at(res.plan.source);  // RGBA; the terms read its RGB
 
     if (res.plan.path == Path::LightPasses) {
@@ -387,14 +391,13 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
         }
         (t.filter ? to_filter : as_is).push_back(k);
     }
-    const SharedGuides guides = make_shared_guides(g, s, W, H, res.plan.path == Path::LightPasses);
+    guides.light_passes = res.plan.path == Path::LightPasses;
     const bool atrous_like = s.type == "atrous" || s.type == "auto";
     res.sigma_albedo = albedo_sigma(atrous_like ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo, false);
     res.diffuse_without_albedo = std::any_of(to_filter.begin(), to_filter.end(), [&](size_t k) {
         return leaves_albedo_out(atrous_like ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo, guides,
                                  res.plan.terms[k].light);
     });
-    g = Guides();  // the shared guides hold all that the filters read of them
     progress.report(0.05);
     stage("prepare");
     Image stack = Image::uninitialized(W, H, int(3 * to_filter.size()));

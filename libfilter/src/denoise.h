@@ -63,9 +63,8 @@ struct SharedGuides {
     Buffer log_depth; // atrous, manifold, noise estimation
     std::vector<unsigned char> flat;  // where the guides are flat: noise estimation
 };
-/// light_passes: the stacks to filter hold light passes.
-SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int width, int height,
-                                bool light_passes = false);
+/// The guides' planes for the filter s names (light_passes is left to the caller).
+SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int width, int height);
 
 struct TermResult {
     Term term;

@@ -2,6 +2,8 @@
 // into planes scaled so that a squared difference is directly a Gaussian exponent.
 #pragma once
 
+#include <type_traits>
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -134,6 +136,49 @@ LF_INLINE void split_albedo(float* e, float* e_full, const FeatureStack& fs, boo
                             int x0, int x1) {
     if (split) sum_feature_planes<N>(e, e_full, fs, fs.albedo_planes, ri, rj, dx, x0, x1);
     else add_feature_distances<N>(e, fs, ri, rj, dx, x0, x1);
+}
+
+/// split_albedo's sums for n taps at once, over one block of m <= N pixels at x: the centre's
+/// planes (at plane offset ci + x) are read once for all the taps, where a pass per tap reads
+/// them again for each. Tap k's row is at cj[k] + x (its shift folded in); its sum starts at
+/// start(k) and goes to done(k, e, e_full): e over the planes from kFirst on, e_full then over
+/// the first kFirst as well (e where kFirst is 0). P planes; the same operations in the same
+/// order as sum_feature_planes.
+template <int N, int P, int kFirst, class Start, class Done>
+LF_INLINE void split_albedo_taps(const FeatureStack& fs, size_t ci, const size_t* cj, int n, int x, int m,
+                                 const Start& start, const Done& done) {
+    using V = Vf<N>;
+    const float* f[P];
+    V fi[P];
+    for (int p = 0; p < P; ++p) f[p] = fs.planes[size_t(p)]->data(), fi[p] = vload_upto<N>(f[p] + ci + size_t(x), m);
+    for (int k = 0; k < n; ++k) {
+        const size_t o = cj[k] + size_t(x);
+        V acc = start(k);
+        for (int p = kFirst; p < P; ++p) {
+            const V d = fi[p] - vload_upto<N>(f[p] + o, m);
+            acc += d * d;
+        }
+        const V e = acc;
+        for (int p = 0; p < kFirst; ++p) {
+            const V d = fi[p] - vload_upto<N>(f[p] + o, m);
+            acc += d * d;
+        }
+        done(k, e, acc);
+    }
+}
+/// Runs fn(std::integral_constant<int, P>(), std::integral_constant<int, kFirst>()) for the
+/// feature planes split_albedo_taps is made for, and returns true: albedo and normal (6, the
+/// first 3 of them albedo where split splits them), or one of the two (3). Other stacks
+/// return false, for split_albedo.
+template <class Fn>
+LF_INLINE bool with_feature_planes(const FeatureStack& fs, bool split, const Fn& fn) {
+    const size_t P = fs.planes.size(), first = split ? fs.albedo_planes : 0;
+    using I0 = std::integral_constant<int, 0>;
+    if (P == 6 && first == 3) fn(std::integral_constant<int, 6>(), std::integral_constant<int, 3>());
+    else if (P == 6 && first == 0) fn(std::integral_constant<int, 6>(), I0());
+    else if (P == 3 && first == 0) fn(std::integral_constant<int, 3>(), I0());
+    else return false;
+    return true;
 }
 
 /// The albedo the albedo guide planes are made from: a 3x3 binomial blur over the neighbours
