@@ -543,18 +543,9 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
     // Each layer's luminance: for the luminance terms' scale (on its mask), the variance, and
     // level 0. Off its mask it is kOutside, so that no tap there counts.
     std::vector<Buffer> l;
-    for (int k = 0; k < L; ++k) l.push_back(layer_luminance(color, k));
-    std::vector<float> lum_eps(static_cast<size_t>(L));
+    for (int k = 0; k < L; ++k) l.push_back(layer_luminance(color, k, masks[size_t(k)], kOutside));
+    std::vector<float> lum_eps(static_cast<size_t>(L));  // the mean reads the mask's pixels only
     for (int k = 0; k < L; ++k) lum_eps[size_t(k)] = 1e-6f * float(std::max(mean_abs(l[size_t(k)].data(), n, masks[size_t(k)]), 1e-30));
-    auto mark_off_mask = [&](int k) {
-        if (const unsigned char* m = masks[size_t(k)]) {
-            Buffer& lk = l[size_t(k)];
-            parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
-                for (size_t i = b; i < e; ++i) lk[i] = m[i] ? lk[i] : kOutside;
-            });
-        }
-    };
-    for (int k = 0; k < L; ++k) mark_off_mask(k);
     const std::vector<Span> spans = mask_spans(masks, W, H);
     std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap), var_next;
     for (int k = 0; k < L; ++k) var_next.emplace_back(n);  // not a copy of one: that is a serial memcpy each
@@ -596,8 +587,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
             if (level > 0 && !l_next[size_t(k)].empty()) {
                 std::swap(l[size_t(k)], l_next[size_t(k)]);
             } else if (level > 0) {
-                l[size_t(k)] = layer_luminance(*cur, k);
-                mark_off_mask(k);
+                l[size_t(k)] = layer_luminance(*cur, k, masks[size_t(k)], kOutside);
             }
             if (level + 1 < levels_of(k) && C - 3 * k >= 3 && l_next[size_t(k)].empty()) l_next[size_t(k)].resize(n);
             inv_luminance_sigma(var[size_t(k)], W, H, p.sigma_luminance, lum_eps[size_t(k)], inv_l[size_t(k)]);

@@ -22,7 +22,7 @@ void sanitize_guides(Guides& g, bool albedo_finite, bool normal_finite) {
     }
 }
 
-Buffer layer_luminance(const Image& im, int k) {
+Buffer layer_luminance(const Image& im, int k, const unsigned char* mask, float outside) {
     Buffer l(im.pixels());  // written in full below, by all threads
     const int c0 = 3 * k, nc = std::min(3, im.channels - c0);
     parallel_chunks(l.size(), size_t(im.width), [&](size_t b, size_t e) {
@@ -34,6 +34,8 @@ Buffer layer_luminance(const Image& im, int k) {
             for (size_t i = b; i < e; ++i) l[i] = 0.2126f * r[i] + 0.7152f * g[i] + 0.0722f * bl[i];
         }
         for (size_t i = b; i < e; ++i) l[i] = std::isfinite(l[i]) ? l[i] : 0.0f;
+        if (mask)
+            for (size_t i = b; i < e; ++i) l[i] = mask[i] ? l[i] : outside;
     });
     return l;
 }
@@ -102,11 +104,11 @@ double mean_abs(const float* l, size_t n, const unsigned char* mask) {
 // noisy guide stops the filter at its own noise; geometric edges stay sharp. (Demodulation
 // keeps the albedo as rendered, so the recombination is exact.)
 namespace {
-// One row y of prefilter_albedo into out (its first 3 planes), N pixels at a time: the 9 taps'
-// weights (binomial, 0 off the surface) and sums in registers; near the left and right borders
-// the same sums pixel by pixel, over the taps inside the image.
+// One row y of prefilter_albedo into out (C planes), times scale, N pixels at a time: the 9
+// taps' weights (binomial, 0 off the surface) and sums in registers; near the left and right
+// borders the same sums pixel by pixel, over the taps inside the image.
 template <int N>
-LF_INLINE void prefilter_row(const Guides& g, int W, int H, int C, int y, Image& out) {
+LF_INLINE void prefilter_row(const Guides& g, int W, int H, int C, int y, float* const* out, float scale) {
     using V = Vf<N>;
     const Image& albedo = g.albedo;
     const bool has_n = !g.normal.empty(), has_d = !g.depth.empty();
@@ -132,7 +134,7 @@ LF_INLINE void prefilter_row(const Guides& g, int W, int H, int C, int y, Image&
                 wsum += w;
                 for (int c = 0; c < C; ++c) sum[c] += w * a[c][j];
             }
-        for (int c = 0; c < C; ++c) out.plane(c)[i] = wsum > 0 ? sum[c] / wsum : a[c][i];
+        for (int c = 0; c < C; ++c) out[c][i] = (wsum > 0 ? sum[c] / wsum : a[c][i]) * scale;
     };
     int x = 0;
     for (; x < std::min(W, 1); ++x) pixel(x);
@@ -162,24 +164,31 @@ LF_INLINE void prefilter_row(const Guides& g, int W, int H, int C, int y, Image&
         const auto on = wsum > vsplat<V>(0.0f);
         const V inv = on ? vsplat<V>(1.0f) / wsum : vsplat<V>(0.0f);
         const V sum[3] = {s0, s1, s2};
-        for (int c = 0; c < C; ++c) vstore(out.plane(c) + i, on ? sum[c] * inv : vload<N>(a[c] + i));
+        for (int c = 0; c < C; ++c) vstore(out[c] + i, (on ? sum[c] * inv : vload<N>(a[c] + i)) * scale);
     }
     for (; x < W; ++x) pixel(x);
+}
+
+// prefilter_albedo's first min(3, channels) planes into out, times scale.
+void prefilter_albedo_into(const Guides& g, float* const* out, float scale) {
+    const Image& albedo = g.albedo;
+    const int W = albedo.width, H = albedo.height, C = std::min(3, albedo.channels);
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+        for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
+            for (int y = rg.begin(); y < rg.end(); ++y) prefilter_row<decltype(lanes)::value>(g, W, H, C, y, out, scale);
+        });
+    });
 }
 }  // namespace
 
 Image prefilter_albedo(const Guides& g) {
     const Image& albedo = g.albedo;
-    const int W = albedo.width, H = albedo.height, C = std::min(3, albedo.channels);
+    const int W = albedo.width, H = albedo.height;
     Image out = Image::uninitialized(W, H, albedo.channels);
-    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-        for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
-            for (int y = rg.begin(); y < rg.end(); ++y) prefilter_row<decltype(lanes)::value>(g, W, H, C, y, out);
-        });
-        for (int c = 3; c < albedo.channels; ++c)
-            std::copy(albedo.plane(c) + size_t(rg.begin()) * W, albedo.plane(c) + size_t(rg.end()) * W,
-                      out.plane(c) + size_t(rg.begin()) * W);
-    });
+    float* planes[3] = {};
+    for (int c = 0; c < std::min(3, albedo.channels); ++c) planes[c] = out.plane(c);
+    prefilter_albedo_into(g, planes, 1.0f);  // x 1 is exact
+    for (int c = 3; c < albedo.channels; ++c) std::copy(albedo.plane(c), albedo.plane(c) + out.pixels(), out.plane(c));
     return out;
 }
 
@@ -197,7 +206,6 @@ Buffer log_depth_plane(const Image& depth) {
 
 FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height,
                                  const Buffer* log_depth) {
-    const Image albedo_src = s.albedo > 0 && !g.albedo.empty() ? prefilter_albedo(g) : Image();
     FeatureStack fs;
     fs.width = width;
     fs.height = height;
@@ -213,8 +221,15 @@ FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int wi
         });
         fs.planes.push_back(std::move(p));
     };
-    if (s.albedo > 0 && !g.albedo.empty())
-        for (int c = 0; c < 3; ++c) add_scaled(albedo_src, c, s.albedo);
+    if (s.albedo > 0 && !g.albedo.empty()) {  // prefiltered and scaled in one pass
+        float* planes[3];
+        for (int c = 0; c < 3; ++c) {
+            auto p = std::make_shared<Buffer>(n);
+            planes[c] = p->data();
+            fs.planes.push_back(std::move(p));
+        }
+        prefilter_albedo_into(g, planes, k / s.albedo);
+    }
     fs.albedo_planes = fs.planes.size();
     if (s.normal > 0 && !g.normal.empty())
         for (int c = 0; c < 3; ++c) add_scaled(g.normal, c, s.normal);

@@ -206,8 +206,8 @@ std::vector<Buffer> color_features(const Image& stack, const std::vector<float>&
 inline int stack_layers(const Image& stack) { return (stack.channels + 2) / 3; }
 
 /// Luminance (Rec. 709) of layer k of a stack (a layer of fewer than 3 channels: its first
-/// plane); non-finite values give 0.
-Buffer layer_luminance(const Image& stack, int k);
+/// plane); non-finite values give 0. Where a mask is given and not set: outside.
+Buffer layer_luminance(const Image& stack, int k, const unsigned char* mask = nullptr, float outside = 0.0f);
 
 /// The k-th smallest of values >= 0 (not NaN), as std::nth_element would put at v[k], found
 /// by a histogram of the top 16 bits of each float (floats >= 0 order as their bits do) and a
