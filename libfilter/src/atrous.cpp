@@ -592,7 +592,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
             if (level + 1 < levels_of(k) && C - 3 * k >= 3 && l_next[size_t(k)].empty()) l_next[size_t(k)].resize(n);
             inv_luminance_sigma(var[size_t(k)], W, H, p.sigma_luminance, lum_eps[size_t(k)], inv_l[size_t(k)]);
         }
-            const Level lv{cur, next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, &masks,
+        const Level lv{cur, next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, &masks,
                        level + 1 < max_levels ? &l_next : nullptr, level < 2, step, &last, spans.data()};
         // The rows of a segment are visited a step apart (y, y + step, ...), so that four of the
         // five rows an output row's taps read were read for the row before it and are still
@@ -612,7 +612,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
                 }
             });
         });
-            for (int k : active) done_in[size_t(k)] = next;
+        for (int k : active) done_in[size_t(k)] = next;
         cur = next;
         next = next == &buf[0] ? &buf[1] : &buf[0];
         for (int k : active) std::swap(var[size_t(k)], var_next[size_t(k)]);

@@ -158,7 +158,8 @@ LF_INLINE Vf<16> max16(const Vf<16>& x, float c) {
 #endif
 }  // namespace detail
 
-/// 2^t for t <= 0, clamped at 2^-125.9 (fast_exp2_neg, lane by lane).
+/// 2^t for t <= 0, clamped at 2^-125.9 (fast_exp2_neg, lane by lane). A NaN gives NaN, but
+/// 2^-125.9 at 16 lanes (the max); the kernels pass none.
 template <class V>
 LF_INLINE V vexp2_neg(const V& t) {
 #if LF_ZMM_ASM
@@ -168,7 +169,8 @@ LF_INLINE V vexp2_neg(const V& t) {
 }
 /// exp(x) for x <= 0, clamped at exp(-87) (fast_exp_neg, lane by lane). At 16 lanes one max
 /// clamps x log2(e) at -87 log2(e) (the same as clamping x at -87 first: the product is
-/// monotonic), and the clamp at 2^-125.9 is never reached.
+/// monotonic), and the clamp at 2^-125.9 is never reached. A NaN gives NaN, but exp(-87) at 16
+/// lanes.
 template <class V>
 LF_INLINE V vexp_neg(const V& x) {
 #if LF_ZMM_ASM
@@ -176,9 +178,10 @@ LF_INLINE V vexp_neg(const V& x) {
 #endif
     return detail::vexp_neg_ref(x);
 }
-/// t < -125.9 ? 0 : vexp2_neg(t). At 16 lanes the compare writes a mask register and the
-/// scalef zeroes the lanes outside it: 2 instructions where the clamp, the compare and the
-/// blend take 3. The lanes outside may hold any value (-inf, NaN), since none is kept.
+/// t < -125.9 ? 0 : vexp2_neg(t) (a NaN gives NaN, but 0 at 16 lanes). At 16 lanes the
+/// compare writes a mask register and the scalef zeroes the lanes outside it: 2 instructions
+/// where the clamp, the compare and the blend take 3. The lanes outside may hold any value
+/// (-inf, NaN), since none is kept.
 template <class V>
 LF_INLINE V vexp2_neg_or_zero(const V& t) {
 #if LF_ZMM_ASM
