@@ -117,8 +117,7 @@ struct Taps {
     int n = 0;
     size_t rj[25];
     int dx[25], x0[25], x1[25];
-    float h[25];
-    float log2h[25], inv_dist[25];  // log2(h); the depth term's 1 / distance
+    float log2h[25], inv_dist[25];  // log2 of its B3 weight; the depth term's 1 / distance
 };
 
 // One layer's planes for one output row, as the kernels below read and write them: the block
@@ -305,8 +304,7 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e) 
             t.dx[k] = tx * step;
             t.x0[k] = std::max(0, -t.dx[k]);
             t.x1[k] = std::min(W, W - t.dx[k]);
-            t.h[k] = kB3[tx + 2] * kB3[ty + 2];
-            t.log2h[k] = std::log2(t.h[k]);
+            t.log2h[k] = std::log2(kB3[tx + 2] * kB3[ty + 2]);
             t.inv_dist[k] = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
         }
     }
