@@ -272,9 +272,7 @@ LF_INLINE void tap_exponents(float* e, float* e_full, const FeatureStack& fs, bo
         }
         vstore_upto(e_full + x, acc * kLog2e - log2h, m);
     };
-    int x = b;
-    for (; x + N <= en; x += N) block(x, N);
-    if (x < en) block(x, en - x);
+    for_blocks<N>(b, en, block);
 }
 
 // One output row segment [xb, xe) of one level: 25 taps of the dilated B3 kernel. The feature
@@ -342,9 +340,7 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e) 
             };
             split_albedo_taps<N, decltype(P)::value, decltype(first)::value>(fs, ri, cj, t.n, x, m, depth, store);
         };
-        int x = cb;
-        for (; x + N <= ce; x += N) block(x, N);
-        if (x < ce) block(x, ce - x);
+        for_blocks<N>(cb, ce, block);
     });
     for (int k = 0; k < t.n && all.begin < all.end; ++k) {
         const int x0 = std::max(all.begin, t.x0[k]), x1 = std::min(all.end, t.x1[k]);
@@ -443,9 +439,7 @@ LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const Fe
             };
             split_albedo_taps<N, decltype(P)::value, decltype(first)::value>(fs, ri, cj, nt, x, m, zero, store);
         };
-        int x = 1;
-        for (; x + N <= W - 1; x += N) block(x, N);
-        if (x < W - 1) block(x, W - 1 - x);
+        for_blocks<N>(1, W - 1, block);
     });
     for (int t = 0; t < nt; ++t) {
         float* e = E + size_t(t) * W;

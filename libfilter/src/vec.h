@@ -72,6 +72,13 @@ LF_INLINE void vstore_upto(float* p, const V& v, int n) {
     if (n == lanes_of<V>) vstore(p, v);
     else vstore_n(p, v, n);
 }
+/// block(x, m) over [b, e) in blocks of m = N pixels, the last one of fewer (for vload_upto).
+template <int N, class Block>
+LF_INLINE void for_blocks(int b, int e, const Block& block) {
+    int x = b;
+    for (; x + N <= e; x += N) block(x, N);
+    if (x < e) block(x, e - x);
+}
 template <class V>
 LF_INLINE V vsplat(float f) {
     return V{} + f;
