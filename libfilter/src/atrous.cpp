@@ -16,10 +16,10 @@ namespace {
 
 constexpr float kB3[5] = {1.0f / 16, 4.0f / 16, 6.0f / 16, 4.0f / 16, 1.0f / 16};
 
-// One row of inv_luminance_sigma: g = the 3x3 Gaussian (1 2 1) of the variance, clamped
-// borders (SVGF prefilters the variance so), then 1 / (s_l sqrt(g) + eps).
+// One row of inv_luminance_sigma over [b, e): g = the 3x3 Gaussian (1 2 1) of the variance,
+// clamped borders (SVGF prefilters the variance so), then 1 / (s_l sqrt(g) + eps).
 LF_ROW_KERNEL
-void inv_sigma_row(const float* up, const float* mid, const float* dn, int W, float sl, float eps, float* out) {
+void inv_sigma_row(const float* up, const float* mid, const float* dn, int W, int b, int e, float sl, float eps, float* out) {
     const float* rows[3] = {up, mid, dn};
     auto at = [&](int x) {
         const int xl = std::max(0, x - 1), xr = std::min(W - 1, x + 1);
@@ -27,25 +27,15 @@ void inv_sigma_row(const float* up, const float* mid, const float* dn, int W, fl
         for (int k = 0; k < 3; ++k) s += (k == 1 ? 0.5f : 0.25f) * (0.25f * rows[k][xl] + 0.5f * rows[k][x] + 0.25f * rows[k][xr]);
         return s;
     };
-    out[0] = 1.0f / (sl * std::sqrt(at(0)) + eps);
-    for (int x = 1; x < W - 1; ++x) {  // the same sums as at(x), without the clamps
+    if (b == 0) out[0] = 1.0f / (sl * std::sqrt(at(0)) + eps);
+    for (int x = std::max(b, 1); x < std::min(e, W - 1); ++x) {  // the same sums as at(x), without the clamps
         float s = 0.0f;
         s += 0.25f * (0.25f * up[x - 1] + 0.5f * up[x] + 0.25f * up[x + 1]);
         s += 0.5f * (0.25f * mid[x - 1] + 0.5f * mid[x] + 0.25f * mid[x + 1]);
         s += 0.25f * (0.25f * dn[x - 1] + 0.5f * dn[x] + 0.25f * dn[x + 1]);
         out[x] = 1.0f / (sl * std::sqrt(s) + eps);
     }
-    if (W > 1) out[W - 1] = 1.0f / (sl * std::sqrt(at(W - 1)) + eps);
-}
-
-// The luminance term's 1 / (s_l sqrt(g3x3(Var)) + eps) per pixel (SVGF eq. 5).
-void inv_luminance_sigma(const Buffer& var, int W, int H, float sl, float eps, Buffer& out) {
-    out.resize(var.size());
-    tbb::parallel_for(0, H, [&](int y) {
-        const float* v = var.data();
-        inv_sigma_row(v + size_t(std::max(0, y - 1)) * W, v + size_t(y) * W, v + size_t(std::min(H - 1, y + 1)) * W, W,
-                      sl, eps, out.data() + size_t(y) * W);
-    });
+    if (W > 1 && e == W) out[W - 1] = 1.0f / (sl * std::sqrt(at(W - 1)) + eps);
 }
 
 // The part [begin, end) of a row segment that holds every pixel of a mask (mask_span).
@@ -108,6 +98,31 @@ std::vector<Span> mask_spans(const std::vector<const unsigned char*>& masks, int
             }
     });
     return spans;
+}
+
+// The luminance term's 1 / (s_l sqrt(g3x3(Var)) + eps) of layer k (SVGF eq. 5), where its mask
+// spans reach (spans of L layers): nothing else reads it, as a layer is filtered there only.
+void inv_luminance_sigma(const Buffer& var, int W, int H, float sl, float eps, const std::vector<Span>& spans, int L,
+                         int k, Buffer& out) {
+    out.resize(var.size());
+    const int segments = (W + kSegment - 1) / kSegment;
+    tbb::parallel_for(0, H, [&](int y) {
+        const float* v = var.data();
+        const float *up = v + size_t(std::max(0, y - 1)) * W, *mid = v + size_t(y) * W, *dn = v + size_t(std::min(H - 1, y + 1)) * W;
+        float* o = out.data() + size_t(y) * W;
+        Span run{0, 0};  // spans that meet, in one call
+        for (int seg = 0; seg < segments; ++seg) {
+            const Span sp = spans[(size_t(y) * segments + seg) * L + k];
+            if (sp.begin >= sp.end) continue;
+            if (run.begin < run.end && sp.begin == run.end) {
+                run.end = sp.end;
+                continue;
+            }
+            if (run.begin < run.end) inv_sigma_row(up, mid, dn, W, run.begin, run.end, sl, eps, o);
+            run = sp;
+        }
+        if (run.begin < run.end) inv_sigma_row(up, mid, dn, W, run.begin, run.end, sl, eps, o);
+    });
 }
 
 // The 25 taps of a level, for one output row: each tap's feature and depth exponent over the
@@ -582,7 +597,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
                 l[size_t(k)] = layer_luminance(*cur, k, masks[size_t(k)], kOutside);
             }
             if (level + 1 < levels_of(k) && C - 3 * k >= 3 && l_next[size_t(k)].empty()) l_next[size_t(k)].resize(n);
-            inv_luminance_sigma(var[size_t(k)], W, H, p.sigma_luminance, lum_eps[size_t(k)], inv_l[size_t(k)]);
+            inv_luminance_sigma(var[size_t(k)], W, H, p.sigma_luminance, lum_eps[size_t(k)], spans, L, k, inv_l[size_t(k)]);
         }
         const Level lv{cur, next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, &masks,
                        level + 1 < max_levels ? &l_next : nullptr, level < 2, step, &last, spans.data()};
