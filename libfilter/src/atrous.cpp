@@ -125,6 +125,36 @@ void inv_luminance_sigma(const Buffer& var, int W, int H, float sl, float eps, c
     });
 }
 
+// Where a layer's variance is read, per row: its 1 / sigma's 3x3 windows over its spans (every
+// tap elsewhere has weight 0), that is the spans of rows y - 1 to y + 1, a pixel wider; none
+// for a layer of no levels. Per row and layer up to one range per segment, in order, an empty
+// one ending them: [(y * segments + i) * L + k], as the spans are indexed.
+template <class LevelsOf>
+std::vector<Span> variance_ranges(const std::vector<Span>& spans, int W, int H, const LevelsOf& levels_of) {
+    const int segments = (W + kSegment - 1) / kSegment;
+    const int L = H > 0 && segments > 0 ? int(spans.size() / (size_t(H) * segments)) : 0;
+    std::vector<Span> ranges(spans.size(), Span{0, 0});
+    tbb::parallel_for(0, H, [&](int y) {
+        for (int k = 0; k < L; ++k) {
+            if (levels_of(k) <= 0) continue;
+            int i = 0;
+            for (int seg = 0; seg < segments; ++seg) {
+                Span u{W, 0};
+                for (int yy = std::max(0, y - 1); yy <= std::min(H - 1, y + 1); ++yy) {
+                    const Span sp = spans[(size_t(yy) * segments + seg) * L + k];
+                    if (sp.begin < sp.end) u = {std::min(u.begin, sp.begin), std::max(u.end, sp.end)};
+                }
+                if (u.begin >= u.end) continue;
+                u = {std::max(0, u.begin - 1), std::min(W, u.end + 1)};
+                Span* out = &ranges[(size_t(y) * segments) * L + k];
+                if (i > 0 && u.begin <= out[size_t(i - 1) * L].end) out[size_t(i - 1) * L].end = u.end;
+                else out[size_t(i++) * L] = u;
+            }
+        }
+    });
+    return ranges;
+}
+
 // The 25 taps of a level, for one output row: each tap's feature and depth exponent over the
 // row segment (e, kSegment each), its kernel weight, offsets, and the x range where it is
 // inside the image.
@@ -425,7 +455,7 @@ namespace {
 // all the taps in one pass, then per layer N pixels at a time with the sums in registers.
 template <int N>
 LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs, const std::vector<float>& noise_cap,
-                  std::vector<Buffer>& var, int y, float* E) {
+                  const Span* ranges, int R, std::vector<Buffer>& var, int y, float* E) {
     using V = Vf<N>;
     const int L = int(l.size());
     const size_t ri = size_t(y) * W;
@@ -474,53 +504,70 @@ LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const Fe
         const float* lk = l[size_t(k)].data();
         float* v = var[size_t(k)].data() + ri;
         const float cap = size_t(k) < noise_cap.size() ? noise_cap[size_t(k)] : 0.0f;
-        for (int x = 0; x < W; x += N) {
-            const int n = std::min(N, W - x);
-            // The moments of l - c, c the centre's luminance (0 off the mask): the same
-            // variance, without the cancellation of E[l^2] - E[l]^2 where it is small.
-            V s0{}, s1{}, s2{};
-            const V ci = vload_upto<N>(lk + ri + x, n), c = ci < vsplat<V>(kOutside) ? ci : vsplat<V>(0.0f);
-            if (n == N && x >= 1 && x + N <= W - 1) {
-                for (int t = 0; t < nt; ++t) {
-                    const V lj = vload<N>(lk + rj[t] + size_t(x + dxs[t]));
-                    const auto set = lj < vsplat<V>(kOutside);  // off the layer's mask: no part
-                    const V w = set ? vload<N>(E_k + size_t(t) * W + x) : vsplat<V>(0.0f), d = set ? lj - c : vsplat<V>(0.0f);
-                    s0 += w;
-                    s1 += w * d;
-                    s2 += w * d * d;
-                }
-            } else {
-                float a[3][N] = {}, cs[N];
-                vstore(cs, c);
-                for (int t = 0; t < nt; ++t)
-                    for (int i = std::max(x, x0s[t]); i < std::min(x + n, x1s[t]); ++i) {
-                        const float lj = lk[rj[t] + size_t(i + dxs[t])];
-                        const bool set = lj < kOutside;
-                        const float w = set ? E_k[size_t(t) * W + size_t(i)] : 0.0f, d = set ? lj - cs[i - x] : 0.0f;
-                        a[0][i - x] += w;
-                        a[1][i - x] += w * d;
-                        a[2][i - x] += w * d * d;
+        // Row y's ranges of layer k (all of it without ranges), 0 between them; in the blocks
+        // of N of the whole row, as the vector and scalar sums below differ in the last bit.
+        int done = 0;
+        for (int i = 0; ranges ? i < R : i < 1; ++i) {
+            const Span rg = ranges ? ranges[(size_t(y) * R + i) * L + k] : Span{0, W};
+            if (rg.begin >= rg.end) break;
+            const int b = std::max(done, rg.begin / N * N), e = std::min(W, (rg.end + N - 1) / N * N);
+            if (b >= e) continue;
+            std::fill(v + done, v + b, 0.0f);
+            done = e;
+            for (int x = b; x < e; x += N) {
+                const int n = std::min(N, W - x);
+                // The moments of l - c, c the centre's luminance (0 off the mask): the same
+                // variance, without the cancellation of E[l^2] - E[l]^2 where it is small.
+                V s0{}, s1{}, s2{};
+                const V ci = vload_upto<N>(lk + ri + x, n), c = ci < vsplat<V>(kOutside) ? ci : vsplat<V>(0.0f);
+                if (n == N && x >= 1 && x + N <= W - 1) {
+                    for (int t = 0; t < nt; ++t) {
+                        const V lj = vload<N>(lk + rj[t] + size_t(x + dxs[t]));
+                        const auto set = lj < vsplat<V>(kOutside);  // off the layer's mask: no part
+                        const V w = set ? vload<N>(E_k + size_t(t) * W + x) : vsplat<V>(0.0f), d = set ? lj - c : vsplat<V>(0.0f);
+                        s0 += w;
+                        s1 += w * d;
+                        s2 += w * d * d;
                     }
-                s0 = vload<N>(a[0]), s1 = vload<N>(a[1]), s2 = vload<N>(a[2]);
+                } else {
+                    float a[3][N] = {}, cs[N];
+                    vstore(cs, c);
+                    for (int t = 0; t < nt; ++t)
+                        for (int i = std::max(x, x0s[t]); i < std::min(x + n, x1s[t]); ++i) {
+                            const float lj = lk[rj[t] + size_t(i + dxs[t])];
+                            const bool set = lj < kOutside;
+                            const float w = set ? E_k[size_t(t) * W + size_t(i)] : 0.0f, d = set ? lj - cs[i - x] : 0.0f;
+                            a[0][i - x] += w;
+                            a[1][i - x] += w * d;
+                            a[2][i - x] += w * d * d;
+                        }
+                    s0 = vload<N>(a[0]), s1 = vload<N>(a[1]), s2 = vload<N>(a[2]);
+                }
+                const V inv = s0 > vsplat<V>(0.0f) ? vsplat<V>(1.0f) / s0 : vsplat<V>(0.0f);  // 0: nothing on the mask
+                const V md = s1 * inv, d = s2 * inv - md * md, m = c + md;
+                V out = d > vsplat<V>(0.0f) ? d : vsplat<V>(0.0f);
+                // No more than the noise measured in the layer, at this pixel's level: the window's
+                // variance also holds the signal's own variation.
+                if (cap > 0) {
+                    const V c = cap * cap * m * m;
+                    out = out < c ? out : c;
+                }
+                vstore_upto(v + x, out, n);
             }
-            const V inv = s0 > vsplat<V>(0.0f) ? vsplat<V>(1.0f) / s0 : vsplat<V>(0.0f);  // 0: nothing on the mask
-            const V md = s1 * inv, d = s2 * inv - md * md, m = c + md;
-            V out = d > vsplat<V>(0.0f) ? d : vsplat<V>(0.0f);
-            // No more than the noise measured in the layer, at this pixel's level: the window's
-            // variance also holds the signal's own variation.
-            if (cap > 0) {
-                const V c = cap * cap * m * m;
-                out = out < c ? out : c;
-            }
-            vstore_upto(v + x, out, n);
         }
+        std::fill(v + done, v + W, 0.0f);
     }
 }
 
-}  // namespace
-
+// Per-pixel variance of each layer's luminance plane l[k] (W x H), estimated from the image
+// itself (Cycles writes none): the variance over a 3x3 window weighted by how well each
+// pixel's features match the centre's, as SVGF estimates it spatially where it has no
+// temporal history. noise_cap[k] > 0 caps layer k's variance at (noise_cap[k] * local mean)^2.
+// A luminance of kOutside marks a pixel off the layer's mask: it takes no part in any window.
+// Computed where `ranges` (variance_ranges) reach, 0 elsewhere; everywhere if it is empty.
 std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs,
-                                                const std::vector<float>& noise_cap) {
+                                                const std::vector<float>& noise_cap, const std::vector<Span>& ranges) {
+    const int R = (W + kSegment - 1) / kSegment;
     const int L = int(l.size());
     std::vector<Buffer> var;
     for (int k = 0; k < L; ++k) var.emplace_back(l[size_t(k)].size());
@@ -528,11 +575,14 @@ std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, in
         Buffer E(size_t(W) * 9 * (fs.splits_albedo() ? 2 : 1));
         for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
             for (int y = rg.begin(); y < rg.end(); ++y)
-                variance_row<decltype(lanes)::value>(l, W, H, fs, noise_cap, var, y, E.data());
+                variance_row<decltype(lanes)::value>(l, W, H, fs, noise_cap, ranges.empty() ? nullptr : ranges.data(), R, var,
+                                                     y, E.data());
         });
     });
     return var;
 }
+
+}  // namespace
 
 void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
             const AtrousParams& p, Image& dst, const ProgressSink& progress, const std::vector<int>& group_levels,
@@ -554,7 +604,8 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
     std::vector<float> lum_eps(static_cast<size_t>(L));  // the mean reads the mask's pixels only
     for (int k = 0; k < L; ++k) lum_eps[size_t(k)] = 1e-6f * float(std::max(mean_abs(l[size_t(k)].data(), n, masks[size_t(k)]), 1e-30));
     const std::vector<Span> spans = mask_spans(masks, W, H);
-    std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap), var_next;
+    auto levels_of = [&](int k) { return size_t(k) < group_levels.size() ? group_levels[size_t(k)] : p.levels; };
+    std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap, variance_ranges(spans, W, H, levels_of)), var_next;
     for (int k = 0; k < L; ++k) var_next.emplace_back(n);  // not a copy of one: that is a serial memcpy each
 
     // Depth term denominators: s_z * |grad z_p| per pixel (central differences of log depth).
@@ -574,7 +625,6 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
         });
     }
     // Levels per layer (the light layers of a stack may stop at different levels).
-    auto levels_of = [&](int k) { return size_t(k) < group_levels.size() ? group_levels[size_t(k)] : p.levels; };
     int max_levels = 0;
     for (int k = 0; k < L; ++k) max_levels = std::max(max_levels, levels_of(k));
     std::vector<Buffer> inv_l(static_cast<size_t>(L)), l_next(static_cast<size_t>(L));

@@ -20,15 +20,6 @@ struct AtrousParams {
     float variance_cap = 8.0f;
 };
 
-/// Per-pixel variance of each layer's luminance plane `luminance[k]` (width x height),
-/// estimated from the image itself (Cycles writes none): the variance over a 3x3 window
-/// weighted by how well each pixel's features match the centre's, as SVGF estimates it
-/// spatially where it has no temporal history. `noise_cap[k]` > 0 caps layer k's variance at
-/// (noise_cap[k] * local mean)^2. A luminance of FLT_MAX marks a pixel off the layer's mask:
-/// it takes no part in any window.
-std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& luminance, int width, int height,
-                                                const FeatureStack& guides, const std::vector<float>& noise_cap = {});
-
 /// Filters `color` through `levels` a-trous iterations. Weight of tap q for pixel p at level i:
 ///   w = h(dx) h(dy) * exp(-sum_k (f_kp - f_kq)^2 - |z_p - z_q| / (s_z |grad z_p| |p-q| + e)
 ///                         - |l_p - l_q| / (s_l sqrt(g(Var_p)) + e)),
