@@ -1,6 +1,7 @@
 // Filter speed on a real Cycles render with all light passes: filter time only (the passes
 // are decoded once, outside the timed loop), per filter and thread count.
 //   bench_filters --benchmark_filter=... with LF_BENCH_EXR=render.exr (default: 1080p sample)
+//   --benchmark_repetitions=8 adds the fastest of the 8 runs (_min) to the mean and median.
 // LF_BENCH_LANES=8 (or 4) runs the kernels of an AVX2 (or baseline x86-64) machine here.
 // Render the workload with:
 //   blender -b --factory-startup --python samples/render.py -- --scene glossy_glass
@@ -12,6 +13,7 @@
 #include <cstdlib>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "denoise.h"
 #include "vec.h"
@@ -54,6 +56,9 @@ void BM_Filter(benchmark::State& state) {
 BENCHMARK(BM_Filter)
     ->ArgsProduct({{0, 1, 2, 3, 4}, {1, 2}})
     ->ArgNames({"filter", "threads"})
+    // With --benchmark_repetitions, the fastest run besides the mean: on a shared machine the
+    // other tenants only ever add time, so the minimum is the figure that repeats.
+    ->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); })
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(1.0);
