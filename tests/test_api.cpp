@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -84,6 +85,41 @@ TEST(Api, MissingImageAndWrongSize) {
     lfExecuteFilter(f);
     expect_no_error();
     for (float v : out) EXPECT_NEAR(v, 1.0f, 1e-6f);  // a constant image comes back unchanged
+    lfReleaseFilter(f);
+}
+
+// keep_buffers keeps a run's large planes for the next run (a frame sequence) and says how
+// much in the report; 0, the default, gives them back. The results do not depend on it.
+TEST(Api, KeepBuffersForTheNextRun) {
+    constexpr int W = 1024, H = 1024;  // planes of 4 MiB, as large as the pool keeps
+    std::vector<float> color(size_t(W) * H * 3), albedo(color.size(), 0.5f), out(color.size());
+    for (size_t i = 0; i < color.size(); ++i) color[i] = 0.5f + 0.25f * std::sin(float(i % 997));
+    auto run = [&](int keep) {
+        lf::Filter f("separable");
+        f.set("radius", 2);
+        f.set("keep_buffers", keep);
+        f.setImage("color", color.data(), W, H, 3);
+        f.setImage("albedo", albedo.data(), W, H, 3);
+        f.setImage("output", out.data(), W, H, 3);
+        f.commit();
+        f.execute();
+        const std::string r = f.report();
+        const size_t at = r.find("\"buffers_kept_bytes\":");
+        EXPECT_NE(at, std::string::npos) << r;
+        return std::make_pair(std::stod(r.substr(at + 21)), out);
+    };
+    const auto [kept1, out1] = run(1);
+    EXPECT_GE(kept1, double(W) * H * 4) << "a run with keep_buffers 1 keeps its planes";
+    const auto [kept2, out2] = run(1);
+    EXPECT_GE(kept2, double(W) * H * 4);
+    const auto [kept0, out0] = run(0);
+    EXPECT_EQ(kept0, 0.0) << "keep_buffers 0 gives them back";
+    EXPECT_EQ(out1, out0);
+    EXPECT_EQ(out2, out0);  // reused planes give the same result
+    LFFilter f = lfNewFilter("separable");
+    lfSetFilterInt(f, "keep_buffers", 2);
+    lfCommitFilter(f);
+    expect_error("keep_buffers must be in 0..1");
     lfReleaseFilter(f);
 }
 

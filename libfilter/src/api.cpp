@@ -127,7 +127,7 @@ std::map<std::string, LFFilterImpl::Value> default_params(const std::string& typ
     const lf::BilateralParams& b = d.bilateral;
     const lf::AtrousParams& a = d.atrous;
     std::map<std::string, LFFilterImpl::Value> p = {
-        {"threads", 0}, {"passes", 0}, {"layer", std::string()},
+        {"threads", 0}, {"passes", 0}, {"layer", std::string()}, {"keep_buffers", 0},
         {"fireflies", int(d.fireflies.mode)}, {"firefly_k", d.fireflies.k}};
     if (type == "bilateral" || type == "separable" || type == "manifold") {
         p["radius"] = b.radius;
@@ -209,7 +209,7 @@ json params_json(const LFFilterImpl& f) {
     json j = json::object();
     for (const auto& kv : f.params) {
         const std::string& name = kv.first;
-        if (name == "layer" || name == "threads" || name == "passes") continue;
+        if (name == "layer" || name == "threads" || name == "passes" || name == "keep_buffers") continue;
         std::visit([&](const auto& x) { j[name] = x; }, kv.second);
     }
     return j;
@@ -228,6 +228,7 @@ void validate(LFFilterImpl* f) {
     range("layers", 1, 16);
     range("fireflies", 0, 2);
     range("threads", 0, 4096);
+    range("keep_buffers", 0, 1);
     for (const auto& [n, v] : f->params) {
         const float* x = std::get_if<float>(&v);
         if (!x || (n == "sigma_albedo" && *x == lf::kAlbedoByPass)) continue;
@@ -664,8 +665,11 @@ void lfExecuteFilter(LFFilter filter) {
             else execute_images(f, sink, rep);
         });
         rep["threads"] = arena.max_concurrency();
+        // What this run kept for reuse goes back now, unless the caller runs again soon: a
+        // run's first touch of its planes costs more than its filtering on some machines.
+        if (!std::get<int>(f->params["keep_buffers"])) lf::trim_buffer_pool();
+        rep["buffers_kept_bytes"] = lf::buffer_pool_kept();
         f->report = rep.dump();
-        lf::trim_buffer_pool();  // what this run kept for reuse goes back now
     });
 }
 

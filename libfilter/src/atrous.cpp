@@ -507,14 +507,14 @@ LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const Fe
         // Row y's ranges of layer k (all of it without ranges), 0 between them; in the blocks
         // of N of the whole row, as the vector and scalar sums below differ in the last bit.
         int done = 0;
-        for (int i = 0; ranges ? i < R : i < 1; ++i) {
-            const Span rg = ranges ? ranges[(size_t(y) * R + i) * L + k] : Span{0, W};
+        for (int g = 0; ranges ? g < R : g < 1; ++g) {
+            const Span rg = ranges ? ranges[(size_t(y) * R + g) * L + k] : Span{0, W};
             if (rg.begin >= rg.end) break;
-            const int b = std::max(done, rg.begin / N * N), e = std::min(W, (rg.end + N - 1) / N * N);
-            if (b >= e) continue;
-            std::fill(v + done, v + b, 0.0f);
-            done = e;
-            for (int x = b; x < e; x += N) {
+            const int from = std::max(done, rg.begin / N * N), to = std::min(W, (rg.end + N - 1) / N * N);
+            if (from >= to) continue;
+            std::fill(v + done, v + from, 0.0f);
+            done = to;
+            for (int x = from; x < to; x += N) {
                 const int n = std::min(N, W - x);
                 // The moments of l - c, c the centre's luminance (0 off the mask): the same
                 // variance, without the cancellation of E[l^2] - E[l]^2 where it is small.

@@ -94,6 +94,12 @@ void trim_buffer_pool() {
     p.kept = 0;
 }
 
+size_t buffer_pool_kept() {
+    Pool& p = pool();
+    std::lock_guard<std::mutex> lock(p.mutex);
+    return p.kept;
+}
+
 Image Image::zeros(int w, int h, int c) {
     Image im = uninitialized(w, h, c);
     constexpr size_t kChunk = size_t(1) << 16;

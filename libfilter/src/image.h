@@ -32,6 +32,8 @@ namespace lf {
 void* pool_allocate(size_t bytes);
 void pool_release(void* p, size_t bytes);
 void trim_buffer_pool();
+/// Bytes the pool keeps for reuse now.
+size_t buffer_pool_kept();
 
 template <class T>
 struct PageAllocator {

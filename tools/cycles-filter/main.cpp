@@ -132,6 +132,9 @@ json denoise_one(const Options& o, const std::string& input, const std::string& 
     f.set("threads", o.threads);
     f.set("passes", o.passes);
     f.set("layer", o.layer);
+    // A sequence reuses one frame's planes for the next: faulting them in anew per frame took
+    // longer than filtering it (1080p atrous: 1.1 s for a first run, 0.3 s for the next).
+    f.set("keep_buffers", o.inputs.size() > 1 ? 1 : 0);
     f.setPassSet(in);
     ProgressBar bar;
     bar.enabled = !o.quiet && isatty(STDERR_FILENO);

@@ -32,6 +32,10 @@
  *   all:
  *   int    threads        0     worker threads; 0 uses every core. Results do not depend on it.
  *   int    passes         0     1: keep each denoised light pass, written as "Denoised <Pass>"
+ *   int    keep_buffers   0     1: keep the run's large buffers for the next run (of any filter
+ *                               handle), where 0 gives them back to the system after it; for
+ *                               a frame sequence, whose first run faults its memory in. The
+ *                               report's "buffers_kept_bytes" says how much is kept.
  *   string layer          ""    the view layer to denoise; "" denoises every layer
  *   int    fireflies      1     0 off, 1 clamp, 2 clamp and spread the removed energy over the
  *                               8 neighbours (the total is kept)
