@@ -104,9 +104,10 @@ TEST(Api, KeepBuffersForTheNextRun) {
         f.commit();
         f.execute();
         const std::string r = f.report();
-        const size_t at = r.find("\"buffers_kept_bytes\":");
+        const std::string key = "\"buffers_kept_bytes\":";
+        const size_t at = r.find(key);
         EXPECT_NE(at, std::string::npos) << r;
-        return std::make_pair(std::stod(r.substr(at + 21)), out);
+        return std::make_pair(std::stod(r.substr(at + key.size())), out);
     };
     const auto [kept1, out1] = run(1);
     EXPECT_GE(kept1, double(W) * H * 4) << "a run with keep_buffers 1 keeps its planes";

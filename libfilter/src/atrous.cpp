@@ -110,18 +110,10 @@ void inv_luminance_sigma(const Buffer& var, int W, int H, float sl, float eps, c
         const float* v = var.data();
         const float *up = v + size_t(std::max(0, y - 1)) * W, *mid = v + size_t(y) * W, *dn = v + size_t(std::min(H - 1, y + 1)) * W;
         float* o = out.data() + size_t(y) * W;
-        Span run{0, 0};  // spans that meet, in one call
         for (int seg = 0; seg < segments; ++seg) {
             const Span sp = spans[(size_t(y) * segments + seg) * L + k];
-            if (sp.begin >= sp.end) continue;
-            if (run.begin < run.end && sp.begin == run.end) {
-                run.end = sp.end;
-                continue;
-            }
-            if (run.begin < run.end) inv_sigma_row(up, mid, dn, W, run.begin, run.end, sl, eps, o);
-            run = sp;
+            if (sp.begin < sp.end) inv_sigma_row(up, mid, dn, W, sp.begin, sp.end, sl, eps, o);
         }
-        if (run.begin < run.end) inv_sigma_row(up, mid, dn, W, run.begin, run.end, sl, eps, o);
     });
 }
 
@@ -504,11 +496,11 @@ LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const Fe
         const float* lk = l[size_t(k)].data();
         float* v = var[size_t(k)].data() + ri;
         const float cap = size_t(k) < noise_cap.size() ? noise_cap[size_t(k)] : 0.0f;
-        // Row y's ranges of layer k (all of it without ranges), 0 between them; in the blocks
-        // of N of the whole row, as the vector and scalar sums below differ in the last bit.
+        // Row y's ranges of layer k, 0 between them; in the blocks of N of the whole row, as
+        // the vector and scalar sums below differ in the last bit.
         int done = 0;
-        for (int g = 0; ranges ? g < R : g < 1; ++g) {
-            const Span rg = ranges ? ranges[(size_t(y) * R + g) * L + k] : Span{0, W};
+        for (int g = 0; g < R; ++g) {
+            const Span rg = ranges[(size_t(y) * R + g) * L + k];
             if (rg.begin >= rg.end) break;
             const int from = std::max(done, rg.begin / N * N), to = std::min(W, (rg.end + N - 1) / N * N);
             if (from >= to) continue;
@@ -564,7 +556,7 @@ LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const Fe
 // pixel's features match the centre's, as SVGF estimates it spatially where it has no
 // temporal history. noise_cap[k] > 0 caps layer k's variance at (noise_cap[k] * local mean)^2.
 // A luminance of kOutside marks a pixel off the layer's mask: it takes no part in any window.
-// Computed where `ranges` (variance_ranges) reach, 0 elsewhere; everywhere if it is empty.
+// Computed where `ranges` (variance_ranges) reach, 0 elsewhere.
 std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs,
                                                 const std::vector<float>& noise_cap, const std::vector<Span>& ranges) {
     const int R = (W + kSegment - 1) / kSegment;
@@ -575,8 +567,7 @@ std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, in
         Buffer E(size_t(W) * 9 * (fs.splits_albedo() ? 2 : 1));
         for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
             for (int y = rg.begin(); y < rg.end(); ++y)
-                variance_row<decltype(lanes)::value>(l, W, H, fs, noise_cap, ranges.empty() ? nullptr : ranges.data(), R, var,
-                                                     y, E.data());
+                variance_row<decltype(lanes)::value>(l, W, H, fs, noise_cap, ranges.data(), R, var, y, E.data());
         });
     });
     return var;
