@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 #include <tbb/task_arena.h>
 
+#include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -431,6 +433,43 @@ TEST(Atrous, MaskedLayerTakesNothingFromOffTheMask) {
     const std::vector<unsigned char> all(in.pixels(), 1);
     const Image c = run(in, all.data()), d = run(in, nullptr);
     for (size_t i = 0; i < c.data.size(); ++i) ASSERT_NEAR(c.data[i], d.data[i], 1e-5f * std::abs(d.data[i]));
+}
+
+// The consuming form writes its levels over its input (atrous.h): what passes through must
+// then be the input still, at every level, for layers that stop at different levels (auto),
+// layers left as is, masked and unmasked ones.
+TEST(Atrous, ConsumingItsInputGivesTheSameBits) {
+    const int W = 96, H = 40;
+    Image in(W, H, 12);
+    for (int k = 0; k < 4; ++k) {
+        const Image layer = noise_image(W, H, 30 + k, 0.3f);
+        for (int c = 0; c < 3; ++c)
+            for (size_t i = 0; i < in.pixels(); ++i) in.plane(3 * k + c)[i] = 1.0f + layer.plane(c)[i];
+    }
+    const Guides g = random_guides(W, H, 23);
+    FilterSettings s;
+    s.type = "atrous";
+    const SharedGuides sg = make_shared_guides(g, s, W, H);
+    std::vector<unsigned char> left(in.pixels()), sparse(in.pixels());
+    for (size_t i = 0; i < in.pixels(); ++i) left[i] = int(i % W) < 50, sparse[i] = i % 11 < 3;
+    const std::vector<const unsigned char*> masks = {left.data(), nullptr, sparse.data(), left.data()};
+    // An even number of levels ends in the consumed stack, an odd number in the other one.
+    for (const std::vector<int>& levels :
+         {std::vector<int>{}, {5, 2, 0, 1}, {1, 1, 1, 1}, {2, 2, 2, 2}, {0, 3, 4, 0}, {0, 0, 0, 0}}) {
+        Image a, b, moved = in;
+        atrous(in, sg.surface, sg.log_depth, s.atrous, a, {}, levels, {}, masks);
+        atrous(std::move(moved), sg.surface, sg.log_depth, s.atrous, b, {}, levels, {}, masks);
+        ASSERT_EQ(a.data.size(), in.data.size());
+        ASSERT_EQ(b.data.size(), a.data.size());
+        size_t changed = 0;
+        for (size_t i = 0; i < a.data.size(); ++i) {
+            ASSERT_EQ(std::bit_cast<unsigned>(a.data[i]), std::bit_cast<unsigned>(b.data[i])) << i;
+            changed += a.data[i] != in.data[i];
+        }
+        const bool none = !levels.empty() && *std::max_element(levels.begin(), levels.end()) == 0;
+        if (none) EXPECT_EQ(changed, 0u);  // passes through
+        else EXPECT_GT(changed, in.pixels());  // it did filter
+    }
 }
 
 TEST(Denoise, ATermTooFaintToSeeIsLeftAsIs) {

@@ -16,8 +16,8 @@ namespace {
 
 constexpr float kB3[5] = {1.0f / 16, 4.0f / 16, 6.0f / 16, 4.0f / 16, 1.0f / 16};
 
-// One row of inv_luminance_sigma over [b, e): g = the 3x3 Gaussian (1 2 1) of the variance,
-// clamped borders (SVGF prefilters the variance so), then 1 / (s_l sqrt(g) + eps).
+// The luminance term's 1 / (s_l sqrt(g) + eps) (SVGF eq. 5) over [b, e) of a row: g = the 3x3
+// Gaussian (1 2 1) of the variance, clamped borders (SVGF prefilters the variance so).
 LF_ROW_KERNEL
 void inv_sigma_row(const float* up, const float* mid, const float* dn, int W, int b, int e, float sl, float eps, float* out) {
     const float* rows[3] = {up, mid, dn};
@@ -44,13 +44,16 @@ struct Span {
 };
 
 // The planes one a-trous level reads, and the planes it writes. Per layer k of the stack:
-// its luminance l[k], the luminance term's 1 / (s_l sqrt(g(Var)) + e) inv_l[k], its variance.
+// its luminance l[k] and its variance; the luminance term's scale (inv_sigma_row) is computed
+// per output row from the variance, where the row is filtered.
 struct Level {
     const Image* cur;
     Image* next;
     const FeatureStack* fs;
     const Buffer *ld, *inv_z;
-    const std::vector<Buffer> *l, *inv_l, *var;
+    const std::vector<Buffer> *l, *var;
+    float sigma_luminance;
+    const std::vector<float>* lum_eps;  // per layer: the luminance term's e
     std::vector<Buffer>* var_next;
     const std::vector<int>* layers;  // the layers still being filtered at this level
     const std::vector<const unsigned char*>* masks;  // per layer, or null: where it is filtered
@@ -98,23 +101,6 @@ std::vector<Span> mask_spans(const std::vector<const unsigned char*>& masks, int
             }
     });
     return spans;
-}
-
-// The luminance term's 1 / (s_l sqrt(g3x3(Var)) + eps) of layer k (SVGF eq. 5), where its mask
-// spans reach (spans of L layers): nothing else reads it, as a layer is filtered there only.
-void inv_luminance_sigma(const Buffer& var, int W, int H, float sl, float eps, const std::vector<Span>& spans, int L,
-                         int k, Buffer& out) {
-    out.resize(var.size());
-    const int segments = (W + kSegment - 1) / kSegment;
-    tbb::parallel_for(0, H, [&](int y) {
-        const float* v = var.data();
-        const float *up = v + size_t(std::max(0, y - 1)) * W, *mid = v + size_t(y) * W, *dn = v + size_t(std::min(H - 1, y + 1)) * W;
-        float* o = out.data() + size_t(y) * W;
-        for (int seg = 0; seg < segments; ++seg) {
-            const Span sp = spans[(size_t(y) * segments + seg) * L + k];
-            if (sp.begin < sp.end) inv_sigma_row(up, mid, dn, W, sp.begin, sp.end, sl, eps, o);
-        }
-    });
 }
 
 // Where a layer's variance is read, per row: its 1 / sigma's 3x3 windows over its spans (every
@@ -318,7 +304,7 @@ LF_INLINE void tap_exponents(float* e, float* e_full, const FeatureStack& fs, bo
 // filtered only where the mask is set, from taps where it is set; elsewhere its values pass
 // through (they are multiplied by a colour of 0 when the terms are recombined).
 template <int N>
-LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e) {
+LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, float* il) {
     const Image& cur = *lv.cur;
     Image& next = *lv.next;
     const FeatureStack& fs = *lv.fs;
@@ -397,7 +383,14 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e) 
         auto plane = [&](const Image& im, int ch) { return ch < c + nc ? im.plane(ch) : nullptr; };
         const unsigned char* m = mask_of(k);
         const float* e_layer = split && !fs.layer_without_albedo(size_t(k)) ? e_full : e;
-        LayerRow r{(*lv.l)[size_t(k)].data() + ri, (*lv.inv_l)[size_t(k)].data() + ri,
+        // The luminance term's scale where the layer is filtered, from its variance's rows y - 1
+        // to y + 1 (each is read for a few output rows only: a plane of it cost more).
+        if (sp.begin < sp.end) {
+            const float* v = (*lv.var)[size_t(k)].data();
+            inv_sigma_row(v + size_t(std::max(0, y - 1)) * W, v + ri, v + size_t(std::min(H - 1, y + 1)) * W, W, sp.begin,
+                          sp.end, lv.sigma_luminance, (*lv.lum_eps)[size_t(k)], il);
+        }
+        LayerRow r{(*lv.l)[size_t(k)].data() + ri, il,
                    (*lv.l)[size_t(k)].data(), (*lv.var)[size_t(k)].data(),
                    plane(cur, c), plane(cur, c + 1), plane(cur, c + 2), m,
                    cur.plane(c) + ri, nullptr, nullptr, (*lv.var)[size_t(k)].data() + ri,
@@ -575,15 +568,21 @@ std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, in
 
 }  // namespace
 
-void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
-            const AtrousParams& p, Image& dst, const ProgressSink& progress, const std::vector<int>& group_levels,
-            const std::vector<float>& layer_noise, const std::vector<const unsigned char*>& layer_masks) {
+namespace {
+// atrous, reading `input`; where `consumed` is given (it is `input`), its planes are taken for
+// the second of the stacks the levels write in turn.
+void atrous_levels(const Image& input, Image* consumed, const FeatureStack& fs, const Buffer& ld, const AtrousParams& p,
+                   Image& dst, const ProgressSink& progress, const std::vector<int>& group_levels,
+                   const std::vector<float>& layer_noise, const std::vector<const unsigned char*>& layer_masks) {
+    // Level 0 reads the input; the levels then write into two stacks in turn. A consumed input
+    // is the second: level 1 writes over it, where what passes through (the input) is already.
+    Image buf[2];
+    if (consumed) buf[1] = std::move(*consumed);
+    const Image& color = consumed ? buf[1] : input;
     const int W = color.width, H = color.height, C = color.channels, L = stack_layers(color);
     std::vector<const unsigned char*> masks(static_cast<size_t>(L), nullptr);
     for (int k = 0; k < L && size_t(k) < layer_masks.size(); ++k) masks[size_t(k)] = layer_masks[size_t(k)];
     const size_t n = color.pixels();
-    // Level 0 reads the input; the levels then write into two stacks in turn.
-    Image buf[2];
     const Image* cur = &color;
     Image* next = &buf[0];
     std::vector<float> cap;
@@ -618,7 +617,7 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
     // Levels per layer (the light layers of a stack may stop at different levels).
     int max_levels = 0;
     for (int k = 0; k < L; ++k) max_levels = std::max(max_levels, levels_of(k));
-    std::vector<Buffer> inv_l(static_cast<size_t>(L)), l_next(static_cast<size_t>(L));
+    std::vector<Buffer> l_next(static_cast<size_t>(L));
     // Where each layer's result is: the input (no levels), or the stack its last level wrote.
     std::vector<const Image*> done_in(static_cast<size_t>(L), &color);
     for (int level = 0; level < max_levels; ++level) {
@@ -638,10 +637,9 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
                 l[size_t(k)] = layer_luminance(*cur, k, masks[size_t(k)], kOutside);
             }
             if (level + 1 < levels_of(k) && C - 3 * k >= 3 && l_next[size_t(k)].empty()) l_next[size_t(k)].resize(n);
-            inv_luminance_sigma(var[size_t(k)], W, H, p.sigma_luminance, lum_eps[size_t(k)], spans, L, k, inv_l[size_t(k)]);
         }
-        const Level lv{cur, next, &fs, &ld, &inv_z, &l, &inv_l, &var, &var_next, &active, &masks,
-                       level + 1 < max_levels ? &l_next : nullptr, level < 2, step, &last, spans.data()};
+        const Level lv{cur, next, &fs, &ld, &inv_z, &l, &var, p.sigma_luminance, &lum_eps, &var_next, &active, &masks,
+                       level + 1 < max_levels ? &l_next : nullptr, level < (consumed ? 1 : 2), step, &last, spans.data()};
         // The rows of a segment are visited a step apart (y, y + step, ...), so that four of the
         // five rows an output row's taps read were read for the row before it and are still
         // in cache; in plain order they would be read again only 'step' rows later. Each task
@@ -651,12 +649,13 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
         const int runs = ((H + chains - 1) / chains + kRun - 1) / kRun;
         tbb::parallel_for(tbb::blocked_range<int>(0, segments * chains * runs), [&](const tbb::blocked_range<int>& rg) {
             Buffer e(size_t(kSegment) * 25 * (fs.splits_albedo() ? 2 : 1));
+            Buffer il(static_cast<size_t>(W));  // one row's luminance-term scale
             for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
                 for (int task = rg.begin(); task < rg.end(); ++task) {
                     const int seg = task % segments, chain = task / segments % chains, run = task / (segments * chains);
                     const int xb = seg * kSegment, xe = std::min(W, xb + kSegment);
                     for (int y = chain + run * kRun * chains, i = 0; y < H && i < kRun; y += chains, ++i)
-                        atrous_segment<decltype(lanes)::value>(lv, y, xb, xe, e.data());
+                        atrous_segment<decltype(lanes)::value>(lv, y, xb, xe, e.data(), il.data());
                 }
             });
         });
@@ -666,8 +665,8 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
         for (int k : active) std::swap(var[size_t(k)], var_next[size_t(k)]);
         progress.report(double(level + 1) / max_levels);
     }
-    if (cur == &color) {
-        dst = color;
+    if (max_levels == 0) {  // every layer as is (a consumed input's stack may be the output too)
+        dst = consumed ? std::move(buf[1]) : color;
         return;
     }
     // The layers that stopped before the last level (auto) go into the output once, where each
@@ -681,6 +680,19 @@ void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld,
                 parallel_chunks(n, size_t(W), [&](size_t b, size_t e) { std::copy(from + b, from + e, to + b); });
             }
     dst = std::move(out);
+}
+}  // namespace
+
+void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld, const AtrousParams& p, Image& dst,
+            const ProgressSink& progress, const std::vector<int>& group_levels, const std::vector<float>& layer_noise,
+            const std::vector<const unsigned char*>& masks) {
+    atrous_levels(color, nullptr, fs, ld, p, dst, progress, group_levels, layer_noise, masks);
+}
+
+void atrous(Image&& color, const FeatureStack& fs, const Buffer& ld, const AtrousParams& p, Image& dst,
+            const ProgressSink& progress, const std::vector<int>& group_levels, const std::vector<float>& layer_noise,
+            const std::vector<const unsigned char*>& masks) {
+    atrous_levels(color, &color, fs, ld, p, dst, progress, group_levels, layer_noise, masks);
 }
 
 }  // namespace lf

@@ -38,5 +38,11 @@ void atrous(const Image& color, const FeatureStack& guides, const Buffer& log_de
             const AtrousParams& p, Image& dst, const ProgressSink& progress = {},
             const std::vector<int>& group_levels = {}, const std::vector<float>& layer_noise = {},
             const std::vector<const unsigned char*>& masks = {});
+/// The same, consuming `color`: its planes become the second of the two stacks that the levels
+/// write in turn, so that no second stack is allocated and what passes through a mask (the
+/// input) is copied at level 0 only, not again at level 1.
+void atrous(Image&& color, const FeatureStack& guides, const Buffer& log_depth, const AtrousParams& p, Image& dst,
+            const ProgressSink& progress = {}, const std::vector<int>& group_levels = {},
+            const std::vector<float>& layer_noise = {}, const std::vector<const unsigned char*>& masks = {});
 
 }  // namespace lf

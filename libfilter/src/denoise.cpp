@@ -201,8 +201,10 @@ std::vector<unsigned char> term_mask(const Term& t, const PassImages& px) {
     return m;
 }
 
-StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
-                       const SharedGuides& g, const ProgressSink& progress) {
+namespace {
+// run_filter; `consumed`, where given, is `stack`, for atrous to take.
+StackResult filter_stack(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
+                         Image* consumed, const SharedGuides& g, const ProgressSink& progress) {
     // The guide planes, and which layers leave their albedo planes out (kAlbedoByPass: the
     // diffuse light passes).
     FeatureStack full = g.full, surface = g.surface;
@@ -222,7 +224,9 @@ StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& l
     } else if (t == "separable") {
         separable_bilateral(stack, full, color_features(stack, color_sigmas(s, layers, stack, g)), s.bilateral, r.out);
     } else if (t == "atrous") {
-        atrous(stack, surface, g.log_depth, s.atrous, r.out, progress, {}, layer_noise(layers, stack, g), masks);
+        const std::vector<float> noise = layer_noise(layers, stack, g);
+        if (consumed) atrous(std::move(*consumed), surface, g.log_depth, s.atrous, r.out, progress, {}, noise, masks);
+        else atrous(stack, surface, g.log_depth, s.atrous, r.out, progress, {}, noise, masks);
     } else if (t == "manifold") {
         ManifoldParams mp{s.manifold_layers, s.bilateral};
         // The guide planes (full) hold a depth term only if manifold_sigma_depth is set: by
@@ -241,10 +245,27 @@ StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& l
             levels[k] = c.filter ? c.levels : 0;
             any = any || c.filter;
         }
-        if (any) atrous(stack, surface, g.log_depth, s.atrous, r.out, progress, levels, layer_noise(layers, stack, g), masks);
+        if (any) {
+            const std::vector<float> noise = layer_noise(layers, stack, g);
+            if (consumed) atrous(std::move(*consumed), surface, g.log_depth, s.atrous, r.out, progress, levels, noise, masks);
+            else atrous(stack, surface, g.log_depth, s.atrous, r.out, progress, levels, noise, masks);
+        }
     } else {
         throw Error(Error::Kind::InvalidArgument, "unknown filter '" + t + "'");
     }
+    return r;
+}
+}  // namespace
+
+StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
+                       const SharedGuides& g, const ProgressSink& progress) {
+    return filter_stack(s, layers, stack, nullptr, g, progress);
+}
+
+StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, Image&& stack,
+                       const SharedGuides& g, const ProgressSink& progress) {
+    StackResult r = filter_stack(s, layers, stack, &stack, g, progress);
+    if (r.out.empty()) r.out = std::move(stack);  // auto: every layer left as is
     return r;
 }
 
@@ -439,9 +460,8 @@ LayerResult process_layer(LoadedLayer in, const FilterSettings& s, bool keep_est
     stage("stack");
     StackResult filtered;
     if (!to_filter.empty()) {
-        filtered = run_filter(s, layers, stack, guides, progress.sub(0.1, 0.95));
-        if (filtered.out.empty()) filtered.out = std::move(stack);  // auto: all noise-free
-        else stack = Image();
+        filtered = run_filter(s, layers, std::move(stack), guides, progress.sub(0.1, 0.95));
+        stack = Image();
         repair_nonfinite(filtered.out);
     }
     stage("filter");

@@ -146,6 +146,10 @@ struct StackResult {
 /// light passes leave the albedo planes out of their weights (kAlbedoByPass).
 StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, const Image& stack,
                        const SharedGuides& guides, const ProgressSink& progress = {});
+/// The same, consuming `stack` (atrous and auto write their levels over it); `out` is then
+/// the result whatever was filtered: the stack itself where auto left every layer as is.
+StackResult run_filter(const FilterSettings& s, const std::vector<StackLayer>& layers, Image&& stack,
+                       const SharedGuides& guides, const ProgressSink& progress = {});
 
 /// The same on one layer. For `auto`, `choice` (if not null) receives what was chosen and
 /// why; an empty result means "left as is"; `noise` as in StackLayer.
