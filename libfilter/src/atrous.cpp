@@ -62,6 +62,9 @@ struct Level {
     int step;
     const std::vector<unsigned char>* last;  // per layer: this is its last level (no variance out)
     const Span* spans;  // per row, segment and layer: where its mask is set (mask_spans)
+    // Per tap (tx, ty) at [(ty + 2) * 5 + tx + 2]: log2 of its B3 weight, the depth term's
+    // 1 / distance at this step.
+    float log2h[25], inv_dist[25];
 };
 
 // The luminance of a masked layer where its mask is not set (atrous_row).
@@ -137,7 +140,7 @@ std::vector<Span> variance_ranges(const std::vector<Span>& spans, int W, int H, 
 // row segment (e, kSegment each), its kernel weight, offsets, and the x range where it is
 // inside the image.
 struct Taps {
-    int n = 0;
+    int n = 0, centre = 0;  // centre: the index of the tap (0, 0)
     size_t rj[25];
     int dx[25], x0[25], x1[25];
     float log2h[25], inv_dist[25];  // log2 of its B3 weight; the depth term's 1 / distance
@@ -179,22 +182,34 @@ LF_INLINE void block_kernel(const LayerRow& r, const Taps& t, const float* e, in
     using V = Vf<N>;
     V a0{}, a1{}, a2{}, ws{}, vs{};
     const V li = vload<N>(r.li + x), il = vload<N>(r.il + x) * kLog2e;
-    // do-while: the centre row is always there (t.n >= 5). With a loop that might not run,
-    // GCC 12 gives the empty loop's sums a path of their own, joins the epilogue's compare
-    // masks from both paths, and lowers that to one branch per lane (checked: a for loop here
-    // brings back 32 scalar compares in the 16-lane kernel).
-    int k = 0;
-    do {
-        const size_t o = t.rj[k] + size_t(x + t.dx[k]);
-        const V d = vabs(li - vload<N>(r.l + o));
-        const V t = -(d * il) - vload<N>(e + size_t(k) * kSegment + (x - xb));  // the weight is 2^t
-        const V w = kMask ? vexp2_neg_or_zero(t) : vexp2_neg(t);
+    auto add = [&](const V& w, size_t o) LF_LAMBDA_INLINE {
         ws += w;
         if constexpr (kVar) vs += w * w * vload<N>(r.var + o);
         a0 += w * vload<N>(r.s0 + o);
         a1 += w * vload<N>(r.s1 + o);
         a2 += w * vload<N>(r.s2 + o);
-    } while (++k < t.n);
+    };
+    auto tap = [&](int k) LF_LAMBDA_INLINE {
+        const size_t o = t.rj[k] + size_t(x + t.dx[k]);
+        const V d = vabs(li - vload<N>(r.l + o));
+        const V t = -(d * il) - vload<N>(e + size_t(k) * kSegment + (x - xb));  // the weight is 2^t
+        add(kMask ? vexp2_neg_or_zero(t) : vexp2_neg(t), o);
+    };
+    // In tap order, the centre's in its place. do-while: the centre row has 2 taps on each
+    // side of the centre. With a loop that might not run, GCC 12 gives the empty loop's sums a
+    // path of their own, joins the epilogue's compare masks from both paths, and lowers that to
+    // one branch per lane (checked: a for loop here brings back 32 scalar compares in the
+    // 16-lane kernel).
+    int k = 0;
+    do tap(k);
+    while (++k < t.centre);
+    // The centre's exponent is -log2(h) (its feature, depth and luminance differences are 0;
+    // atrous_segment does not compute it), so its weight is the same for every pixel.
+    const V tc = vsplat<V>(t.log2h[t.centre]);
+    add(kMask ? vexp2_neg_or_zero(tc) : vexp2_neg(tc), t.rj[t.centre] + size_t(x));
+    k = t.centre + 1;
+    do tap(k);
+    while (++k < t.n);
     if constexpr (kMask) {
         // Filtered where the mask is set and some tap counts, that is where inv > 0 (1 / ws is
         // finite: a weight is 0 or normal). Every select tests one comparison of its own: GCC
@@ -321,12 +336,13 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, 
         if (yy < 0 || yy >= H) continue;
         for (int tx = -2; tx <= 2; ++tx) {
             const int k = t.n++;
+            if (tx == 0 && ty == 0) t.centre = k;
             t.rj[k] = size_t(yy) * W;
             t.dx[k] = tx * step;
             t.x0[k] = std::max(0, -t.dx[k]);
             t.x1[k] = std::min(W, W - t.dx[k]);
-            t.log2h[k] = std::log2(kB3[tx + 2] * kB3[ty + 2]);
-            t.inv_dist[k] = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
+            t.log2h[k] = lv.log2h[(ty + 2) * 5 + tx + 2];
+            t.inv_dist[k] = lv.inv_dist[(ty + 2) * 5 + tx + 2];
         }
     }
     auto mask_of = [&](int k) { return (*lv.masks)[size_t(k)]; };
@@ -344,28 +360,37 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, 
     const float* ldp = inv_z.empty() ? nullptr : ld.data();
     const float* izp = inv_z.empty() ? nullptr : inv_z.data();
     // Where every tap reaches, all the taps at once, a block at a time (split_albedo_taps, for
-    // the usual feature planes); each tap on its own over what is left of its range.
+    // the usual feature planes); each tap on its own over what is left of its range. Not the
+    // centre: its exponent is -log2(h) (every difference is 0), filled in below.
     const int cb = std::max(all.begin, inner_b), ce = std::min(all.end, inner_e);
     const bool fused = cb < ce && with_feature_planes(fs, split, [&](auto P, auto first) LF_LAMBDA_INLINE {
         using V = Vf<N>;
-        size_t cj[25];
-        for (int k = 0; k < t.n; ++k) cj[k] = t.rj[k] + size_t(t.dx[k]);
+        size_t cj[24];
+        int tap_of[24], nj = 0;
+        for (int k = 0; k < t.n; ++k)
+            if (k != t.centre) cj[nj] = t.rj[k] + size_t(t.dx[k]), tap_of[nj++] = k;
         auto block = [&](int x, int m) LF_LAMBDA_INLINE {
             V zi{}, iz{};
             if (ldp) zi = vload_upto<N>(ldp + ri + x, m), iz = vload_upto<N>(izp + ri + x, m);
-            auto depth = [&](int k) LF_LAMBDA_INLINE {  // the exponent's depth term
-                return ldp ? vabs(zi - vload_upto<N>(ldp + cj[k] + size_t(x), m)) * iz * t.inv_dist[k] : V{};
+            auto depth = [&](int j) LF_LAMBDA_INLINE {  // the exponent's depth term
+                return ldp ? vabs(zi - vload_upto<N>(ldp + cj[j] + size_t(x), m)) * iz * t.inv_dist[tap_of[j]] : V{};
             };
-            auto store = [&](int k, const V& f, const V& f_full) LF_LAMBDA_INLINE {
+            auto store = [&](int j, const V& f, const V& f_full) LF_LAMBDA_INLINE {
+                const int k = tap_of[j];
                 vstore_upto(e + size_t(k) * kSegment + (x - xb), f * kLog2e - t.log2h[k], m);
                 if constexpr (decltype(first)::value > 0)
                     vstore_upto(e_full + size_t(k) * kSegment + (x - xb), f_full * kLog2e - t.log2h[k], m);
             };
-            split_albedo_taps<N, decltype(P)::value, decltype(first)::value>(fs, ri, cj, t.n, x, m, depth, store);
+            split_albedo_taps<N, decltype(P)::value, decltype(first)::value>(fs, ri, cj, nj, x, m, depth, store);
         };
         for_blocks<N>(cb, ce, block);
     });
     for (int k = 0; k < t.n && all.begin < all.end; ++k) {
+        if (k == t.centre) {
+            for (float* ek : {e, e_full})
+                std::fill(ek + size_t(k) * kSegment + (all.begin - xb), ek + size_t(k) * kSegment + (all.end - xb), -t.log2h[k]);
+            continue;
+        }
         const int x0 = std::max(all.begin, t.x0[k]), x1 = std::min(all.end, t.x1[k]);
         float* ek = e + size_t(k) * kSegment;  // ek[x - xb] for x in the segment
         float* ekf = e_full + size_t(k) * kSegment;
@@ -590,9 +615,12 @@ void atrous_levels(const Image& input, Image* consumed, const FeatureStack& fs, 
     // Each layer's luminance: for the luminance terms' scale (on its mask), the variance, and
     // level 0. Off its mask it is kOutside, so that no tap there counts.
     std::vector<Buffer> l;
-    for (int k = 0; k < L; ++k) l.push_back(layer_luminance(color, k, masks[size_t(k)], kOutside));
-    std::vector<float> lum_eps(static_cast<size_t>(L));  // the mean reads the mask's pixels only
-    for (int k = 0; k < L; ++k) lum_eps[size_t(k)] = 1e-6f * float(std::max(mean_abs(l[size_t(k)].data(), n, masks[size_t(k)]), 1e-30));
+    std::vector<float> lum_eps;  // from the mean over the mask's pixels only
+    for (int k = 0; k < L; ++k) {
+        double mean = 0.0;
+        l.push_back(layer_luminance(color, k, masks[size_t(k)], kOutside, mean));
+        lum_eps.push_back(1e-6f * float(std::max(mean, 1e-30)));
+    }
     const std::vector<Span> spans = mask_spans(masks, W, H);
     auto levels_of = [&](int k) { return size_t(k) < group_levels.size() ? group_levels[size_t(k)] : p.levels; };
     std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap, variance_ranges(spans, W, H, levels_of)), var_next;
@@ -638,8 +666,13 @@ void atrous_levels(const Image& input, Image* consumed, const FeatureStack& fs, 
             }
             if (level + 1 < levels_of(k) && C - 3 * k >= 3 && l_next[size_t(k)].empty()) l_next[size_t(k)].resize(n);
         }
-        const Level lv{cur, next, &fs, &ld, &inv_z, &l, &var, p.sigma_luminance, &lum_eps, &var_next, &active, &masks,
-                       level + 1 < max_levels ? &l_next : nullptr, level < (consumed ? 1 : 2), step, &last, spans.data()};
+        Level lv{cur, next, &fs, &ld, &inv_z, &l, &var, p.sigma_luminance, &lum_eps, &var_next, &active, &masks,
+                 level + 1 < max_levels ? &l_next : nullptr, level < (consumed ? 1 : 2), step, &last, spans.data(), {}, {}};
+        for (int ty = -2; ty <= 2; ++ty)
+            for (int tx = -2; tx <= 2; ++tx) {
+                lv.log2h[(ty + 2) * 5 + tx + 2] = std::log2(kB3[tx + 2] * kB3[ty + 2]);
+                lv.inv_dist[(ty + 2) * 5 + tx + 2] = 1.0f / (float(step) * std::sqrt(float(tx * tx + ty * ty)) + 1e-6f);
+            }
         // The rows of a segment are visited a step apart (y, y + step, ...), so that four of the
         // five rows an output row's taps read were read for the row before it and are still
         // in cache; in plain order they would be read again only 'step' rows later. Each task

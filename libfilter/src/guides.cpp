@@ -22,21 +22,26 @@ void sanitize_guides(Guides& g, bool albedo_finite, bool normal_finite) {
     }
 }
 
+namespace {
+// layer_luminance over [b, e).
+void luminance_range(const Image& im, int k, const unsigned char* mask, float outside, float* l, size_t b, size_t e) {
+    const int c0 = 3 * k, nc = std::min(3, im.channels - c0);
+    if (nc < 3) {
+        if (nc > 0) std::copy(im.plane(c0) + b, im.plane(c0) + e, l + b);
+        else std::fill(l + b, l + e, 0.0f);
+    } else {
+        const float *r = im.plane(c0), *g = im.plane(c0 + 1), *bl = im.plane(c0 + 2);
+        for (size_t i = b; i < e; ++i) l[i] = 0.2126f * r[i] + 0.7152f * g[i] + 0.0722f * bl[i];
+    }
+    for (size_t i = b; i < e; ++i) l[i] = std::isfinite(l[i]) ? l[i] : 0.0f;
+    if (mask)
+        for (size_t i = b; i < e; ++i) l[i] = mask[i] ? l[i] : outside;
+}
+}  // namespace
+
 Buffer layer_luminance(const Image& im, int k, const unsigned char* mask, float outside) {
     Buffer l(im.pixels());  // written in full below, by all threads
-    const int c0 = 3 * k, nc = std::min(3, im.channels - c0);
-    parallel_chunks(l.size(), size_t(im.width), [&](size_t b, size_t e) {
-        if (nc < 3) {
-            if (nc > 0) std::copy(im.plane(c0) + b, im.plane(c0) + e, l.data() + b);
-            else std::fill(l.data() + b, l.data() + e, 0.0f);
-        } else {
-            const float *r = im.plane(c0), *g = im.plane(c0 + 1), *bl = im.plane(c0 + 2);
-            for (size_t i = b; i < e; ++i) l[i] = 0.2126f * r[i] + 0.7152f * g[i] + 0.0722f * bl[i];
-        }
-        for (size_t i = b; i < e; ++i) l[i] = std::isfinite(l[i]) ? l[i] : 0.0f;
-        if (mask)
-            for (size_t i = b; i < e; ++i) l[i] = mask[i] ? l[i] : outside;
-    });
+    parallel_chunks(l.size(), size_t(im.width), [&](size_t b, size_t e) { luminance_range(im, k, mask, outside, l.data(), b, e); });
     return l;
 }
 
@@ -85,17 +90,33 @@ void sum_abs(const float* p, const unsigned char* m, size_t n, double& sum, doub
 }
 }  // namespace
 
-double mean_abs(const float* l, size_t n, const unsigned char* mask) {
-    // Partial sums per fixed block, added in order: the same result for any thread count.
+namespace {
+// The mean of |l| over [0, n) where mask is set, from partial sums per fixed block, added in
+// order (the same result for any thread count); fill(b, e) writes l[b, e) first.
+template <class Fill>
+double block_mean_abs(const float* l, size_t n, const unsigned char* mask, const Fill& fill) {
     const size_t block = size_t(1) << 14, nb = (n + block - 1) / block;
     std::vector<double> sum(nb, 0.0), count(nb, 0.0);
     tbb::parallel_for(size_t(0), nb, [&](size_t k) {
-        const size_t i0 = k * block;
-        sum_abs(l + i0, mask ? mask + i0 : nullptr, std::min(n, i0 + block) - i0, sum[k], count[k]);
+        const size_t i0 = k * block, i1 = std::min(n, i0 + block);
+        fill(i0, i1);
+        sum_abs(l + i0, mask ? mask + i0 : nullptr, i1 - i0, sum[k], count[k]);
     });
     double s = 0.0, c = 0.0;
     for (size_t k = 0; k < nb; ++k) s += sum[k], c += count[k];
     return c > 0 ? s / c : 0.0;
+}
+}  // namespace
+
+double mean_abs(const float* l, size_t n, const unsigned char* mask) {
+    return block_mean_abs(l, n, mask, [](size_t, size_t) {});
+}
+
+Buffer layer_luminance(const Image& im, int k, const unsigned char* mask, float outside, double& mean_abs_on_mask) {
+    Buffer l(im.pixels());  // written in full below, by all threads
+    mean_abs_on_mask = block_mean_abs(l.data(), l.size(), mask,
+                                      [&](size_t b, size_t e) { luminance_range(im, k, mask, outside, l.data(), b, e); });
+    return l;
 }
 
 // The albedo a guide reads is prefiltered with a 3x3 binomial kernel over the neighbours on

@@ -217,6 +217,8 @@ float kth_smallest(const std::vector<float>& v, size_t k);
 /// Mean of |v| over the plane (where `mask` is set, if given), the same for any thread count.
 double mean_abs(const Buffer& v);
 double mean_abs(const float* v, size_t n, const unsigned char* mask = nullptr);
+/// layer_luminance, and its mean_abs where the mask is set, in one pass (the same values).
+Buffer layer_luminance(const Image& stack, int k, const unsigned char* mask, float outside, double& mean_abs_on_mask);
 
 /// Runs fn(begin, end) over [0, n) in parallel, in chunks of whole rows of `width` elements.
 template <class Fn>
