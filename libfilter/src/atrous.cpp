@@ -147,13 +147,12 @@ struct Taps {
 };
 
 // One layer's planes for one output row, as the kernels below read and write them: the block
-// kernel (16 pixels at a time, the sums in registers, where every tap lies inside the image)
-// and the border kernel (the same sums tap by tap, near the image's left and right borders
-// and for a block cut short).
+// kernel (N pixels at a time, the sums in registers, where every tap lies inside the image)
+// and the edge kernel (the same, lane by lane over the taps inside the image, near its left
+// and right borders and for a block cut short).
 struct LayerRow {
     const float *li, *il;           // at ri
     const float *l, *var, *s0, *s1, *s2;  // whole planes
-    const unsigned char* m;         // whole plane, or null
     const float *c0, *c1, *c2, *vi;  // the level's input at ri (what passes through)
     float *o0, *o1, *o2, *vo;       // the level's output at ri (vo null: no variance at the last level)
     float* lo;                      // its luminance at ri for the next level, or null
@@ -235,37 +234,43 @@ LF_INLINE void block_kernel(const LayerRow& r, const Taps& t, const float* e, in
     }
 }
 
-// The same sums for pixels [b, e) (at most N), one tap at a time, each over the pixels
-// it reaches.
-template <int N>
-LF_INLINE void border_kernel(const LayerRow& r, const Taps& t, const float* e, int xb, int b, int en, size_t ri) {
-    float a[5][N] = {};
-    const int n = en - b;
+// The same sums for the m <= N pixels at x where some tap lies outside the image (near its
+// left and right borders) or the block is cut short: each tap's loads and weight only in the
+// lanes where it lies inside the image (vload_lanes), 0 in the others, and the output of the
+// first m lanes. The same operations, lane by lane, as block_kernel, but for the quotient of
+// an unmasked layer's sums, a product by 1 / ws here, as the scalar kernel that this replaced.
+template <int N, bool kMask, bool kVar>
+LF_INLINE void edge_kernel(const LayerRow& r, const Taps& t, const float* e, int xb, int x, int m) {
+    using V = Vf<N>;
+    typename Lanes<N>::U lane;
+    for (int i = 0; i < N; ++i) lane[i] = unsigned(i);
+    V a0{}, a1{}, a2{}, ws{}, vs{};
+    const V li = vload_upto<N>(r.li + x, m), il = vload_upto<N>(r.il + x, m) * kLog2e;
+    auto at = [](const float* p, std::ptrdiff_t o) { return reinterpret_cast<std::uintptr_t>(p) + sizeof(float) * std::uintptr_t(o); };
     for (int k = 0; k < t.n; ++k) {
-        const int x0 = std::max(b, t.x0[k]), x1 = std::min(en, t.x1[k]);
-        for (int x = x0; x < x1; ++x) {
-            if (r.m && !r.m[ri + x]) continue;  // passes through
-            const size_t o = t.rj[k] + size_t(x + t.dx[k]);
-            float w = fast_exp2_neg(-(e[size_t(k) * kSegment + (x - xb)] + std::abs(r.li[x] - r.l[o]) * (r.il[x] * kLog2e)));
-            if (r.m) w *= float(r.m[o]);
-            const int i = x - b;
-            a[3][i] += w;
-            a[4][i] += w * w * r.var[o];
-            a[0][i] += w * r.s0[o];
-            a[1][i] += w * r.s1[o];
-            a[2][i] += w * r.s2[o];
-        }
+        const int lo = std::max(0, t.x0[k] - x), hi = std::min(m, t.x1[k] - x);
+        if (lo >= hi) continue;
+        const std::ptrdiff_t o = std::ptrdiff_t(t.rj[k]) + x + t.dx[k];
+        auto load = [&](const float* p) LF_LAMBDA_INLINE { return vload_lanes<N>(at(p, o), lo, hi); };
+        const V d = vabs(li - load(r.l));
+        const V tk = -(d * il) - vload_lanes<N>(at(e, std::ptrdiff_t(k) * kSegment + (x - xb)), lo, hi);
+        const V wk = kMask ? vexp2_neg_or_zero(tk) : vexp2_neg(tk);
+        const V w = lane - unsigned(lo) < unsigned(hi - lo) ? wk : vsplat<V>(0.0f);  // lo <= lane < hi
+        ws += w;
+        if constexpr (kVar) vs += w * w * load(r.var);
+        a0 += w * load(r.s0);
+        a1 += w * load(r.s1);
+        a2 += w * load(r.s2);
     }
-    for (int i = 0; i < n; ++i) {
-        const int x = b + i;
-        const bool on = (!r.m || r.m[ri + x]) && a[3][i] > 0.0f;
-        const float inv = on ? 1.0f / a[3][i] : 0.0f;
-        r.o0[x] = on ? a[0][i] * inv : r.c0[x];
-        r.o1[x] = on ? a[1][i] * inv : r.c1[x];
-        r.o2[x] = on ? a[2][i] * inv : r.c2[x];
-        if (r.vo) r.vo[x] = on ? a[4][i] * inv * inv : r.vi[x];
-        if (r.lo) r.lo[x] = r.m && !r.m[ri + x] ? kOutside : luminance(r.o0[x], r.o1[x], r.o2[x]);
-    }
+    const V inv = (ws > vsplat<V>(0.0f) ? vsplat<V>(1.0f) / ws : vsplat<V>(0.0f)) *
+                  (!kMask || li < vsplat<V>(kOutside) ? vsplat<V>(1.0f) : vsplat<V>(0.0f));
+    const V o0 = inv > 0.0f ? a0 * inv : vload_upto<N>(r.c0 + x, m), o1 = inv > 0.0f ? a1 * inv : vload_upto<N>(r.c1 + x, m),
+            o2 = inv > 0.0f ? a2 * inv : vload_upto<N>(r.c2 + x, m);
+    vstore_upto(r.o0 + x, o0, m);
+    vstore_upto(r.o1 + x, o1, m);
+    vstore_upto(r.o2 + x, o2, m);
+    if constexpr (kVar) vstore_upto(r.vo + x, inv > 0.0f ? vs * inv * inv : vload_upto<N>(r.vi + x, m), m);
+    if (r.lo) vstore_upto(r.lo + x, !kMask || li < vsplat<V>(kOutside) ? vluminance(o0, o1, o2) : vsplat<V>(kOutside), m);
 }
 
 // One tap's exponents (atrous_segment) for the pixels [b, en) of a row segment, in one pass:
@@ -417,7 +422,7 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, 
         }
         LayerRow r{(*lv.l)[size_t(k)].data() + ri, il,
                    (*lv.l)[size_t(k)].data(), (*lv.var)[size_t(k)].data(),
-                   plane(cur, c), plane(cur, c + 1), plane(cur, c + 2), m,
+                   plane(cur, c), plane(cur, c + 1), plane(cur, c + 2),
                    cur.plane(c) + ri, nullptr, nullptr, (*lv.var)[size_t(k)].data() + ri,
                    next.plane(c) + ri, nullptr, nullptr,
                    (*lv.last)[size_t(k)] ? nullptr : (*lv.var_next)[size_t(k)].data() + ri,
@@ -451,7 +456,10 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, 
                 else if (r.vo) block_kernel<N, false, true>(r, t, e_layer, xb, x);
                 else block_kernel<N, false, false>(r, t, e_layer, xb, x);
             } else {
-                border_kernel<N>(r, t, e_layer, xb, x, en, ri);
+                if (m && r.vo) edge_kernel<N, true, true>(r, t, e_layer, xb, x, en - x);
+                else if (m) edge_kernel<N, true, false>(r, t, e_layer, xb, x, en - x);
+                else if (r.vo) edge_kernel<N, false, true>(r, t, e_layer, xb, x, en - x);
+                else edge_kernel<N, false, false>(r, t, e_layer, xb, x, en - x);
             }
         }
     }

@@ -28,6 +28,7 @@ struct Lanes {
     // The attribute on a member typedef: GCC drops it from an alias template.
     typedef float F __attribute__((vector_size(4 * N)));
     typedef std::int32_t I __attribute__((vector_size(4 * N)));
+    typedef std::uint32_t U __attribute__((vector_size(4 * N)));
 };
 template <int N>
 using Vf = typename Lanes<N>::F;
@@ -202,6 +203,24 @@ LF_INLINE V vexp2_neg_or_zero(const V& t) {
     }
 #endif
     return detail::vexp2_neg_or_zero_ref(t);
+}
+
+/// Lanes [lo, hi) of p[0, N), the others 0; only those lanes are read (p + lane may lie
+/// outside the array for the others: the address is formed as an integer). At 16 lanes one
+/// masked load, which faults on no lane outside the mask.
+template <int N>
+LF_INLINE Vf<N> vload_lanes(std::uintptr_t p, int lo, int hi) {
+#if LF_ZMM_ASM
+    if constexpr (N == 16) {
+        const unsigned short k = (unsigned short)(((1u << hi) - 1u) & ~((1u << lo) - 1u));
+        Vf<16> r;
+        asm("vmovups (%1), %0%{%2%}%{z%}" : "=v"(r) : "r"(p), "Yk"(k), "m"(*reinterpret_cast<const float(*)[16]>(p)));
+        return r;
+    }
+#endif
+    float t[N] = {};
+    for (int i = lo; i < hi; ++i) t[i] = reinterpret_cast<const float*>(p + sizeof(float) * size_t(i))[0];
+    return vload<N>(t);
 }
 
 /// The machine's vector width in lanes (16, 8 or 4), at most the limit set below; read once.
