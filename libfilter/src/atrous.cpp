@@ -58,7 +58,7 @@ struct Level {
     const std::vector<int>* layers;  // the layers still being filtered at this level
     const std::vector<const unsigned char*>* masks;  // per layer, or null: where it is filtered
     std::vector<Buffer>* l_next;  // the next level's luminance, written here (null: last level)
-    bool copy_outside;            // write what passes through (from level 2 on it is there)
+    bool copy_outside;  // write what passes through (it is there from level 2 on; 1 if the input is consumed)
     int step;
     const std::vector<unsigned char>* last;  // per layer: this is its last level (no variance out)
     const Span* spans;  // per row, segment and layer: where its mask is set (mask_spans)
@@ -163,10 +163,6 @@ template <class V>
 LF_INLINE V vluminance(const V& r, const V& g, const V& b) {
     const V l = 0.2126f * r + 0.7152f * g + 0.0722f * b;
     return vabs(l) <= vsplat<V>(std::numeric_limits<float>::max()) ? l : vsplat<V>(0.0f);
-}
-inline float luminance(float r, float g, float b) {
-    const float l = 0.2126f * r + 0.7152f * g + 0.0722f * b;
-    return std::abs(l) <= std::numeric_limits<float>::max() ? l : 0.0f;
 }
 
 // The taps' exponents are in base 2 with the kernel weight folded in (atrous_row): for the

@@ -219,14 +219,17 @@ StackResult filter_stack(const FilterSettings& s, const std::vector<StackLayer>&
     r.filtered.assign(L, 1);
     r.notes.assign(L, "");
     const std::string& t = s.type;
+    auto run_atrous = [&](const std::vector<int>& levels) {
+        const std::vector<float> noise = layer_noise(layers, stack, g);
+        if (consumed) atrous(std::move(*consumed), surface, g.log_depth, s.atrous, r.out, progress, levels, noise, masks);
+        else atrous(stack, surface, g.log_depth, s.atrous, r.out, progress, levels, noise, masks);
+    };
     if (t == "bilateral") {
         bilateral(stack, full, color_features(stack, color_sigmas(s, layers, stack, g)), s.bilateral, r.out, progress);
     } else if (t == "separable") {
         separable_bilateral(stack, full, color_features(stack, color_sigmas(s, layers, stack, g)), s.bilateral, r.out);
     } else if (t == "atrous") {
-        const std::vector<float> noise = layer_noise(layers, stack, g);
-        if (consumed) atrous(std::move(*consumed), surface, g.log_depth, s.atrous, r.out, progress, {}, noise, masks);
-        else atrous(stack, surface, g.log_depth, s.atrous, r.out, progress, {}, noise, masks);
+        run_atrous({});
     } else if (t == "manifold") {
         ManifoldParams mp{s.manifold_layers, s.bilateral};
         // The guide planes (full) hold a depth term only if manifold_sigma_depth is set: by
@@ -245,11 +248,7 @@ StackResult filter_stack(const FilterSettings& s, const std::vector<StackLayer>&
             levels[k] = c.filter ? c.levels : 0;
             any = any || c.filter;
         }
-        if (any) {
-            const std::vector<float> noise = layer_noise(layers, stack, g);
-            if (consumed) atrous(std::move(*consumed), surface, g.log_depth, s.atrous, r.out, progress, levels, noise, masks);
-            else atrous(stack, surface, g.log_depth, s.atrous, r.out, progress, levels, noise, masks);
-        }
+        if (any) run_atrous(levels);
     } else {
         throw Error(Error::Kind::InvalidArgument, "unknown filter '" + t + "'");
     }
