@@ -233,8 +233,9 @@ LF_INLINE void block_kernel(const LayerRow& r, const Taps& t, const float* e, in
 // The same sums for the m <= N pixels at x where some tap lies outside the image (near its
 // left and right borders) or the block is cut short: each tap's loads and weight only in the
 // lanes where it lies inside the image (vload_lanes), 0 in the others, and the output of the
-// first m lanes. The same operations, lane by lane, as block_kernel, but for the quotient of
-// an unmasked layer's sums, a product by 1 / ws here, as the scalar kernel that this replaced.
+// first m lanes. The same operations, lane by lane, as block_kernel, but an unmasked layer's
+// sums are multiplied by 1 / ws here, not divided by ws, which rounds differently: the border
+// pixels keep the values they had when this kernel was scalar.
 template <int N, bool kMask, bool kVar>
 LF_INLINE void edge_kernel(const LayerRow& r, const Taps& t, const float* e, int xb, int x, int m) {
     using V = Vf<N>;
