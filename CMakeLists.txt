@@ -21,6 +21,10 @@ pkg_check_modules(OCIO REQUIRED IMPORTED_TARGET OpenColorIO)
 # OpenImageIO's CMake config names /usr/include/opencv4 (libopencv-dev) as an include path;
 # pkg-config does not, so we need no OpenCV.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+# OpenEXR Core (openexr.h) decodes and encodes the chunks of scanline files on every core.
+pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
+# libdeflate: OpenEXR's ZIP chunks, written and read faster than through zlib.
+pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 find_package(TBB CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 

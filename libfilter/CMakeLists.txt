@@ -9,6 +9,8 @@ add_library(filter_core STATIC
   src/cycles/pass_names.cpp
   src/cycles/plan.cpp
   src/cycles/recombine.cpp
+  src/cycles/exr_chunks.cpp
+  src/cycles/exr_zip.cpp
   src/cycles/exr_io.cpp
   src/cycles/output_layout.cpp
   src/pipeline/guides.cpp
@@ -32,7 +34,7 @@ add_library(filter_core STATIC
   src/quality/metrics.cpp
   src/quality/preview.cpp)
 target_include_directories(filter_core PUBLIC src ${CMAKE_CURRENT_BINARY_DIR}/include)
-target_link_libraries(filter_core PUBLIC PkgConfig::OIIO PkgConfig::OCIO TBB::tbb)
+target_link_libraries(filter_core PUBLIC PkgConfig::OIIO PkgConfig::OPENEXR PkgConfig::DEFLATE PkgConfig::OCIO TBB::tbb)
 # -O3 lets GCC vectorise the planar row loops; no -march: builds run on any x86-64.
 # No -ffast-math: results stay IEEE and identical whatever the thread count; these two only
 # let GCC if-convert and vectorise the exp and sqrt loops.

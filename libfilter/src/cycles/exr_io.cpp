@@ -4,6 +4,9 @@
 #include "core/parallel.h"
 
 #include <OpenImageIO/filesystem.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -56,6 +59,86 @@ bool read_rows(OIIO::ImageInput& in, int sub, const OIIO::ImageSpec& spec, int y
         return in.read_scanlines(sub, 0, spec.y + y0, spec.y + y1, 0, cb, ce, OIIO::TypeFloat, out);
     return in.read_tiles(sub, 0, spec.x, spec.x + spec.width, spec.y + y0, spec.y + y1, 0, 1, cb, ce,
                          OIIO::TypeFloat, out);
+}
+
+
+// The file open for Core, where every part is a scanline image whose channels are the ones
+// OpenImageIO listed (else the file changed between the two opens: refuse it).
+std::shared_ptr<const ExrChunkReader> open_chunks(const ExrFile& f) {
+    std::shared_ptr<const ExrChunkReader> r;
+    try {
+        r = std::make_shared<const ExrChunkReader>(f.path);
+    } catch (const Error& e) {
+        std::string why = e.what();
+        if (why.rfind(f.path + ": ", 0) == 0) why = why.substr(f.path.size() + 2);
+        throw io_error(f.path, "unreadable, truncated or corrupt file: " + why);
+    }
+    if (r->parts() != int(f.specs.size()))
+        throw io_error(f.path, "the file changed while it was being opened");
+    for (int p = 0; p < r->parts(); ++p) {
+        if (!r->scanline(p)) return nullptr;
+        if (r->width(p) != f.width || r->height(p) != f.height ||
+            r->channels(p).size() != size_t(f.specs[size_t(p)].nchannels))
+            throw io_error(f.path, "the file changed while it was being opened");
+    }
+    return r;
+}
+
+// Core's index of each of the file's channels within its part (Core lists them sorted).
+std::vector<int> core_indices(const ExrFile& f) {
+    std::vector<int> out;
+    for (const ExrChannel& c : f.channels) {
+        const auto& list = f.chunks->channels(c.subimage);
+        auto it = std::find_if(list.begin(), list.end(), [&](const ExrChunkChannel& x) { return x.name == c.name; });
+        if (it == list.end()) throw io_error(f.path, "the file changed while it was being opened");
+        out.push_back(int(it - list.begin()));
+    }
+    return out;
+}
+
+// read_channels through Core: each part's chunks decoded in parallel, straight into the
+// planes; the planes of an index asked for twice are copied from the first.
+void read_channels_by_chunk(const ExrFile& file, const std::vector<int>& indices, const std::vector<float*>& planes,
+                            std::vector<ValueScan>* scans) {
+    const ExrChunkReader& r = *file.chunks;
+    const std::vector<int> core = core_indices(file);
+    const size_t W = size_t(file.width);
+    std::vector<std::pair<size_t, size_t>> copies;  // (k, from k)
+    for (int part = 0; part < r.parts(); ++part) {
+        std::vector<float*> dst(r.channels(part).size(), nullptr);
+        std::vector<size_t> ks;  // the indices[k] read from this part
+        for (size_t k = 0; k < indices.size(); ++k) {
+            if (indices[k] < 0 || file.channels.at(size_t(indices[k])).subimage != part) continue;
+            float*& slot = dst[size_t(core[size_t(indices[k])])];
+            if (slot) {
+                const size_t from = size_t(std::find(planes.begin(), planes.end(), slot) - planes.begin());
+                copies.push_back({k, from});
+                continue;
+            }
+            slot = planes[k];
+            ks.push_back(k);
+        }
+        if (ks.empty()) continue;
+        const int chunks = r.chunk_count(part), lines = r.lines_per_chunk(part);
+        std::vector<std::vector<ValueScan>> found(size_t(chunks), std::vector<ValueScan>(ks.size()));
+        tbb::parallel_for(0, chunks, [&](int c) {
+            const size_t y0 = size_t(c) * size_t(lines), y1 = std::min(size_t(file.height), y0 + size_t(lines));
+            std::vector<float*> rows(dst.size(), nullptr);
+            for (size_t i = 0; i < dst.size(); ++i)
+                if (dst[i]) rows[i] = dst[i] + y0 * W;
+            r.decode(part, c, rows);
+            if (!scans) return;
+            for (size_t j = 0; j < ks.size(); ++j)  // while it is in cache
+                found[size_t(c)][j] = scan_values(planes[ks[j]] + y0 * W, (y1 - y0) * W);
+        });
+        if (scans)
+            for (const auto& chunk : found)
+                for (size_t j = 0; j < ks.size(); ++j) (*scans)[ks[j]].add(chunk[j]);
+    }
+    for (auto [k, from] : copies) {
+        std::copy(planes[from], planes[from] + W * size_t(file.height), planes[k]);
+        if (scans) (*scans)[k] = (*scans)[from];
+    }
 }
 
 }  // namespace
@@ -131,6 +214,7 @@ ExrFile open_exr(const std::string& path, long long max_pixels) {
         f.specs.push_back(spec);
     }
     if (f.channels.empty()) throw io_error(path, "has no channels");
+    f.chunks = open_chunks(f);
     return f;
 }
 
@@ -144,8 +228,9 @@ Image read_channels(const ExrFile& file, const std::vector<int>& indices) {
 
 void read_channels(const ExrFile& file, const std::vector<int>& indices, const std::vector<float*>& planes,
                    std::vector<ValueScan>* scans) {
-    auto in = open_input(file.path);
     if (scans) scans->assign(indices.size(), ValueScan{});
+    if (file.chunks) return read_channels_by_chunk(file, indices, planes, scans);
+    auto in = open_input(file.path);
     // OpenEXR decompresses whole blocks of scanlines, every channel at once: decode each part
     // once, over the range of channels that covers the wanted ones, in strips of rows (so the
     // buffer stays small), and keep only the wanted planes.
@@ -201,8 +286,90 @@ void commit_file(const std::string& tmp, const std::string& path) {
     }
 }
 
-void write_exr(const std::string& path, const ExrFile& src, const std::vector<OutChannel>& planes,
-               const ProgressSink& progress) {
+namespace {
+
+ExrPixel pixel_of(OIIO::TypeDesc t) {
+    return t == OIIO::TypeHalf ? ExrPixel::Half : t == OIIO::TypeUInt ? ExrPixel::Uint : ExrPixel::Float;
+}
+
+// write_exr through Core. The image goes in units of rows that hold whole chunks of both the
+// input and the output: each unit decodes its input chunks into a scratch of its own (only
+// where a channel passes through), encodes its output chunks, and the encoded chunks of a
+// batch of units are written in order.
+void write_exr_by_chunk(const std::string& tmp, const ExrFile& src, const std::vector<OutChannel>& planes,
+                        const ProgressSink& progress, const WriteOptions& options) {
+    const ExrChunkReader& in = *src.chunks;
+    const std::vector<int> core = core_indices(src);
+    std::vector<ExrChunkChannel> channels;
+    std::map<std::string, const float*> given;
+    for (size_t i = 0; i < src.channels.size(); ++i)
+        channels.push_back({src.channels[i].name, in.channels(0)[size_t(core[i])].type});
+    for (const OutChannel& p : planes) {
+        if (!given.count(p.name) && std::none_of(channels.begin(), channels.end(),
+                                                 [&](const ExrChunkChannel& c) { return c.name == p.name; }))
+            channels.push_back({p.name, pixel_of(p.format)});
+        given[p.name] = p.plane;
+    }
+    ExrChunkWriter out(tmp, in, 0, channels, options.compression, options.zip_level);
+
+    // Where each output channel comes from: a given plane, or input channel `from`.
+    const auto& order = out.channel_names();
+    const auto& in_list = in.channels(0);
+    std::vector<const float*> plane(order.size(), nullptr);
+    std::vector<int> from(order.size(), -1);
+    std::vector<bool> wanted(in_list.size(), false);
+    for (size_t c = 0; c < order.size(); ++c) {
+        if (given.count(order[c].name)) {
+            plane[c] = given.at(order[c].name);
+            continue;
+        }
+        auto it = std::find_if(in_list.begin(), in_list.end(), [&](const ExrChunkChannel& x) { return x.name == order[c].name; });
+        from[c] = int(it - in_list.begin());
+        wanted[size_t(from[c])] = true;
+    }
+    const bool pass_through = std::find(wanted.begin(), wanted.end(), true) != wanted.end();
+
+    const size_t W = size_t(src.width), H = size_t(src.height);
+    const int in_lines = in.lines_per_chunk(0), out_lines = out.lines_per_chunk();
+    const size_t unit = size_t(std::max(in_lines, out_lines));  // chunk heights are 1, 16 or 32
+    const size_t units = (H + unit - 1) / unit;
+    struct Scratch { std::vector<float> data; };
+    tbb::enumerable_thread_specific<Scratch> scratch;
+    const size_t batch = 4 * size_t(std::max(1, tbb::this_task_arena::max_concurrency()));
+    for (size_t b0 = 0; b0 < units; b0 += batch) {
+        const size_t b1 = std::min(units, b0 + batch);
+        std::vector<std::vector<std::vector<uint8_t>>> encoded(b1 - b0);
+        tbb::parallel_for(b0, b1, [&](size_t u) {
+            const size_t y0 = u * unit, y1 = std::min(H, y0 + unit);
+            std::vector<float>& buf = scratch.local().data;
+            if (pass_through) {
+                buf.resize(in_list.size() * unit * W);
+                for (size_t y = y0; y < y1; y += size_t(in_lines)) {
+                    std::vector<float*> rows(in_list.size(), nullptr);
+                    for (size_t i = 0; i < in_list.size(); ++i)
+                        if (wanted[i]) rows[i] = buf.data() + (i * unit + (y - y0)) * W;
+                    in.decode(0, int(y / size_t(in_lines)), rows);
+                }
+            }
+            for (size_t y = y0; y < y1; y += size_t(out_lines)) {
+                std::vector<const float*> rows(order.size());
+                for (size_t c = 0; c < order.size(); ++c)
+                    rows[c] = plane[c] ? plane[c] + y * W : buf.data() + (size_t(from[c]) * unit + (y - y0)) * W;
+                encoded[u - b0].push_back(out.encode(int(y / size_t(out_lines)), rows));
+            }
+        });
+        for (size_t u = b0; u < b1; ++u)
+            for (size_t k = 0; k < encoded[u - b0].size(); ++k)
+                out.write(int(u * unit / size_t(out_lines) + k), encoded[u - b0][k]);
+        progress.report(double(b1) / double(units));
+    }
+    out.finish();
+}
+
+// write_exr through OpenImageIO, for inputs Core does not read (tiled parts): every input
+// channel read back in strips of rows and written with the planes given.
+void write_exr_by_strip(const std::string& path, const std::string& tmp, const ExrFile& src,
+                        const std::vector<OutChannel>& planes, const ProgressSink& progress) {
     // Output channels: every input channel in file order, then the added ones.
     struct Slot { int input = -1; const float* plane = nullptr; };
     std::vector<Slot> slots;
@@ -235,7 +402,6 @@ void write_exr(const std::string& path, const ExrFile& src, const std::vector<Ou
         spec.channelformats.clear();
     }
 
-    const std::string tmp = temp_path_for(path);
     auto out = OIIO::ImageOutput::create("openexr");
     if (!out) throw io_error(path, "OpenImageIO has no OpenEXR writer");
     auto fail = [&](const std::string& what) {
@@ -278,7 +444,25 @@ void write_exr(const std::string& path, const ExrFile& src, const std::vector<Ou
         progress.report(double(y1) / src.height);
     }
     if (!out->close()) throw fail("cannot finish writing (" + oiio_message(out->geterror()) + ")");
-    out.reset();
+}
+
+}  // namespace
+
+void write_exr(const std::string& path, const ExrFile& src, const std::vector<OutChannel>& planes,
+               const ProgressSink& progress, const WriteOptions& options) {
+    const std::string tmp = temp_path_for(path);
+    try {
+        if (src.chunks && src.specs.size() == 1)
+            write_exr_by_chunk(tmp, src, planes, progress, options);
+        else
+            write_exr_by_strip(path, tmp, src, planes, progress);
+    } catch (const Error& e) {
+        std::remove(tmp.c_str());
+        std::string why = e.what();
+        if (why.rfind(tmp + ": ", 0) == 0) why = why.substr(tmp.size() + 2);  // name the output, not its temporary
+        if (why.rfind(path + ": ", 0) == 0) throw;
+        throw Error(e.kind, path + ": " + why);
+    }
     commit_file(tmp, path);
 }
 

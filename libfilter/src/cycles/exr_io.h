@@ -1,16 +1,20 @@
-// Reading and writing Cycles multilayer EXRs through OpenImageIO: headers first, then only
-// the channels asked for; writing streams every input channel through, in strips.
+// Reading and writing Cycles multilayer EXRs: headers through OpenImageIO; pixels of scanline
+// files through OpenEXR Core, every chunk on its own thread (exr_chunks.h), and of tiled
+// files through OpenImageIO, in strips. The file stays open from open_exr() on, so a file
+// replaced under its name while it is denoised is read as it was opened, never mixed.
 #pragma once
 
 #include <OpenImageIO/imageio.h>
 
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "core/image.h"
 #include "core/progress.h"
 #include "core/value_scan.h"
+#include "cycles/exr_chunks.h"
 #include "cycles/pass_names.h"
 
 namespace lf {
@@ -28,6 +32,9 @@ struct ExrFile {
     int width = 0, height = 0;
     std::vector<ExrChannel> channels;
     std::vector<OIIO::ImageSpec> specs;  // one per part; specs[0] carries the header attributes
+    /// The open file, where every part is a scanline image; null where OpenImageIO reads the
+    /// pixels (tiled parts).
+    std::shared_ptr<const ExrChunkReader> chunks;
 
     /// The view layers (and views) found, each with its passes, in file order.
     std::vector<ViewLayerPasses> layers() const;
@@ -58,11 +65,17 @@ struct OutChannel {
     OIIO::TypeDesc format;
 };
 
+/// How an output is written.
+struct WriteOptions {
+    ExrCompression compression = ExrCompression::Input;  // lossless; Input keeps the input's
+    int zip_level = 0;                                   // 1-9 for ZIP and ZIPS; 0: OpenEXR's default
+};
+
 /// Writes every channel and header attribute of `src`, with `planes` replacing or adding
 /// channels, to `path` through a temporary file renamed into place on success. On failure
 /// nothing is left at `path` (an existing file there is kept) and Error is thrown.
 void write_exr(const std::string& path, const ExrFile& src, const std::vector<OutChannel>& planes,
-               const ProgressSink& progress = {});
+               const ProgressSink& progress = {}, const WriteOptions& options = {});
 
 /// True if the two paths name the same file (also through links); false if either is missing.
 bool same_file(const std::string& a, const std::string& b);
