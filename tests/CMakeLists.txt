@@ -33,6 +33,7 @@ lf_gtest(unit test_fast_math filter_core)
 lf_gtest(unit test_parameters filter_core)
 lf_gtest(unit test_auto filter_core)
 lf_gtest(unit test_light_return filter_core)
+lf_gtest(unit test_exr_zip filter_core)
 lf_gtest(unit test_parameter_api libfilter::filter)
 
 # docs/api.md is what the library lists (cycles-filter params --markdown).
@@ -61,6 +62,12 @@ add_test(NAME test_cli
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.py
           $<TARGET_FILE:cycles-filter> ${FIXTURES} ${CMAKE_CURRENT_BINARY_DIR}/cli_out)
 set_tests_properties(test_cli PROPERTIES FIXTURES_REQUIRED renders TIMEOUT 600 LABELS render)
+
+# The whole job under faults: compressions, a full disk, a kill mid-write, a replaced input.
+add_test(NAME test_faults
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_faults.py
+          $<TARGET_FILE:cycles-filter> ${FIXTURES} ${CMAKE_CURRENT_BINARY_DIR}/faults_out)
+set_tests_properties(test_faults PROPERTIES FIXTURES_REQUIRED renders TIMEOUT 900 LABELS render)
 
 
 

@@ -1,6 +1,7 @@
 #include "denoise_command.h"
 
 #include <libfilter/filter.hpp>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -43,6 +44,13 @@ Examples:
   cycles-filter params                               (every filter and its parameters)
 
 Exit status: 0 on success, 1 for a problem with an input or output file, 2 for a usage error.)";
+
+// The most memory the process has held so far (Linux reports it in KiB).
+double peak_rss_mib() {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return double(u.ru_maxrss) / 1024.0;
+}
 
 double ms_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -89,12 +97,15 @@ json denoise_one(const DenoiseOptions& o, const std::string& input, const std::s
     json rep = json::parse(f.report());
 
     t0 = clock::now();
+    in.set("compression", o.compression);
+    in.set("zipLevel", o.zip_level);
     in.write(output);
     const double write_ms = ms_since(t0);
     rep["timings_ms"]["load"] = rep["timings_ms"]["load"].get<double>() + header_ms;
     rep["timings_ms"]["write"] = write_ms;
     rep["input_file"] = input;
     rep["output_file"] = output;
+    rep["peak_rss_mib"] = peak_rss_mib();
 
     // The layer the metrics and previews are about: --layer, else the first.
     int layer = 0;
@@ -134,8 +145,9 @@ void print_text(const json& r) {
         for (const auto& w : l["warnings"]) std::fprintf(stderr, "warning: %s\n", w.get<std::string>().c_str());
     }
     const auto& t = r["timings_ms"];
-    std::printf("  time: load %.0f ms, filter %.0f ms, write %.0f ms\n", t["load"].get<double>(),
-                t["filter"].get<double>(), t["write"].get<double>());
+    std::printf("  time: load %.0f ms, filter %.0f ms, write %.0f ms; peak memory %.0f MiB\n",
+                t["load"].get<double>(), t["filter"].get<double>(), t["write"].get<double>(),
+                r["peak_rss_mib"].get<double>());
     if (r.contains("input")) {
         std::printf("  %-8s %10s %12s %8s %7s %8s %10s\n", "", "relMSE", "relMSE-0.1%", "PSNR", "SSIM", "bias", "lowfreq");
         for (const char* k : {"input", "output"}) {
@@ -198,6 +210,15 @@ int denoise_main(int argc, char** argv) {
     app.add_flag("--passes", o.passes, param_doc("passes"));
     app.add_option("--max-pixels", o.max_pixels, "refuse inputs with more pixels than this, before reading them")->capture_default_str();
     app.add_flag("-q,--quiet", o.quiet, "no progress bar");
+    app.add_option("--compression", o.compression,
+                   "the output's EXR compression, all lossless: input (the input's own), zip, zips, piz, rle, "
+                   "or none (fastest to write, about 4x larger)")
+        ->check(CLI::IsMember({"input", "none", "rle", "zips", "zip", "piz"}))
+        ->capture_default_str();
+    app.add_option("--zip-level", o.zip_level,
+                   "ZIP effort, 1 (fastest) to 12 (smallest); 0 is 4, the size of zlib's default")
+        ->check(CLI::Range(0, 12))
+        ->capture_default_str();
     // Filter parameters, from the library's table: each is passed to the filter by name
     // (--sigma-albedo -> "sigma_albedo"); only those given are set, the rest keep their defaults.
     auto* g = app.add_option_group("Filter parameters", "set by name; each filter takes those listed for it");

@@ -12,6 +12,8 @@ struct DenoiseOptions {
     std::string output, filter = "auto", layer, reference, png, png_noisy, view = "Standard";
     bool json = false, passes = false, quiet = false, compare = false;
     int threads = 0;
+    std::string compression = "input";  // of the output: lossless, see --help
+    int zip_level = 0;
     long long max_pixels = 1ll << 28;
     std::vector<std::pair<std::string, std::string>> params;  // filter parameters given, as text
 };

@@ -18,6 +18,7 @@
 struct LFPassSetImpl {
     std::atomic<int> refs{1};
     lf::ExrFile file;
+    lf::WriteOptions write_options;
     std::vector<lf::ViewLayerPasses> layers;
     std::vector<std::optional<lf::ViewLayerResult>> results;
     std::map<std::pair<int, lf::Pass>, lf::Image> cache;  // RGB read on demand

@@ -134,6 +134,35 @@ const char* lfGetPassSetAttribute(LFPassSet p, const char* name) {
     }, (const char*)nullptr);
 }
 
+void lfSetPassSetString(LFPassSet p, const char* name, const char* value) {
+    guarded_void([&] {
+        LFPassSetImpl* ps = check(p);
+        const std::string n = name ? name : "", v = value ? value : "";
+        if (n != "compression") throw invalid("unknown pass set string '" + n + "' (known: compression)");
+        static const std::pair<const char*, lf::ExrCompression> kinds[] = {
+            {"input", lf::ExrCompression::Input}, {"none", lf::ExrCompression::None}, {"rle", lf::ExrCompression::Rle},
+            {"zips", lf::ExrCompression::Zips}, {"zip", lf::ExrCompression::Zip}, {"piz", lf::ExrCompression::Piz}};
+        for (const auto& [word, kind] : kinds)
+            if (v == word) {
+                std::lock_guard<std::mutex> lock(ps->mutex);
+                ps->write_options.compression = kind;
+                return;
+            }
+        throw invalid("compression '" + v + "' is not one of input, none, rle, zips, zip, piz (all lossless)");
+    });
+}
+
+void lfSetPassSetInt(LFPassSet p, const char* name, int value) {
+    guarded_void([&] {
+        LFPassSetImpl* ps = check(p);
+        const std::string n = name ? name : "";
+        if (n != "zipLevel") throw invalid("unknown pass set value '" + n + "' to set (known: zipLevel)");
+        if (value < 0 || value > 12) throw invalid("zipLevel " + std::to_string(value) + " is outside 0-12");
+        std::lock_guard<std::mutex> lock(ps->mutex);
+        ps->write_options.zip_level = value;
+    });
+}
+
 void lfWritePassSet(LFPassSet p, const char* path) {
     guarded_void([&] {
         LFPassSetImpl* ps = check(p);
@@ -141,7 +170,7 @@ void lfWritePassSet(LFPassSet p, const char* path) {
         std::lock_guard<std::mutex> lock(ps->mutex);
         if (lf::same_file(path, ps->file.path) || std::string(path) == ps->file.path)
             throw invalid(std::string(path) + ": is the input render; refusing to overwrite it");
-        lf::write_exr(path, ps->file, output_channels(*ps));
+        lf::write_exr(path, ps->file, output_channels(*ps), {}, ps->write_options);
     });
 }
 
