@@ -95,9 +95,12 @@ def denoise_file(scene, src):
     view = scene.view_settings.view_transform
     if view not in {"Standard", "Filmic", "Filmic Log", "Raw", "False Color"}:
         view = "Standard"
+    t0 = time.perf_counter()
     report = lib.denoise(src, dst, settings.filter, params, png if settings.write_png else None, view)
+    total = (time.perf_counter() - t0) * 1000.0
     ms = report.get("timings_ms", {})
-    log(f"denoised {src} -> {dst} ({settings.filter}, {ms.get('filter', 0):.0f} ms)")
+    log(f"denoised {src} -> {dst} ({settings.filter}): load {ms.get('load', 0):.0f} ms, "
+        f"filter {ms.get('filter', 0):.0f} ms, write {ms.get('write', 0):.0f} ms, {total:.0f} ms in all")
     for layer in report.get("layers", []):
         for w in layer.get("warnings", []):
             log(f"warning: {layer.get('name')}: {w}")

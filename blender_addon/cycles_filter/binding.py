@@ -1,6 +1,7 @@
 """ctypes binding to libfilter's C API (libfilter/include/libfilter/filter.h)."""
 import ctypes
 import json
+import time
 import os
 
 LIBRARY_NAMES = ("libfilter.so.0.1", "libfilter.so")
@@ -95,8 +96,10 @@ class LibFilter:
             lib.lfExecuteFilter(flt)
             self.check()
             report = json.loads(lib.lfGetFilterReport(flt).decode())
+            t0 = time.perf_counter()
             lib.lfWritePassSet(ps, dst.encode())
             self.check()
+            report.setdefault("timings_ms", {})["write"] = (time.perf_counter() - t0) * 1000.0
             if png:
                 lib.lfWritePassSetPreview(ps, png.encode(), 0, b"denoised", view.encode())
                 self.check()

@@ -160,6 +160,16 @@ TermChoice choose_terms(const LoadedViewLayer& in, const PassStats& st, ViewLaye
     return choice;
 }
 
+// Lets go of the passes no chosen term reads (empty ones, and the colours of skipped terms):
+// their planes are the largest part of the memory the later stages would otherwise hold.
+void release_unused_passes(LoadedViewLayer& in, const TermChoice& choice, const ViewLayerResult& res) {
+    std::vector<Pass> keep = {res.plan.source, Pass::DenoisingAlbedo};
+    for (const std::vector<size_t>* list : {&choice.to_filter, &choice.as_is})
+        for (size_t k : *list) keep.insert(keep.end(), {res.plan.terms[k].light, res.plan.terms[k].color});
+    for (auto it = in.px.begin(); it != in.px.end();)
+        it = std::find(keep.begin(), keep.end(), it->first) == keep.end() ? in.px.erase(it) : std::next(it);
+}
+
 // The albedo bandwidth the report names, and whether the diffuse passes went without it.
 void note_albedo_term(const FilterSettings& s, const SharedGuides& guides, const TermChoice& choice,
                       ViewLayerResult& res) {
@@ -269,6 +279,7 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     const PassStats stats = repair_passes(in, res);
     check_recombination(in, res);
     const TermChoice choice = choose_terms(in, stats, res);
+    release_unused_passes(in, choice, res);
     guides.light_passes = res.plan.decomposition == Decomposition::LightPasses;
     note_albedo_term(s, guides, choice, res);
     progress.report(0.05);
