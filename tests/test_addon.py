@@ -118,7 +118,7 @@ class Addon(unittest.TestCase):
         r = blender(w("scene.blend"), "--addons", "cycles_filter", "--python-expr", expr, "-o",
                     w("cfg_####"), "-f", "1")
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
-        self.assertIn("(separable,", r.stdout)
+        self.assertIn("(separable):", r.stdout)
         self.assertTrue(os.path.exists(w("cfg_0001_clean.exr")))
         self.assertGreater(os.path.getsize(w("cfg_0001_clean.png")), 0)
 

@@ -52,6 +52,18 @@ void* pool_allocate(size_t bytes) {
             p.free.erase(it);
             return block;
         }
+        // None fits: give back kept blocks (the largest first) worth the new one, so that
+        // kept and live blocks together grow no larger than the live ones need. A block of
+        // the wrong size would only be faulted in again under a new address.
+        size_t freed = 0;
+        while (freed < size && !p.free.empty()) {
+            auto last = std::prev(p.free.end());
+            freed += last->first;
+            p.kept -= last->first;
+            p.size_of.erase(last->second);
+            std::free(last->second);
+            p.free.erase(last);
+        }
     }
     void* block = std::aligned_alloc(kHuge, size);
     if (!block) throw std::bad_alloc();
