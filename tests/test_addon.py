@@ -103,6 +103,19 @@ class Addon(unittest.TestCase):
             self.assertTrue(os.path.exists(w(f"anim_000{f}.denoised.exr")), r.stdout)
             self.assertIn(f"denoised {w(f'anim_000{f}.exr')}", r.stdout)
 
+    def test_memory_is_flat_over_100_frames(self):
+        # A 100-frame -a render (32x32, 1 spp): Blender's peak memory, ours in it, as the
+        # add-on logs it after each frame, grows by at most 5% from frame 10 to frame 100.
+        expr = ("import bpy; s = bpy.context.scene; s.frame_end = 100; s.cycles.samples = 1; "
+                "s.render.resolution_x = s.render.resolution_y = 32")
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("hundred/f_####"),
+                    "--python-expr", expr, "-a", timeout=900)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        peaks = [float(l.rsplit("peak memory ", 1)[1].split()[0]) for l in r.stdout.splitlines()
+                 if l.startswith("cycles-filter: denoised") and "peak memory" in l]
+        self.assertEqual(len(peaks), 100, r.stdout[-3000:])
+        self.assertLessEqual(peaks[99], 1.05 * peaks[9], peaks)
+
     def test_only_the_passes_the_scene_needs(self):
         r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("passes_####"), "-f", "1")
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)

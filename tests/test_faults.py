@@ -96,6 +96,10 @@ class Faults(unittest.TestCase):
             self.assertEqual(r.returncode, 0, r.stderr)
             self.assertIn(f'compression: "{c}"', header(path))
             self.assertTrue(same_pixels(base, path), f"{c} {level}")
+            # And our own reader decodes each the same: its Combined scores 0 against the first.
+            r = run("--compare", path, "--reference", base, "--json")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertEqual(json.loads(r.stdout)["metrics"]["relmse"], 0.0, c)
         self.assertLess(os.path.getsize(out("c_zip_12.exr")), os.path.getsize(out("c_none_0.exr")))
         r = run(fx("glass_4spp.exr"), "-o", out("c_bad.exr"), "--compression", "dwaa")
         self.assertEqual(r.returncode, 2)

@@ -23,6 +23,7 @@ bl_info = {
 }
 
 import os
+import resource
 import sys
 import time
 
@@ -99,8 +100,10 @@ def denoise_file(scene, src):
     report = lib.denoise(src, dst, settings.filter, params, png if settings.write_png else None, view)
     total = (time.perf_counter() - t0) * 1000.0
     ms = report.get("timings_ms", {})
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Blender's, ours included
     log(f"denoised {src} -> {dst} ({settings.filter}): load {ms.get('load', 0):.0f} ms, "
-        f"filter {ms.get('filter', 0):.0f} ms, write {ms.get('write', 0):.0f} ms, {total:.0f} ms in all")
+        f"filter {ms.get('filter', 0):.0f} ms, write {ms.get('write', 0):.0f} ms, {total:.0f} ms in all; "
+        f"peak memory {peak:.0f} MiB")
     for layer in report.get("layers", []):
         for w in layer.get("warnings", []):
             log(f"warning: {layer.get('name')}: {w}")
