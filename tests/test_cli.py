@@ -11,24 +11,7 @@ import subprocess
 import sys
 import unittest
 
-EXE, FIX, OUT = sys.argv[1], sys.argv[2], sys.argv[3]
-
-
-def run(*args):
-    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=300)
-
-
-def fx(name):
-    return os.path.join(FIX, name)
-
-
-def out(name):
-    return os.path.join(OUT, name)
-
-
-def read_bytes(path):
-    with open(path, "rb") as f:
-        return f.read()
+from cli_case import OUT, fx, out, read_bytes, run
 
 
 def exr_channels(path):

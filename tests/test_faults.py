@@ -15,24 +15,7 @@ import sys
 import time
 import unittest
 
-EXE, FIX, OUT = sys.argv[1], sys.argv[2], sys.argv[3]
-
-
-def run(*args):
-    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=600)
-
-
-def fx(name):
-    return os.path.join(FIX, name)
-
-
-def out(name):
-    return os.path.join(OUT, name)
-
-
-def read_bytes(path):
-    with open(path, "rb") as f:
-        return f.read()
+from cli_case import EXE, OUT, fx, out, read_bytes, run
 
 
 def same_pixels(a, b, *channels):
@@ -65,10 +48,6 @@ class Mount:
 
     def __exit__(self, *exc):
         subprocess.run(["umount", self.path], check=True)
-
-
-def leftovers(folder, name):
-    return [f for f in os.listdir(folder) if f.startswith(name)]
 
 
 class Faults(unittest.TestCase):
