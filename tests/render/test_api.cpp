@@ -4,6 +4,7 @@
 #include <libfilter/filter.h>
 #include <libfilter/filter.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -220,4 +221,40 @@ TEST(Api, CancelFromTheProgressFunction) {
         EXPECT_EQ(e.code(), LF_ERROR_CANCELLED);
     }
     EXPECT_EQ(in.get("denoised"), 0);
+}
+
+TEST(Api, WriteReportsProgressAndCancelsCleanly) {
+    const auto dir = scratch();
+    lf::PassSet in(fixture("box_4spp.exr"));
+    lf::Filter f("separable");
+    f.setPassSet(in);
+    f.commit();
+    f.execute();
+    std::vector<double> seen;
+    in.setProgressMonitorFunction([](void* u, double x) { static_cast<std::vector<double>*>(u)->push_back(x); return 1; },
+                                  &seen);
+    in.set("threads", 1);
+    const std::string out = (dir / "out.exr").string();
+    in.write(out);
+    ASSERT_FALSE(seen.empty());
+    EXPECT_DOUBLE_EQ(seen.back(), 1.0);
+    EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+    // Cancelled: an error, and nothing at the output path (nor a temporary beside it).
+    in.setProgressMonitorFunction([](void*, double) { return 0; }, nullptr);
+    const std::string cancelled = (dir / "cancelled.exr").string();
+    try {
+        in.write(cancelled);
+        FAIL() << "not cancelled";
+    } catch (const lf::Exception& e) {
+        EXPECT_EQ(e.code(), LF_ERROR_CANCELLED);
+    }
+    EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1);
+    // Bad settings are errors that say what is allowed.
+    lfSetPassSetString(in.handle(), "compression", "dwaa");
+    expect_error("all lossless");
+    lfSetPassSetInt(in.handle(), "zipLevel", 13);
+    expect_error("outside 0-12");
+    lfSetPassSetInt(in.handle(), "nosuch", 1);
+    expect_error("known: threads, zipLevel");
+    fs::remove_all(dir);
 }

@@ -99,7 +99,16 @@ json denoise_one(const DenoiseOptions& o, const std::string& input, const std::s
     t0 = clock::now();
     in.set("compression", o.compression);
     in.set("zipLevel", o.zip_level);
-    in.write(output);
+    in.set("threads", o.threads);
+    bar.label = "writing " + fs::path(output).filename().string();
+    in.setProgressMonitorFunction(&ProgressBar::callback, &bar);
+    try {
+        in.write(output);
+    } catch (...) {
+        bar.done();
+        throw;
+    }
+    bar.done();
     const double write_ms = ms_since(t0);
     rep["timings_ms"]["load"] = rep["timings_ms"]["load"].get<double>() + header_ms;
     rep["timings_ms"]["write"] = write_ms;

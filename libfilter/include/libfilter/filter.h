@@ -97,9 +97,14 @@ LF_API const char* lfGetPassSetAttribute(LFPassSet passSet, const char* name);
 /* How lfWritePassSet writes. "compression" (string): "input" (the default: the input's own,
    or ZIP where that is lossy), "none", "rle", "zips", "zip" or "piz", all lossless; "none"
    writes fastest and largest. "zipLevel" (int): 1 (fastest) to 12 (smallest) for ZIP and
-   ZIPS, 0 (the default) for 4, which makes files the size of zlib's default level. */
+   ZIPS, 0 (the default) for 4, which makes files the size of zlib's default level.
+   "threads" (int): threads the write uses, 0 (the default) for every core. */
 LF_API void lfSetPassSetString(LFPassSet passSet, const char* name, const char* value);
 LF_API void lfSetPassSetInt(LFPassSet passSet, const char* name, int value);
+/* Called during lfWritePassSet with the fraction written; returning 0 cancels the write,
+   which then leaves nothing at the output path. */
+LF_API void lfSetPassSetProgressMonitorFunction(LFPassSet passSet, LFProgressMonitorFunction fn,
+                                                void* userPtr);
 
 /* Writes every channel and header attribute of the input, with <layer>.Combined replaced by
    the denoised image and the original kept as <layer>.Noisy Image, as Cycles does. Written to

@@ -55,6 +55,9 @@ public:
     }
     void set(const char* name, const std::string& v) { lfSetPassSetString(h_, name, v.c_str()); checkError(); }
     void set(const char* name, int v) { lfSetPassSetInt(h_, name, v); checkError(); }
+    void setProgressMonitorFunction(LFProgressMonitorFunction fn, void* user) {
+        lfSetPassSetProgressMonitorFunction(h_, fn, user); checkError();
+    }
     void write(const std::string& path) const { lfWritePassSet(h_, path.c_str()); checkError(); }
     void writePreview(const std::string& path, int layer, const char* which, const char* view = "Standard") const {
         lfWritePassSetPreview(h_, path.c_str(), layer, which, view); checkError();

@@ -19,6 +19,9 @@ struct LFPassSetImpl {
     std::atomic<int> refs{1};
     lf::ExrFile file;
     lf::WriteOptions write_options;
+    int write_threads = 0;  // 0: every core
+    LFProgressMonitorFunction write_progress = nullptr;
+    void* write_progress_user = nullptr;
     std::vector<lf::ViewLayerPasses> layers;
     std::vector<std::optional<lf::ViewLayerResult>> results;
     std::map<std::pair<int, lf::Pass>, lf::Image> cache;  // RGB read on demand

@@ -1,5 +1,7 @@
 // The C API's pass sets: read the headers of a Cycles EXR, name its view layers, write the
 // denoised file and its previews, compare against a reference.
+#include <tbb/task_arena.h>
+
 #include <memory>
 
 #include "api/errors.h"
@@ -156,10 +158,25 @@ void lfSetPassSetInt(LFPassSet p, const char* name, int value) {
     guarded_void([&] {
         LFPassSetImpl* ps = check(p);
         const std::string n = name ? name : "";
-        if (n != "zipLevel") throw invalid("unknown pass set value '" + n + "' to set (known: zipLevel)");
-        if (value < 0 || value > 12) throw invalid("zipLevel " + std::to_string(value) + " is outside 0-12");
         std::lock_guard<std::mutex> lock(ps->mutex);
-        ps->write_options.zip_level = value;
+        if (n == "threads") {
+            if (value < 0) throw invalid("threads " + std::to_string(value) + " is negative");
+            ps->write_threads = value;
+        } else if (n == "zipLevel") {
+            if (value < 0 || value > 12) throw invalid("zipLevel " + std::to_string(value) + " is outside 0-12");
+            ps->write_options.zip_level = value;
+        } else {
+            throw invalid("unknown pass set value '" + n + "' to set (known: threads, zipLevel)");
+        }
+    });
+}
+
+void lfSetPassSetProgressMonitorFunction(LFPassSet p, LFProgressMonitorFunction fn, void* user) {
+    guarded_void([&] {
+        LFPassSetImpl* ps = check(p);
+        std::lock_guard<std::mutex> lock(ps->mutex);
+        ps->write_progress = fn;
+        ps->write_progress_user = user;
     });
 }
 
@@ -170,7 +187,14 @@ void lfWritePassSet(LFPassSet p, const char* path) {
         std::lock_guard<std::mutex> lock(ps->mutex);
         if (lf::same_file(path, ps->file.path) || std::string(path) == ps->file.path)
             throw invalid(std::string(path) + ": is the input render; refusing to overwrite it");
-        lf::write_exr(path, ps->file, output_channels(*ps), {}, ps->write_options);
+        struct Cb { LFProgressMonitorFunction fn; void* user; } cb{ps->write_progress, ps->write_progress_user};
+        lf::ProgressSink sink;
+        if (cb.fn) {
+            sink.fn = [](void* u, double x) { auto* c = static_cast<Cb*>(u); return c->fn(c->user, x) != 0; };
+            sink.user = &cb;
+        }
+        tbb::task_arena arena(ps->write_threads > 0 ? ps->write_threads : tbb::task_arena::automatic);
+        arena.execute([&] { lf::write_exr(path, ps->file, output_channels(*ps), sink, ps->write_options); });
     });
 }
 
