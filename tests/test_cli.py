@@ -92,6 +92,53 @@ class Cli(unittest.TestCase):
         self.assertTrue(os.path.exists(out("seq/box_4spp.denoised.exr")))
         self.assertTrue(os.path.exists(out("seq/box_16spp.denoised.exr")))
 
+    def test_frame_patterns_shards_and_resume(self):
+        frames = out("pattern")
+        os.makedirs(frames)
+        for f in (1, 2, 3, 5):
+            os.link(fx("box_4spp.exr"), os.path.join(frames, f"r_{f:04d}.exr"))
+        pattern, target = os.path.join(frames, "r_####.exr"), out("pattern_out/d_####.exr")
+        # A frame of the range missing: an error naming it, and nothing written.
+        r = run(pattern, "--frames", "1-5", "-o", target, "-q")
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("r_0004.exr: missing frame", r.stderr)
+        self.assertFalse(os.path.exists(out("pattern_out")))
+        # Two shards of the frames on disk: each frame in exactly one.
+        done = []
+        for shard in ("1/2", "2/2"):
+            r = run(pattern, "-o", target, "-q", "--shard", shard, "--json")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            done.append(sorted(os.listdir(out("pattern_out"))))
+        self.assertEqual(len(done[0]), 2)
+        self.assertEqual(done[1], ["d_0001.exr", "d_0002.exr", "d_0003.exr", "d_0005.exr"])
+        # Resume: only the frame whose output is gone is made again.
+        os.remove(out("pattern_out/d_0002.exr"))
+        before = {f: os.stat(out("pattern_out/" + f)).st_mtime_ns for f in ("d_0001.exr", "d_0003.exr")}
+        r = run(pattern, "--frames", "1-5", "--skip-missing", "-o", target, "-q", "--resume")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("r_0004.exr: missing, skipped", r.stderr)
+        self.assertEqual(r.stdout.count("up to date"), 3, r.stdout)
+        self.assertIn("r_0002.exr ->", r.stdout)
+        for f, t in before.items():
+            self.assertEqual(os.stat(out("pattern_out/" + f)).st_mtime_ns, t)
+        # Other settings are not up to date.
+        r = run(pattern, "-o", target, "-q", "--resume", "--filter", "separable")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertNotIn("up to date", r.stdout)
+        # A frame unlike the first is refused by name; the others are denoised.
+        os.link(fx("glass_4spp.exr"), os.path.join(frames, "r_0006.exr"))
+        r = run(pattern, "--frames", "5-6", "-o", out("mixed/"), "-q")
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("r_0006.exr: does not match the sequence's first frame", r.stderr)
+        self.assertTrue(os.path.exists(out("mixed/r_0005.denoised.exr")))
+        self.assertFalse(os.path.exists(out("mixed/r_0006.denoised.exr")))
+        for bad in (("--frames", "5-1"), ("--shard", "3/2"), ("--frames", "x")):
+            r = run(pattern, "-o", out("bad/"), *bad)
+            self.assertEqual(r.returncode, 2, bad)
+        r = run(fx("box_4spp.exr"), "--frames", "1-3", "-o", out("bad.exr"))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("'#' frame pattern", r.stderr)
+
     def test_bad_inputs_exit_1_name_the_file_and_write_nothing(self):
         open(out("empty.exr"), "w").close()
         with open(out("text.exr"), "w") as f:

@@ -2,6 +2,8 @@ find_package(CLI11 CONFIG REQUIRED)
 add_executable(cycles-filter
   main.cpp
   denoise_command.cpp
+  frame_sequence.cpp
+  jobs.cpp
   params_command.cpp
   filter_options.cpp
   bench/bench_command.cpp

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "filter_options.h"
+#include "jobs.h"
 #include "metrics_json.h"
 #include "progress_bar.h"
 
@@ -38,6 +39,7 @@ Examples:
   cycles-filter render.exr -o render.denoised.exr
   cycles-filter render.exr -o out.exr --reference ref.exr --json
   cycles-filter frames/*.exr -o denoised/            (a frame sequence into a folder)
+  cycles-filter render_####.exr --frames 1-48 -o out_####.exr --resume --shard 2/4
   cycles-filter render.exr -o out.exr --png out.png --png-noisy in.png --view Filmic
   cycles-filter --compare out.exr --reference ref.exr    (score a file as it is)
   cycles-filter bench renders/ --out bench/          (speed against error; bench --help)
@@ -56,20 +58,57 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-std::string output_for(const DenoiseOptions& o, const std::string& input) {
-    if (o.inputs.size() == 1 && !(fs::is_directory(o.output) || o.output.back() == '/')) return o.output;
-    const fs::path in(input);
-    return (fs::path(o.output) / (in.stem().string() + ".denoised.exr")).string();
+// What the frames of a sequence must share with its first: size, view layers, channels.
+struct FrameShape {
+    std::string from;
+    int width = 0, height = 0, channels = 0;
+    std::vector<std::string> layers;
+
+    static FrameShape of(const lf::PassSet& p, const std::string& path) {
+        FrameShape s{path, p.width(), p.height(), p.get("channelCount"), {}};
+        for (int i = 0; i < p.layerCount(); ++i) s.layers.push_back(p.layerName(i));
+        return s;
+    }
+    std::string describe() const {
+        std::string l;
+        for (const std::string& n : layers) l += (l.empty() ? "" : ", ") + n;
+        return std::to_string(width) + "x" + std::to_string(height) + ", " + std::to_string(channels) +
+               " channels, view layers " + l;
+    }
+};
+
+// An output made from the same input with the same settings, under --resume.
+bool up_to_date(const std::string& output, const std::string& record) {
+    if (!fs::exists(output)) return false;
+    try {
+        lf::PassSet done(output);
+        return done.attribute("cyclesFilter.settings") == record;
+    } catch (const lf::Exception&) {
+        return false;  // not a valid EXR: made again
+    }
 }
 
-json denoise_one(const DenoiseOptions& o, const std::string& input, const std::string& output) {
+json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& label, FrameShape* shape) {
     using clock = std::chrono::steady_clock;
+    const std::string &input = job.input, &output = job.output;
     if (fs::exists(output) && fs::equivalent(output, input))
         throw lf::Exception(LF_ERROR_INVALID_ARGUMENT,
                             (output + ": is the input render; refusing to overwrite it").c_str());
+    const std::string record = settings_record(o, input);
+    if (o.resume && up_to_date(output, record))
+        return {{"input_file", input}, {"output_file", output}, {"skipped", "up to date (--resume)"}};
     auto t0 = clock::now();
     lf::PassSet in(input, o.max_pixels);
     const double header_ms = ms_since(t0);
+    if (shape) {  // a frame of a sequence: like the first
+        const FrameShape mine = FrameShape::of(in, input);
+        if (shape->from.empty()) *shape = mine;
+        else if (mine.describe() != shape->describe())
+            throw lf::Exception(LF_ERROR_INVALID_ARGUMENT,
+                                (input + ": does not match the sequence's first frame: it is " + mine.describe() +
+                                 ", " + shape->from + " is " + shape->describe())
+                                    .c_str());
+    }
     lf::PassSet ref;
     if (!o.reference.empty()) ref = lf::PassSet(o.reference, o.max_pixels);
 
@@ -84,7 +123,7 @@ json denoise_one(const DenoiseOptions& o, const std::string& input, const std::s
     f.setPassSet(in);
     ProgressBar bar;
     bar.enabled = !o.quiet && isatty(STDERR_FILENO);
-    bar.label = fs::path(input).filename().string();
+    bar.label = label + fs::path(input).filename().string();
     f.setProgressMonitorFunction(&ProgressBar::callback, &bar);
     f.commit();
     try {
@@ -100,7 +139,8 @@ json denoise_one(const DenoiseOptions& o, const std::string& input, const std::s
     in.set("compression", o.compression);
     in.set("zipLevel", o.zip_level);
     in.set("threads", o.threads);
-    bar.label = "writing " + fs::path(output).filename().string();
+    in.set("settings", record);
+    bar.label = label + "writing " + fs::path(output).filename().string();
     in.setProgressMonitorFunction(&ProgressBar::callback, &bar);
     try {
         in.write(output);
@@ -204,8 +244,15 @@ int denoise_main(int argc, char** argv) {
     CLI::App app{kDescription, "cycles-filter"};
     app.formatter(std::make_shared<CLI::Formatter>());
     app.get_formatter()->column_width(34);
-    app.add_option("INPUT", o.inputs, "Cycles multilayer EXR render(s); never modified")->required();
-    auto* out_opt = app.add_option("-o,--output", o.output, "output EXR, or a folder for several inputs");
+    app.add_option("INPUT", o.inputs,
+                   "Cycles multilayer EXR render(s), or a frame pattern such as render_####.exr; never modified")
+        ->required();
+    auto* out_opt = app.add_option("-o,--output", o.output,
+                                   "output EXR; for several inputs a folder, or a pattern such as out_####.exr");
+    app.add_option("--frames", o.frames, "frames of a '#' pattern INPUT: 1-48, 1,3,10-20, 1-48x2 (default: those on disk)");
+    app.add_flag("--skip-missing", o.skip_missing, "denoise the frames there are; without it a missing frame stops the run");
+    app.add_option("--shard", o.shard, "I/N: denoise only the I-th of N equal, contiguous shares of the frames (a farm's tasks)");
+    app.add_flag("--resume", o.resume, "skip frames whose output exists, made from the same input with the same settings");
     app.add_flag("--compare", o.compare, "score each INPUT's Combined against --reference as it is, without denoising (no -o)");
     app.add_option("--filter", o.filter, "filter type: " + filter_type_list() + " (cycles-filter params: what each does)")
         ->capture_default_str();
@@ -267,29 +314,49 @@ int denoise_main(int argc, char** argv) {
         std::fprintf(stderr, "cycles-filter: %s\nRun 'cycles-filter --help' for usage.\n", e.what());
         return 2;
     }
-    if (o.inputs.size() > 1 && fs::exists(o.output) && !fs::is_directory(o.output)) {
-        std::fprintf(stderr, "cycles-filter: several inputs need -o to be a folder\n");
+    JobList list;
+    try {
+        list = expand_jobs(o);
+    } catch (const std::invalid_argument& e) {
+        std::fprintf(stderr, "cycles-filter: %s\nRun 'cycles-filter --help' for usage.\n", e.what());
         return 2;
     }
-    if (o.inputs.size() > 1 && !fs::exists(o.output)) {
-        std::error_code ec;
-        fs::create_directories(o.output, ec);
+    for (const std::string& m : list.skipped) std::fprintf(stderr, "cycles-filter: %s: missing, skipped (--skip-missing)\n", m.c_str());
+    if (!list.missing.empty()) {
+        for (const std::string& m : list.missing) std::fprintf(stderr, "cycles-filter: %s: missing frame\n", m.c_str());
+        std::fprintf(stderr, "cycles-filter: %zu frame(s) missing; nothing denoised (--skip-missing denoises the others)\n",
+                     list.missing.size());
+        return 1;
+    }
+    const bool sequence = several_outputs(o);
+    if (sequence && !fs::is_directory(o.output) && fs::exists(o.output)) {
+        std::fprintf(stderr, "cycles-filter: several inputs need -o to be a folder or a '#' pattern\n");
+        return 2;
+    }
+    std::error_code ec;
+    for (const Job& j : list.jobs) {
+        const fs::path folder = fs::path(j.output).parent_path();
+        if (!folder.empty() && !fs::exists(folder) && sequence) fs::create_directories(folder, ec);
         if (ec) {
-            std::fprintf(stderr, "cycles-filter: %s: cannot create folder: %s\n", o.output.c_str(), ec.message().c_str());
+            std::fprintf(stderr, "cycles-filter: %s: cannot create folder: %s\n", folder.c_str(), ec.message().c_str());
             return 1;
         }
     }
     int failures = 0;
-    for (const std::string& input : o.inputs) {
+    FrameShape shape;
+    for (size_t k = 0; k < list.jobs.size(); ++k) {
+        const Job& job = list.jobs[k];
+        const std::string label = list.jobs.size() > 1 ? "[" + std::to_string(k + 1) + "/" + std::to_string(list.jobs.size()) + "] " : "";
         try {
-            json r = denoise_one(o, input, output_for(o, input));
+            json r = denoise_one(o, job, label, sequence ? &shape : nullptr);
             if (o.json) std::cout << r.dump(2) << std::endl;
+            else if (r.contains("skipped")) std::printf("%s: %s\n", job.output.c_str(), r["skipped"].get<std::string>().c_str());
             else print_text(r);
         } catch (const lf::Exception& e) {
             std::fprintf(stderr, "cycles-filter: %s\n", e.what());
             ++failures;
         } catch (const std::exception& e) {
-            std::fprintf(stderr, "cycles-filter: %s: %s\n", input.c_str(), e.what());
+            std::fprintf(stderr, "cycles-filter: %s: %s\n", job.input.c_str(), e.what());
             ++failures;
         }
     }

@@ -15,6 +15,8 @@ struct DenoiseOptions {
     std::string compression = "input";  // of the output: lossless, see --help
     int zip_level = 0;
     long long max_pixels = 1ll << 28;
+    std::string frames, shard;  // --frames 1-48 for '#' patterns; --shard I/N
+    bool skip_missing = false, resume = false;
     std::vector<std::pair<std::string, std::string>> params;  // filter parameters given, as text
 };
 

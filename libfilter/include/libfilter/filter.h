@@ -87,7 +87,7 @@ LF_API LFPassSet lfReadPassSet(const char* path, int64_t maxPixels);
 LF_API void lfRetainPassSet(LFPassSet passSet);
 LF_API void lfReleasePassSet(LFPassSet passSet);
 
-/* "width", "height", "layerCount", "denoised" (1 once a filter ran on it) */
+/* "width", "height", "layerCount", "channelCount", "denoised" (1 once a filter ran on it) */
 LF_API int lfGetPassSetInt(LFPassSet passSet, const char* name);
 /* Name of view layer i; multi-view files give "Layer (view)". */
 LF_API const char* lfGetPassSetLayerName(LFPassSet passSet, int index);
@@ -98,7 +98,9 @@ LF_API const char* lfGetPassSetAttribute(LFPassSet passSet, const char* name);
    or ZIP where that is lossy), "none", "rle", "zips", "zip" or "piz", all lossless; "none"
    writes fastest and largest. "zipLevel" (int): 1 (fastest) to 12 (smallest) for ZIP and
    ZIPS, 0 (the default) for 4, which makes files the size of zlib's default level.
-   "threads" (int): threads the write uses, 0 (the default) for every core. */
+   "threads" (int): threads the write uses, 0 (the default) for every core. "settings"
+   (string): text written into the output's header as "cyclesFilter.settings" (the CLI
+   records what made the file there, to resume a sequence). */
 LF_API void lfSetPassSetString(LFPassSet passSet, const char* name, const char* value);
 LF_API void lfSetPassSetInt(LFPassSet passSet, const char* name, int value);
 /* Called during lfWritePassSet with the fraction written; returning 0 cancels the write,

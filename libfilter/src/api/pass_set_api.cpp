@@ -110,12 +110,13 @@ int lfGetPassSetInt(LFPassSet p, const char* name) {
         if (n == "width") return ps->file.width;
         if (n == "height") return ps->file.height;
         if (n == "layerCount") return int(ps->layers.size());
+        if (n == "channelCount") return int(ps->file.channels.size());
         if (n == "denoised") {
             for (const auto& r : ps->results)
                 if (r) return 1;
             return 0;
         }
-        throw invalid("unknown pass set value '" + n + "' (known: width, height, layerCount, denoised)");
+        throw invalid("unknown pass set value '" + n + "' (known: width, height, layerCount, channelCount, denoised)");
     }, 0);
 }
 
@@ -140,7 +141,12 @@ void lfSetPassSetString(LFPassSet p, const char* name, const char* value) {
     guarded_void([&] {
         LFPassSetImpl* ps = check(p);
         const std::string n = name ? name : "", v = value ? value : "";
-        if (n != "compression") throw invalid("unknown pass set string '" + n + "' (known: compression)");
+        if (n == "settings") {
+            std::lock_guard<std::mutex> lock(ps->mutex);
+            ps->write_options.settings = v;
+            return;
+        }
+        if (n != "compression") throw invalid("unknown pass set string '" + n + "' (known: compression, settings)");
         static const std::pair<const char*, lf::ExrCompression> kinds[] = {
             {"input", lf::ExrCompression::Input}, {"none", lf::ExrCompression::None}, {"rle", lf::ExrCompression::Rle},
             {"zips", lf::ExrCompression::Zips}, {"zip", lf::ExrCompression::Zip}, {"piz", lf::ExrCompression::Piz}};

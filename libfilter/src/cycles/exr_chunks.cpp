@@ -266,7 +266,7 @@ exr_result_t keep_chunk(exr_encode_pipeline_t* pipe) {
 
 ExrChunkWriter::ExrChunkWriter(const std::string& path, const ExrChunkReader& header_from, int part,
                                const std::vector<ExrChunkChannel>& channels, ExrCompression compression,
-                               int zip_level)
+                               int zip_level, const std::vector<std::pair<std::string, std::string>>& extra)
     : impl_(std::make_unique<Impl>()) {
     impl_->path = path;
     exr_context_t in = header_from.impl_->ctx;
@@ -288,6 +288,8 @@ ExrChunkWriter::ExrChunkWriter(const std::string& path, const ExrChunkReader& he
         check(exr_set_zip_compression_level(ctx, impl_->part, std::min(zip_level, 9)), path, "cannot set the zip level");
         impl_->deflate_level = std::min(zip_level, 12);
     }
+    for (const auto& [name, value] : extra)
+        check(exr_attr_set_string(ctx, impl_->part, name.c_str(), value.c_str()), path, "cannot set an attribute");
     // Everything else (windows, Blender's and Cycles' attributes) as the input has it.
     check(exr_copy_unset_attributes(ctx, impl_->part, in, part), path, "cannot copy the header");
     check(exr_write_header(ctx), path, "cannot write the header");

@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace lf {
@@ -69,8 +70,10 @@ public:
     /// part `part` of `header_from`, and `compression` (Input: that part's own; a lossy one
     /// becomes ZIP). `zip_level`: libdeflate's level (1-12) for ZIP and ZIPS; 0 is 4, which
     /// makes files the size of zlib's default level.
+    /// `extra`: string attributes to set, replacing the input's of the same name.
     ExrChunkWriter(const std::string& path, const ExrChunkReader& header_from, int part,
-                   const std::vector<ExrChunkChannel>& channels, ExrCompression compression, int zip_level = 0);
+                   const std::vector<ExrChunkChannel>& channels, ExrCompression compression, int zip_level = 0,
+                   const std::vector<std::pair<std::string, std::string>>& extra = {});
     ~ExrChunkWriter();
     ExrChunkWriter(const ExrChunkWriter&) = delete;
     ExrChunkWriter& operator=(const ExrChunkWriter&) = delete;

@@ -310,7 +310,9 @@ void write_exr_by_chunk(const std::string& tmp, const ExrFile& src, const std::v
             channels.push_back({p.name, pixel_of(p.format)});
         given[p.name] = p.plane;
     }
-    ExrChunkWriter out(tmp, in, 0, channels, options.compression, options.zip_level);
+    std::vector<std::pair<std::string, std::string>> extra;
+    if (!options.settings.empty()) extra.emplace_back(kSettingsAttribute, options.settings);
+    ExrChunkWriter out(tmp, in, 0, channels, options.compression, options.zip_level, extra);
 
     // Where each output channel comes from: a given plane, or input channel `from`.
     const auto& order = out.channel_names();
@@ -369,7 +371,8 @@ void write_exr_by_chunk(const std::string& tmp, const ExrFile& src, const std::v
 // write_exr through OpenImageIO, for inputs Core does not read (tiled parts): every input
 // channel read back in strips of rows and written with the planes given.
 void write_exr_by_strip(const std::string& path, const std::string& tmp, const ExrFile& src,
-                        const std::vector<OutChannel>& planes, const ProgressSink& progress) {
+                        const std::vector<OutChannel>& planes, const ProgressSink& progress,
+                        const WriteOptions& options) {
     // Output channels: every input channel in file order, then the added ones.
     struct Slot { int input = -1; const float* plane = nullptr; };
     std::vector<Slot> slots;
@@ -378,6 +381,7 @@ void write_exr_by_strip(const std::string& path, const std::string& tmp, const E
     spec.channelformats.clear();
     spec.tile_width = spec.tile_height = spec.tile_depth = 0;
     spec.erase_attribute("oiio:subimages");
+    if (!options.settings.empty()) spec.attribute(kSettingsAttribute, options.settings);
     for (size_t i = 0; i < src.channels.size(); ++i) {
         slots.push_back({int(i), nullptr});
         spec.channelnames.push_back(src.channels[i].name);
@@ -455,7 +459,7 @@ void write_exr(const std::string& path, const ExrFile& src, const std::vector<Ou
         if (src.chunks && src.specs.size() == 1)
             write_exr_by_chunk(tmp, src, planes, progress, options);
         else
-            write_exr_by_strip(path, tmp, src, planes, progress);
+            write_exr_by_strip(path, tmp, src, planes, progress, options);
     } catch (const Error& e) {
         std::remove(tmp.c_str());
         std::string why = e.what();

@@ -68,8 +68,13 @@ struct OutChannel {
 /// How an output is written.
 struct WriteOptions {
     ExrCompression compression = ExrCompression::Input;  // lossless; Input keeps the input's
-    int zip_level = 0;                                   // 1-9 for ZIP and ZIPS; 0: OpenEXR's default
+    int zip_level = 0;                                   // libdeflate's 1-12 for ZIP and ZIPS; 0: 4
+    std::string settings;  // if set, written as the string attribute kSettingsAttribute
 };
+
+/// The header attribute that records what made a denoised file (the caller's text), so a
+/// later run can tell an output made with the same settings.
+constexpr const char* kSettingsAttribute = "cyclesFilter.settings";
 
 /// Writes every channel and header attribute of `src`, with `planes` replacing or adding
 /// channels, to `path` through a temporary file renamed into place on success. On failure

@@ -1,0 +1,36 @@
+// What a run denoises: its inputs expanded into jobs (frame patterns with --frames, lists,
+// folders), each with its output, this shard's share of them (--shard), and what marks an
+// output as made from the same input with the same settings (--resume).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "denoise_command.h"
+
+namespace cli {
+
+struct Job {
+    std::string input, output;
+};
+
+struct JobList {
+    std::vector<Job> jobs;              // this shard's, in order
+    std::vector<std::string> missing;   // frames of a range that do not exist (an error unless --skip-missing)
+    std::vector<std::string> skipped;   // missing frames skipped (--skip-missing)
+    size_t total = 0;                   // jobs over every shard
+};
+
+/// Expands o.inputs. Throws std::invalid_argument for a usage error (a bad --frames or
+/// --shard, --frames without a '#' pattern, a pattern output for inputs without one).
+JobList expand_jobs(const DenoiseOptions& o);
+
+/// True if the run writes several files (so -o names a folder or a '#' pattern).
+bool several_outputs(const DenoiseOptions& o);
+
+/// The text recorded in an output's header (cyclesFilter.settings): the library's version,
+/// the filter and the parameters given, the output's compression, and the input's size and
+/// modification time. An output whose record equals this one is up to date.
+std::string settings_record(const DenoiseOptions& o, const std::string& input);
+
+}  // namespace cli
