@@ -42,6 +42,17 @@ add_test(NAME test_api_doc
           -P ${CMAKE_CURRENT_SOURCE_DIR}/unit/check_api_doc.cmake)
 set_tests_properties(test_api_doc PROPERTIES TIMEOUT 60 LABELS unit)
 
+# The Flamenco job type compiles its tasks for a frame range (node stands in for the Manager).
+find_program(NODE node)
+if(NODE)
+  add_test(NAME test_flamenco_job
+    COMMAND ${NODE} ${CMAKE_CURRENT_SOURCE_DIR}/farm/test_flamenco_job.js
+            ${CMAKE_SOURCE_DIR}/farm/flamenco/cycles_filter_render.js $<TARGET_FILE:cycles-filter>)
+  set_tests_properties(test_flamenco_job PROPERTIES TIMEOUT 60 LABELS unit)
+else()
+  message(STATUS "node not found: test_flamenco_job is not built")
+endif()
+
 if(NOT BLENDER)
   message(STATUS "Blender not found: building the unit tests only (ctest -L unit)")
   return()

@@ -2,7 +2,7 @@
 # Installs everything cycles-filter needs from Debian 12 packages (as root, or through sudo).
 set -euo pipefail
 packages=(
-  cmake g++ make pkg-config python3
+  cmake g++ make pkg-config python3 nodejs
   libopenimageio-dev openimageio-tools libopenexr-dev libdeflate-dev libopencolorio-dev libtbb-dev
   nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev
   blender blender-data librsvg2-bin clang libclang-rt-14-dev xvfb xauth libgl1-mesa-dri
