@@ -61,7 +61,6 @@ bool read_rows(OIIO::ImageInput& in, int sub, const OIIO::ImageSpec& spec, int y
                          OIIO::TypeFloat, out);
 }
 
-
 // The file open for Core, where every part is a scanline image whose channels are the ones
 // OpenImageIO listed (else the file changed between the two opens: refuse it).
 std::shared_ptr<const ExrChunkReader> open_chunks(const ExrFile& f) {
