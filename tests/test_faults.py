@@ -80,6 +80,17 @@ class Faults(unittest.TestCase):
             self.assertEqual(r.returncode, 0, r.stderr)
             self.assertEqual(json.loads(r.stdout)["metrics"]["relmse"], 0.0, c)
         self.assertLess(os.path.getsize(out("c_zip_12.exr")), os.path.getsize(out("c_none_0.exr")))
+        # A plain RGB reference of few channels, in each codec OpenEXR Core decodes for us.
+        combined = ",".join(f"ViewLayer.Combined.{c}" for c in "RGB")
+        scores = set()
+        for c in ("zip", "piz", "rle", "none"):
+            ref = out(f"ref_rgb_{c}.exr")
+            subprocess.run(["oiiotool", fx("box_reference.exr"), "--ch", combined, "--chnames", "R,G,B",
+                            "--compression", c, "-o", ref], check=True, capture_output=True)
+            r = run("--compare", fx("box_4spp.exr"), "--reference", ref, "--json")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            scores.add(json.loads(r.stdout)["metrics"]["relmse"])
+        self.assertEqual(len(scores), 1, scores)
         r = run(fx("glass_4spp.exr"), "-o", out("c_bad.exr"), "--compression", "dwaa")
         self.assertEqual(r.returncode, 2)
         self.assertIn("--compression", r.stderr)

@@ -198,12 +198,16 @@ void ExrChunkReader::decode(int part, int chunk, const std::vector<float*>& rows
         unpack_rows(packed.data(), p, info.height, rows);
         return;
     }
+    // Initialised where it stays: a pipeline of up to five channels points into itself.
     auto& mine = impl_->pipes.local();
-    auto it = mine.find(part);
-    if (it == mine.end()) {
-        exr_decode_pipeline_t pipe = EXR_DECODE_PIPELINE_INITIALIZER;
-        check(exr_decoding_initialize(impl_->ctx, part, &info, &pipe), path, "cannot decode pixels");
-        it = mine.emplace(part, pipe).first;
+    auto [it, fresh] = mine.try_emplace(part);
+    if (fresh) {
+        it->second = EXR_DECODE_PIPELINE_INITIALIZER;
+        const exr_result_t rv = exr_decoding_initialize(impl_->ctx, part, &info, &it->second);
+        if (rv != EXR_ERR_SUCCESS) {
+            mine.erase(it);
+            fail(path, "cannot decode pixels", rv);
+        }
     } else {
         check(exr_decoding_update(impl_->ctx, part, &info, &it->second), path, "cannot decode pixels");
     }
