@@ -163,7 +163,7 @@ TermChoice choose_terms(const LoadedViewLayer& in, const PassStats& st, ViewLaye
 // Lets go of the passes no chosen term reads (empty ones, and the colours of skipped terms):
 // their planes are the largest part of the memory the later stages would otherwise hold.
 void release_unused_passes(LoadedViewLayer& in, const TermChoice& choice, const ViewLayerResult& res) {
-    std::vector<Pass> keep = {res.plan.source, Pass::DenoisingAlbedo};
+    std::vector<Pass> keep = {res.plan.source};  // the guides hold their own albedo
     for (const std::vector<size_t>* list : {&choice.to_filter, &choice.as_is})
         for (size_t k : *list) keep.insert(keep.end(), {res.plan.terms[k].light, res.plan.terms[k].color});
     for (auto it = in.px.begin(); it != in.px.end();)
