@@ -174,6 +174,8 @@ class Faults(unittest.TestCase):
 
     def test_sequence_memory_is_flat(self):
         # 100 frames of a small render: the peak after frame 100 is within 5% of that after 10.
+        if "ASAN_OPTIONS" in os.environ:  # tests/run.sh's AddressSanitizer pass
+            self.skipTest("AddressSanitizer holds freed memory in quarantine: the RSS is its, not ours")
         frames = out("frames")
         os.makedirs(frames)
         for i in range(100):
