@@ -12,7 +12,7 @@
 namespace {
 std::string fixture(const char* n) { return std::string(LF_FIXTURES) + "/" + n; }
 
-// Under ThreadSanitizer each filter runs on its calling thread: oneTBB is not instrumented,
+// Under ThreadSanitizer each filter and pass set runs on its calling thread: oneTBB is not instrumented,
 // and TSan takes its work stealing for races. The races looked for here are those between
 // API calls on different threads; results for 1 and 2 worker threads are compared elsewhere.
 #if defined(__SANITIZE_THREAD__)
@@ -26,6 +26,7 @@ TEST(Stress, ParallelDenoisesAgreeWithEachOther) {
     const int kThreads = 8, kRounds = 3;
     LFPassSet ref = lfReadPassSet(fixture("box_reference.exr").c_str(), 0);
     ASSERT_NE(ref, nullptr);
+    lfSetPassSetInt(ref, "threads", workers(0));
     const char* types[] = {"auto", "separable", "atrous", "manifold"};
     std::vector<double> first(kThreads * kRounds, -1.0);
     std::atomic<int> failures{0};
@@ -34,6 +35,7 @@ TEST(Stress, ParallelDenoisesAgreeWithEachOther) {
         pool.emplace_back([&, t] {
             for (int r = 0; r < kRounds; ++r) {
                 LFPassSet in = lfReadPassSet(fixture("box_4spp.exr").c_str(), 0);
+                lfSetPassSetInt(in, "threads", workers(t + r));
                 LFFilter f = lfNewFilter(types[t % 4]);
                 lfSetFilterPassSet(f, in);
                 lfSetFilterInt(f, "threads", workers(t + r));

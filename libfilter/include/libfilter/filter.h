@@ -98,7 +98,8 @@ LF_API const char* lfGetPassSetAttribute(LFPassSet passSet, const char* name);
    or ZIP where that is lossy), "none", "rle", "zips", "zip" or "piz", all lossless; "none"
    writes fastest and largest. "zipLevel" (int): 1 (fastest) to 12 (smallest) for ZIP and
    ZIPS, 0 (the default) for 4, which makes files the size of zlib's default level.
-   "threads" (int): threads the write uses, 0 (the default) for every core. "settings"
+   "threads" (int): threads the pass set's own reads (for lfComparePassSet and previews)
+   and its write use, 0 (the default) for every core. "settings"
    (string): text written into the output's header as "cyclesFilter.settings" (the CLI
    records what made the file there, to resume a sequence). */
 LF_API void lfSetPassSetString(LFPassSet passSet, const char* name, const char* value);

@@ -19,7 +19,7 @@ struct LFPassSetImpl {
     std::atomic<int> refs{1};
     lf::ExrFile file;
     lf::WriteOptions write_options;
-    int write_threads = 0;  // 0: every core
+    int threads = 0;  // of its own reads (metrics, previews) and its write; 0: every core
     LFProgressMonitorFunction write_progress = nullptr;
     void* write_progress_user = nullptr;
     std::vector<lf::ViewLayerPasses> layers;

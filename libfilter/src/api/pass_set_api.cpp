@@ -18,7 +18,10 @@ const lf::Image& LFPassSetImpl::rgb(int layer, lf::Pass pass) {
     auto it = cache.find({layer, pass});
     if (it != cache.end()) return it->second;
     if (!lp.has(pass)) throw io_error(file.path + ": no Combined pass in layer '" + lp.display_name() + "'");
-    return cache[{layer, pass}] = lf::load_pass(file, lp, pass, 3);
+    tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+    lf::Image im;
+    arena.execute([&] { im = lf::load_pass(file, lp, pass, 3); });
+    return cache[{layer, pass}] = std::move(im);
 }
 
 namespace lf::api {
@@ -167,7 +170,7 @@ void lfSetPassSetInt(LFPassSet p, const char* name, int value) {
         std::lock_guard<std::mutex> lock(ps->mutex);
         if (n == "threads") {
             if (value < 0) throw invalid("threads " + std::to_string(value) + " is negative");
-            ps->write_threads = value;
+            ps->threads = value;
         } else if (n == "zipLevel") {
             if (value < 0 || value > 12) throw invalid("zipLevel " + std::to_string(value) + " is outside 0-12");
             ps->write_options.zip_level = value;
@@ -199,7 +202,7 @@ void lfWritePassSet(LFPassSet p, const char* path) {
             sink.fn = [](void* u, double x) { auto* c = static_cast<Cb*>(u); return c->fn(c->user, x) != 0; };
             sink.user = &cb;
         }
-        tbb::task_arena arena(ps->write_threads > 0 ? ps->write_threads : tbb::task_arena::automatic);
+        tbb::task_arena arena(ps->threads > 0 ? ps->threads : tbb::task_arena::automatic);
         arena.execute([&] { lf::write_exr(path, ps->file, output_channels(*ps), sink, ps->write_options); });
     });
 }
