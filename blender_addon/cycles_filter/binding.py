@@ -1,8 +1,8 @@
 """ctypes binding to libfilter's C API (libfilter/include/libfilter/filter.h)."""
 import ctypes
 import json
-import time
 import os
+import time
 
 LIBRARY_NAMES = ("libfilter.so.0.1", "libfilter.so")
 
