@@ -282,12 +282,8 @@ void lfExecuteFilter(LFFilter filter) {
     guarded_void([&] {
         LFFilterImpl* f = check(filter);
         if (!f->committed) throw bad_op("the filter must be committed (lfCommitFilter) before it is executed");
-        struct Cb { LFProgressMonitorFunction fn; void* user; } cb{f->progress, f->progress_user};
-        lf::ProgressSink sink;
-        if (cb.fn) {
-            sink.fn = [](void* u, double x) { auto* c = static_cast<Cb*>(u); return c->fn(c->user, x) != 0; };
-            sink.user = &cb;
-        }
+        const ApiProgress progress{f->progress, f->progress_user};
+        const lf::ProgressSink sink = progress.sink();
         json rep = {{"filter", lf::filter_name(f->kind)}, {"params", params_json(*f)}};
         const int threads = f->int_param("threads");
         tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);

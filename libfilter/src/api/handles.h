@@ -9,19 +9,37 @@
 #include <string>
 #include <vector>
 
+#include "core/progress.h"
 #include "cycles/exr_io.h"
 #include "filters/parameters.h"
 #include "filters/settings.h"
 #include "libfilter/filter.h"
 #include "pipeline/view_layer_denoiser.h"
 
+/// A caller's progress function, as the library's ProgressSink (which points at this: keep it
+/// alive while the sink is used).
+struct ApiProgress {
+    LFProgressMonitorFunction fn = nullptr;
+    void* user = nullptr;
+    lf::ProgressSink sink() const {
+        lf::ProgressSink s;
+        if (fn) {
+            s.fn = [](void* u, double x) {
+                auto* p = static_cast<const ApiProgress*>(u);
+                return p->fn(p->user, x) != 0;
+            };
+            s.user = const_cast<ApiProgress*>(this);
+        }
+        return s;
+    }
+};
+
 struct LFPassSetImpl {
     std::atomic<int> refs{1};
     lf::ExrFile file;
     lf::WriteOptions write_options;
     int threads = 0;  // of its own reads (metrics, previews) and its write; 0: every core
-    LFProgressMonitorFunction write_progress = nullptr;
-    void* write_progress_user = nullptr;
+    ApiProgress write_progress;
     std::vector<lf::ViewLayerPasses> layers;
     std::vector<std::optional<lf::ViewLayerResult>> results;
     std::map<std::pair<int, lf::Pass>, lf::Image> cache;  // RGB read on demand

@@ -1,11 +1,10 @@
 // The C API's pass sets: read the headers of a Cycles EXR, name its view layers, write the
 // denoised file and its previews, compare against a reference.
-#include <tbb/task_arena.h>
-
 #include <memory>
 
 #include "api/errors.h"
 #include "api/handles.h"
+#include "core/parallel.h"
 #include "cycles/output_layout.h"
 #include "quality/metrics.h"
 #include "quality/preview.h"
@@ -18,9 +17,8 @@ const lf::Image& LFPassSetImpl::rgb(int layer, lf::Pass pass) {
     auto it = cache.find({layer, pass});
     if (it != cache.end()) return it->second;
     if (!lp.has(pass)) throw io_error(file.path + ": no Combined pass in layer '" + lp.display_name() + "'");
-    tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
     lf::Image im;
-    arena.execute([&] { im = lf::load_pass(file, lp, pass, 3); });
+    lf::run_on_threads(threads, [&] { im = lf::load_pass(file, lp, pass, 3); });
     return cache[{layer, pass}] = std::move(im);
 }
 
@@ -184,8 +182,7 @@ void lfSetPassSetProgressMonitorFunction(LFPassSet p, LFProgressMonitorFunction 
     guarded_void([&] {
         LFPassSetImpl* ps = check(p);
         std::lock_guard<std::mutex> lock(ps->mutex);
-        ps->write_progress = fn;
-        ps->write_progress_user = user;
+        ps->write_progress = {fn, user};
     });
 }
 
@@ -196,14 +193,10 @@ void lfWritePassSet(LFPassSet p, const char* path) {
         std::lock_guard<std::mutex> lock(ps->mutex);
         if (lf::same_file(path, ps->file.path) || std::string(path) == ps->file.path)
             throw invalid(std::string(path) + ": is the input render; refusing to overwrite it");
-        struct Cb { LFProgressMonitorFunction fn; void* user; } cb{ps->write_progress, ps->write_progress_user};
-        lf::ProgressSink sink;
-        if (cb.fn) {
-            sink.fn = [](void* u, double x) { auto* c = static_cast<Cb*>(u); return c->fn(c->user, x) != 0; };
-            sink.user = &cb;
-        }
-        tbb::task_arena arena(ps->threads > 0 ? ps->threads : tbb::task_arena::automatic);
-        arena.execute([&] { lf::write_exr(path, ps->file, output_channels(*ps), sink, ps->write_options); });
+        const ApiProgress progress = ps->write_progress;
+        lf::run_on_threads(ps->threads, [&] {
+            lf::write_exr(path, ps->file, output_channels(*ps), progress.sink(), ps->write_options);
+        });
     });
 }
 

@@ -5,6 +5,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <cstddef>
@@ -18,6 +19,13 @@ void parallel_chunks(size_t n, size_t width, Fn fn) {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, (n + chunk - 1) / chunk), [&](const tbb::blocked_range<size_t>& r) {
         fn(r.begin() * chunk, std::min(n, r.end() * chunk));
     });
+}
+
+/// Runs fn() on at most `threads` threads (0: every core), the calling one among them.
+template <class Fn>
+void run_on_threads(int threads, Fn&& fn) {
+    tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+    arena.execute(fn);
 }
 
 }  // namespace lf

@@ -24,6 +24,12 @@ Error io_error(const std::string& path, const std::string& what) {
     return Error(Error::Kind::Io, path + ": " + what);
 }
 
+// An Error's message without a leading "<path>: " (to name another file instead).
+std::string without_path(const Error& e, const std::string& path) {
+    const std::string why = e.what();
+    return why.rfind(path + ": ", 0) == 0 ? why.substr(path.size() + 2) : why;
+}
+
 std::string oiio_message(const std::string& m) {
     std::string s = m;
     while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
@@ -68,9 +74,7 @@ std::shared_ptr<const ExrChunkReader> open_chunks(const ExrFile& f) {
     try {
         r = std::make_shared<const ExrChunkReader>(f.path);
     } catch (const Error& e) {
-        std::string why = e.what();
-        if (why.rfind(f.path + ": ", 0) == 0) why = why.substr(f.path.size() + 2);
-        throw io_error(f.path, "unreadable, truncated or corrupt file: " + why);
+        throw io_error(f.path, "unreadable, truncated or corrupt file: " + without_path(e, f.path));
     }
     if (r->parts() != int(f.specs.size()))
         throw io_error(f.path, "the file changed while it was being opened");
@@ -461,8 +465,7 @@ void write_exr(const std::string& path, const ExrFile& src, const std::vector<Ou
             write_exr_by_strip(path, tmp, src, planes, progress, options);
     } catch (const Error& e) {
         std::remove(tmp.c_str());
-        std::string why = e.what();
-        if (why.rfind(tmp + ": ", 0) == 0) why = why.substr(tmp.size() + 2);  // name the output, not its temporary
+        const std::string why = without_path(e, tmp);  // name the output, not its temporary
         if (why.rfind(path + ": ", 0) == 0) throw;
         throw Error(e.kind, path + ": " + why);
     }
