@@ -2,6 +2,8 @@
 // are decoded once, outside the timed loop), per filter and thread count.
 //   bench_filters --benchmark_filter=... with LF_BENCH_EXR=render.exr (default: 1080p sample)
 //   --benchmark_repetitions=8 adds the fastest of the 8 runs (_min) to the mean and median.
+// LF_BENCH_HALVES=a.exr,b.exr also times BM_FilterHalves: the same filters on two half renders
+// of one frame (the variance measured from them), beside BM_Filter on the whole render.
 // LF_BENCH_LANES=8 (or 4) runs the kernels of an AVX2 (or baseline x86-64) machine here.
 // Render the workload with benchmarks/render_input.sh glass_1080p.exr.
 #include <benchmark/benchmark.h>
@@ -29,8 +31,20 @@ const lf::LoadedViewLayer& workload() {
     return loaded;
 }
 
-void BM_Filter(benchmark::State& state) {
-    const lf::LoadedViewLayer& in = workload();
+// LF_BENCH_HALVES's two halves as one render; an empty layer where it is not set.
+const lf::LoadedViewLayer& halves_workload() {
+    static const lf::LoadedViewLayer loaded = [] {
+        const char* env = std::getenv("LF_BENCH_HALVES");
+        const std::string pair = env ? env : "";
+        const size_t comma = pair.find(',');
+        if (comma == std::string::npos) return lf::LoadedViewLayer{};
+        lf::ExrFile f = lf::open_exr_halves(pair.substr(0, comma), pair.substr(comma + 1));
+        return lf::load_view_layer(f, f.layers().at(0));
+    }();
+    return loaded;
+}
+
+void time_filter(benchmark::State& state, const lf::LoadedViewLayer& in) {
     lf::FilterSettings s;
     s.type = kTypes[state.range(0)];
     if (s.type == "bilateral") s.bilateral.radius = 8;
@@ -51,6 +65,24 @@ void BM_Filter(benchmark::State& state) {
     state.counters["Mpix/s"] = benchmark::Counter(double(in.width) * in.height * state.iterations() / 1e6,
                                                   benchmark::Counter::kIsRate);
 }
+
+void BM_Filter(benchmark::State& state) { time_filter(state, workload()); }
+
+void BM_FilterHalves(benchmark::State& state) {
+    const lf::LoadedViewLayer& in = halves_workload();
+    if (in.px.empty()) {
+        state.SkipWithError("set LF_BENCH_HALVES=a.exr,b.exr");
+        return;
+    }
+    time_filter(state, in);
+}
+BENCHMARK(BM_FilterHalves)
+    ->ArgsProduct({{1, 4}, {2}})
+    ->ArgNames({"filter", "threads"})
+    ->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); })
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 BENCHMARK(BM_Filter)
     ->ArgsProduct({{0, 1, 2, 3, 4}, {1, 2}})
     ->ArgNames({"filter", "threads"})

@@ -12,8 +12,10 @@ add_library(filter_core STATIC
   src/cycles/exr_chunks.cpp
   src/cycles/exr_zip.cpp
   src/cycles/exr_io.cpp
+  src/cycles/half_renders.cpp
   src/cycles/output_layout.cpp
   src/pipeline/guides.cpp
+  src/pipeline/half_variance.cpp
   src/pipeline/features.cpp
   src/pipeline/statistics.cpp
   src/pipeline/repair.cpp

@@ -5,7 +5,10 @@
 
 writes renders/box/box_<N>spp.exr for each N, and renders/box/reference.exr.
 `--out FILE.exr --spp N` renders a single file instead; `--save-blend FILE` saves the scene.
-Rendering is reproducible: fixed seed, adaptive sampling off.
+`--halves` renders each N as two independent halves of N/2 samples, at sample offsets 0 and
+N/2 (Cycles' sample_offset): <scene>_<N>spp_A.exr and _B.exr, whose mean is the N-sample
+render (`cycles-filter --halves A B`). Rendering is reproducible: fixed seed, adaptive
+sampling off.
 """
 import argparse
 import os
@@ -35,6 +38,10 @@ def parse_args():
     p.add_argument("--second-layer", metavar="NAME",
                    help="add a second view layer with this name (spaces allowed)")
     p.add_argument("--stereo", action="store_true", help="render left and right views")
+    p.add_argument("--sample-offset", type=int, default=0,
+                   help="skip this many samples of the sequence (Cycles' sample_offset)")
+    p.add_argument("--halves", action="store_true",
+                   help="render each sample count N as halves A and B of N/2 samples each")
     return p.parse_args(argv)
 
 
@@ -69,19 +76,30 @@ def main():
         bpy.context.scene.render.image_settings.views_format = 'MULTIVIEW'
     if args.save_blend:
         bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(args.save_blend))
-    jobs = []
+    jobs = []  # (samples, sample offset, path)
     if args.out:
-        jobs.append((spps[0], args.out))
+        jobs += halves(spps[0], args.out) if args.halves else [(spps[0], args.sample_offset, args.out)]
     elif args.out_dir:
         folder = os.path.join(args.out_dir, args.scene)
-        jobs += [(n, os.path.join(folder, f"{args.scene}_{n}spp.exr")) for n in spps]
+        for n in spps:
+            path = os.path.join(folder, f"{args.scene}_{n}spp.exr")
+            jobs += halves(n, path) if args.halves else [(n, args.sample_offset, path)]
         if args.reference:
-            jobs.append((args.reference, os.path.join(folder, "reference.exr")))
+            jobs.append((args.reference, 0, os.path.join(folder, "reference.exr")))
     elif not args.save_blend:
         sys.exit("render.py: give --out or --out-dir")
-    for n, path in jobs:
+    for n, offset, path in jobs:
         bpy.context.scene.cycles.samples = n
+        bpy.context.scene.cycles.sample_offset = offset
         render_to(path)
+
+
+def halves(n, path):
+    """The two renders of N/2 samples whose mean is the N-sample render at `path`."""
+    if n < 2 or n % 2:
+        sys.exit(f"render.py: --halves needs an even sample count, not {n}")
+    stem = path[:-4] if path.endswith(".exr") else path
+    return [(n // 2, 0, stem + "_A.exr"), (n // 2, n // 2, stem + "_B.exr")]
 
 
 main()

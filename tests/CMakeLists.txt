@@ -74,6 +74,13 @@ add_test(NAME test_cli
           $<TARGET_FILE:cycles-filter> ${FIXTURES} ${CMAKE_CURRENT_BINARY_DIR}/cli_out)
 set_tests_properties(test_cli PROPERTIES FIXTURES_REQUIRED renders TIMEOUT 600 LABELS render)
 
+# Two half renders (sample_offset 0 and N/2) denoised as one: their mean, their variance,
+# and the halves refused that are not two halves of one render.
+add_test(NAME test_halves
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_halves.py
+          $<TARGET_FILE:cycles-filter> ${FIXTURES} ${CMAKE_CURRENT_BINARY_DIR}/halves_out)
+set_tests_properties(test_halves PROPERTIES FIXTURES_REQUIRED renders TIMEOUT 600 LABELS render)
+
 # The whole job under faults: compressions, a full disk, a kill mid-write, a replaced input.
 add_test(NAME test_faults
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_faults.py

@@ -13,6 +13,13 @@ r() {  # r FILE ARGS...: render one file unless it exists
     { cat "$out/$file.log"; exit 1; }
   [ -s "$out/$file" ] || { echo "blender wrote no $out/$file"; cat "$out/$file.log"; exit 1; }
 }
+rh() {  # rh STEM ARGS...: render STEM_A.exr and STEM_B.exr, the halves of STEM.exr, unless there
+  local stem=$1; shift
+  [ -s "$out/${stem}_A.exr" ] && [ -s "$out/${stem}_B.exr" ] && return 0
+  blender -b --factory-startup --python "$render" -- "$@" --halves --out "$out/$stem.exr" >"$out/$stem.halves.log" 2>&1 ||
+    { cat "$out/$stem.halves.log"; exit 1; }
+  [ -s "$out/${stem}_B.exr" ] || { echo "blender wrote no $out/${stem}_B.exr"; cat "$out/$stem.halves.log"; exit 1; }
+}
 r box_4spp.exr --scene box --res 96 --spp 4
 r box_16spp.exr --scene box --res 96 --spp 16
 r box_reference.exr --scene box --res 96 --spp 1024
@@ -30,4 +37,6 @@ r two_layers.exr --scene box --res 64 --spp 4 --second-layer "Back Layer"
 r stereo.exr --scene box --res 64 --spp 4 --stereo
 r fog_4spp.exr --scene fog --res 64 --spp 4
 r interior_4spp.exr --scene interior --res 64 --spp 4
+rh fog_4spp --scene fog --res 64 --spp 4
+rh box_16spp --scene box --res 96 --spp 16
 echo "fixtures in $out"

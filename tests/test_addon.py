@@ -116,6 +116,28 @@ class Addon(unittest.TestCase):
         self.assertEqual(len(peaks), 100, r.stdout[-3000:])
         self.assertLessEqual(peaks[99], 1.05 * peaks[9], peaks)
 
+    def test_two_halves(self):
+        # Each frame rendered as two halves of its 4 samples (sample_offset 0 and 2): the
+        # halves, their whole render and its denoised image are written; the denoise uses
+        # the variance the halves measure.
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("halves_####"), "--python-expr",
+                    "import cycles_filter; cycles_filter.render_halves(animation=False)")
+        out = r.stdout + r.stderr
+        self.assertEqual(r.returncode, 0, out)
+        for name in ("halves_0001_A.exr", "halves_0001_B.exr", "halves_0001.exr", "halves_0001.denoised.exr"):
+            self.assertTrue(os.path.exists(w(name)), name + "\n" + out)
+        self.assertIn("rendered frame 1 as two halves of 2 samples", out)
+        self.assertIn("variance: halves", out)
+        self.assertNotIn("error", out.replace("sample_offset", ""))
+        hdr = lambda p: subprocess.run(["iinfo", "-v", p], capture_output=True, text=True).stdout
+        self.assertIn('cycles.ViewLayer.samples: "2"', hdr(w("halves_0001_A.exr")))
+        self.assertIn('cycles.ViewLayer.samples: "4"', hdr(w("halves_0001.exr")))
+        self.assertIn("ViewLayer.Noisy Image.R", channels(w("halves_0001.denoised.exr")))
+        self.assertLess(relmse(w("halves_0001.denoised.exr"), w("ref_0001.exr")),
+                        relmse(w("halves_0001.exr"), w("ref_0001.exr")))
+        # Not one denoise per half: only the pair is denoised.
+        self.assertNotIn("denoised " + w("halves_0001_A.exr"), out)
+
     def test_only_the_passes_the_scene_needs(self):
         r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("passes_####"), "-f", "1")
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)

@@ -11,6 +11,11 @@ Headless:
     blender -b scene.blend --addons cycles_filter
         --python-expr "import bpy; bpy.context.scene.cycles_filter.filter = 'atrous'" -a
     (one line)
+
+Two halves (halves.py): each frame rendered as two renders of half its samples, whose
+difference gives the filter each pixel's variance:
+    blender -b scene.blend --addons cycles_filter -o //out_####
+        --python-expr "import cycles_filter; cycles_filter.render_halves()"
 """
 bl_info = {
     "name": "cycles-filter denoiser",
@@ -30,7 +35,7 @@ import time
 import bpy
 from bpy.app.handlers import persistent
 
-from . import binding, scene_passes
+from . import binding, halves, scene_passes
 
 FILTERS = [
     ("auto", "Auto", "Per light layer, a filter sized to the noise measured in it"),
@@ -82,32 +87,74 @@ def output_paths(src, settings):
     return base + settings.suffix + ".exr", base + settings.suffix + ".png"
 
 
-def denoise_file(scene, src):
-    """Denoises one written frame with the scene's settings; raises LibFilterError."""
+def filter_arguments(scene, frame):
+    """What a denoise of `frame` takes from the scene: the library, the filter, its
+    parameters, the denoised file and the PNG preview (or None) beside the frame, the view."""
     settings = scene.cycles_filter
-    if not os.path.exists(src):
-        raise binding.LibFilterError(f"{src}: no such file")
-    if scene.render.image_settings.file_format != "OPEN_EXR_MULTILAYER" and not src.lower().endswith(".exr"):
-        raise binding.LibFilterError(f"{src}: not an OpenEXR multilayer render")
     prefs = preferences()
     lib = binding.load(prefs.library_path if prefs else "")
-    dst, png = output_paths(src, settings)
+    dst, png = output_paths(frame, settings)
     params = {"strength": float(settings.strength)} if settings.filter == "auto" else {}
     view = scene.view_settings.view_transform
     if view not in {"Standard", "Filmic", "Filmic Log", "Raw", "False Color"}:
         view = "Standard"
+    return lib, settings.filter, params, dst, png if settings.write_png else None, view
+
+
+def denoise_file(scene, src):
+    """Denoises one written frame with the scene's settings; raises LibFilterError."""
+    if not os.path.exists(src):
+        raise binding.LibFilterError(f"{src}: no such file")
+    if scene.render.image_settings.file_format != "OPEN_EXR_MULTILAYER" and not src.lower().endswith(".exr"):
+        raise binding.LibFilterError(f"{src}: not an OpenEXR multilayer render")
+    lib, filter_type, params, dst, png, view = filter_arguments(scene, src)
     t0 = time.perf_counter()
-    report = lib.denoise(src, dst, settings.filter, params, png if settings.write_png else None, view)
+    report = lib.denoise(src, dst, filter_type, params, png, view)
+    log_report(f"denoised {src} -> {dst} ({filter_type})", report, t0)
+    return dst
+
+
+def denoise_halves(scene, half_a, half_b, whole):
+    """Writes the whole render of two halves (their mean) and its denoised image beside it,
+    filtered with the variance they measure; raises LibFilterError."""
+    lib, filter_type, params, dst, png, view = filter_arguments(scene, whole)
+    t0 = time.perf_counter()
+    report = lib.denoise_halves(half_a, half_b, whole, dst, filter_type, params, png, view)
+    variance = ", ".join(sorted({l.get("variance", "") for l in report.get("layers", [])} - {""})) or "none"
+    log_report(f"denoised halves {half_a} + {half_b} -> {whole} and {dst} ({filter_type}, variance: {variance})",
+               report, t0)
+    return dst
+
+
+def log_report(what, report, t0):
+    """Logs a denoise: where its time went since t0, Blender's peak memory, the warnings."""
     total = (time.perf_counter() - t0) * 1000.0
     ms = report.get("timings_ms", {})
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Blender's, ours included
-    log(f"denoised {src} -> {dst} ({settings.filter}): load {ms.get('load', 0):.0f} ms, "
-        f"filter {ms.get('filter', 0):.0f} ms, write {ms.get('write', 0):.0f} ms, {total:.0f} ms in all; "
-        f"peak memory {peak:.0f} MiB")
+    whole = f"whole render written in {ms['write_whole']:.0f} ms, " if "write_whole" in ms else ""
+    log(f"{what}: {whole}load {ms.get('load', 0):.0f} ms, filter {ms.get('filter', 0):.0f} ms, "
+        f"write {ms.get('write', 0):.0f} ms, {total:.0f} ms in all; peak memory {peak:.0f} MiB")
     for layer in report.get("layers", []):
         for w in layer.get("warnings", []):
             log(f"warning: {layer.get('name')}: {w}")
-    return dst
+
+
+def render_halves(animation=None, scene=None):
+    """Renders the scene's frames (an animation: its frame range; a still: the current frame)
+    as two halves each, and writes the whole render and its denoised image per frame. For
+    `blender -b ... --python-expr "import cycles_filter; cycles_filter.render_halves()"`;
+    `animation` defaults to True in the background when the range has several frames."""
+    scene = scene or bpy.context.scene
+    if animation is None:
+        animation = scene.frame_end > scene.frame_start
+
+    def denoise(a, b, whole):
+        try:
+            denoise_halves(scene, a, b, whole)
+        except Exception as e:  # the halves are kept as rendered
+            log_error(f"denoising halves {a} + {b} failed: {e} (the halves are kept as rendered)")
+
+    halves.render_halves(scene, animation, denoise, lambda s: scene_passes.configure(s, log), log)
 
 
 _render_started = [0.0]
@@ -138,7 +185,7 @@ def on_render_init(scene, *args):
 
 @persistent
 def on_render_write(scene, *args):
-    if not scene.cycles_filter.enabled:
+    if not scene.cycles_filter.enabled or halves.active[0]:  # halves: denoised as a pair
         return
     src = written_frame(scene)
     try:

@@ -43,6 +43,7 @@ class LibFilter:
             "lfGetError": (i, [ctypes.POINTER(cp)]),
             "lfGetVersionString": (cp, []),
             "lfReadPassSet": (vp, [cp, i64]),
+            "lfReadPassSetHalves": (vp, [cp, cp, i64]),
             "lfReleasePassSet": (None, [vp]),
             "lfGetPassSetInt": (i, [vp, cp]),
             "lfWritePassSet": (None, [vp, cp]),
@@ -75,9 +76,34 @@ class LibFilter:
         """Denoises the multilayer EXR `src` into `dst` (same layout as the CLI: Combined
         denoised, the original kept as Noisy Image); optionally a PNG preview. Returns the
         filter's report (a dict)."""
-        lib = self.lib
-        ps = lib.lfReadPassSet(src.encode(), 0)
+        ps = self.lib.lfReadPassSet(src.encode(), 0)
         self.check()
+        try:
+            return self._denoise(ps, dst, filter_type, params, png, view)
+        finally:
+            self.lib.lfReleasePassSet(ps)
+
+    def denoise_halves(self, half_a, half_b, whole, dst, filter_type="auto", params=None, png=None,
+                       view="Standard"):
+        """Two half renders of one frame (sample_offset 0 and N/2): writes their mean, the
+        whole render, to `whole`, and its denoised image (filtered with the variance the
+        halves measure) to `dst`. Returns the filter's report, with the whole render's write
+        time as timings_ms.write_whole."""
+        ps = self.lib.lfReadPassSetHalves(half_a.encode(), half_b.encode(), 0)
+        self.check()
+        try:
+            t0 = time.perf_counter()
+            self.lib.lfWritePassSet(ps, whole.encode())  # not yet denoised: the whole render as it is
+            self.check()
+            write_whole = (time.perf_counter() - t0) * 1000.0
+            report = self._denoise(ps, dst, filter_type, params, png, view)
+            report["timings_ms"]["write_whole"] = write_whole
+            return report
+        finally:
+            self.lib.lfReleasePassSet(ps)
+
+    def _denoise(self, ps, dst, filter_type, params, png, view):
+        lib = self.lib
         flt = None
         try:
             flt = lib.lfNewFilter(filter_type.encode())
@@ -107,7 +133,6 @@ class LibFilter:
         finally:
             if flt:
                 lib.lfReleaseFilter(flt)
-            lib.lfReleasePassSet(ps)
 
 
 _cache = {}

@@ -208,6 +208,27 @@ TEST(Api, DenoisesAPassSetAndWritesEveryChannel) {
     fs::remove_all(dir);
 }
 
+TEST(Api, HalvesAreOneRenderWithMeasuredVariance) {
+    // The halves read as one pass set give the 16-spp render: its noisy image scores as the
+    // 16-spp file does, and the filter reports the variance it measured from them.
+    lf::PassSet halves = lf::PassSet::halves(fixture("box_16spp_A.exr"), fixture("box_16spp_B.exr"));
+    lf::PassSet whole(fixture("box_16spp.exr"));
+    lf::PassSet ref(fixture("box_reference.exr"));
+    lf::Filter f("auto");
+    f.setPassSet(halves);
+    f.commit();
+    f.execute();
+    EXPECT_NE(f.report().find("\"variance\":\"halves\""), std::string::npos) << f.report();
+    const LFMetrics a = halves.compare(ref, 0, "noisy"), b = whole.compare(ref, 0, "combined");
+    EXPECT_NEAR(a.relmse, b.relmse, 1e-3 * b.relmse);
+    EXPECT_LT(halves.compare(ref, 0, "denoised").relmse, a.relmse / 2);
+
+    EXPECT_EQ(lfReadPassSetHalves(fixture("box_16spp_A.exr").c_str(), "", 0), nullptr);
+    expect_error("a half's path is empty");
+    EXPECT_EQ(lfReadPassSetHalves(fixture("box_16spp_A.exr").c_str(), fixture("box_4spp.exr").c_str(), 0), nullptr);
+    expect_error("halves of different sample counts");
+}
+
 TEST(Api, CancelFromTheProgressFunction) {
     lf::PassSet in(fixture("box_4spp.exr"));
     lf::Filter f("bilateral");

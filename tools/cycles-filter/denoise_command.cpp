@@ -40,6 +40,7 @@ Examples:
   cycles-filter render.exr -o out.exr --reference ref.exr --json
   cycles-filter frames/*.exr -o denoised/            (a frame sequence into a folder)
   cycles-filter render_####.exr --frames 1-48 -o out_####.exr --resume --shard 2/4
+  cycles-filter --halves frame_A.exr frame_B.exr -o frame.denoised.exr
   cycles-filter render.exr -o out.exr --png out.png --png-noisy in.png --view Filmic
   cycles-filter --compare out.exr --reference ref.exr    (score a file as it is)
   cycles-filter bench renders/ --out bench/          (speed against error; bench --help)
@@ -91,14 +92,15 @@ bool up_to_date(const std::string& output, const std::string& record) {
 json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& label, FrameShape* shape) {
     using clock = std::chrono::steady_clock;
     const std::string &input = job.input, &output = job.output;
-    if (fs::exists(output) && fs::equivalent(output, input))
-        throw lf::Exception(LF_ERROR_INVALID_ARGUMENT,
-                            (output + ": is the input render; refusing to overwrite it").c_str());
-    const std::string record = settings_record(o, input);
+    for (const std::string& from : {input, job.half_b})
+        if (!from.empty() && fs::exists(output) && fs::exists(from) && fs::equivalent(output, from))
+            throw lf::Exception(LF_ERROR_INVALID_ARGUMENT,
+                                (output + ": is the input render; refusing to overwrite it").c_str());
+    const std::string record = settings_record(o, input, job.half_b);
     if (o.resume && up_to_date(output, record))
         return {{"input_file", input}, {"output_file", output}, {"skipped", "up to date (--resume)"}};
     auto t0 = clock::now();
-    lf::PassSet in(input, o.max_pixels);
+    lf::PassSet in = job.half_b.empty() ? lf::PassSet(input, o.max_pixels) : lf::PassSet::halves(input, job.half_b, o.max_pixels);
     const double header_ms = ms_since(t0);
     if (shape) {  // a frame of a sequence: like the first
         const FrameShape mine = FrameShape::of(in, input);
@@ -153,6 +155,7 @@ json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& lab
     rep["timings_ms"]["load"] = rep["timings_ms"]["load"].get<double>() + header_ms;
     rep["timings_ms"]["write"] = write_ms;
     rep["input_file"] = input;
+    if (!job.half_b.empty()) rep["half_b_file"] = job.half_b;
     rep["output_file"] = output;
     rep["peak_rss_mib"] = peak_rss_mib();
 
@@ -249,6 +252,9 @@ int denoise_main(int argc, char** argv) {
         ->required();
     auto* out_opt = app.add_option("-o,--output", o.output,
                                    "output EXR; for several inputs a folder, or a pattern such as out_####.exr");
+    app.add_flag("--halves", o.halves,
+                 "INPUT is two half renders A B of one frame (N/2 samples each, Cycles' sample_offset 0 and N/2): "
+                 "the output is their denoised mean, filtered with each pixel's variance measured from them");
     app.add_option("--frames", o.frames, "frames of a '#' pattern INPUT: 1-48, 1,3,10-20, 1-48x2 (default: those on disk)");
     app.add_flag("--skip-missing", o.skip_missing, "denoise the frames there are; without it a missing frame stops the run");
     app.add_option("--shard", o.shard, "I/N: denoise only the I-th of N equal, contiguous shares of the frames (a farm's tasks)");

@@ -17,6 +17,7 @@ struct DenoiseOptions {
     long long max_pixels = 1ll << 28;
     std::string frames, shard;  // --frames 1-48 for '#' patterns; --shard I/N
     bool skip_missing = false, resume = false;
+    bool halves = false;  // INPUT is two half renders A B (Cycles' sample_offset 0 and N/2)
     std::vector<std::pair<std::string, std::string>> params;  // filter parameters given, as text
 };
 

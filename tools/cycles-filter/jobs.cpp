@@ -22,20 +22,44 @@ std::string into_folder(const std::string& folder, const std::string& input) {
 
 }  // namespace
 
+namespace {
+
+// The renders the outputs are named after: every INPUT, or with --halves the first half.
+std::vector<std::string> primary_inputs(const DenoiseOptions& o) {
+    if (o.halves) return {o.inputs.begin(), o.inputs.begin() + std::min<long>(1, long(o.inputs.size()))};
+    return o.inputs;
+}
+
+// --halves A B: two renders, or two '#' patterns, one frame of A beside the same of B.
+void check_halves_inputs(const DenoiseOptions& o) {
+    if (o.inputs.size() != 2)
+        throw std::invalid_argument("--halves takes two INPUTs, the halves A and B of one render (" +
+                                    std::to_string(o.inputs.size()) + " given)");
+    if (has_frame_pattern(o.inputs[0]) != has_frame_pattern(o.inputs[1]))
+        throw std::invalid_argument("--halves: give both halves as '#' patterns, or neither");
+}
+
+}  // namespace
+
 bool several_outputs(const DenoiseOptions& o) {
-    return o.inputs.size() > 1 || std::any_of(o.inputs.begin(), o.inputs.end(), has_frame_pattern);
+    const std::vector<std::string> in = primary_inputs(o);
+    return in.size() > 1 || std::any_of(in.begin(), in.end(), has_frame_pattern);
 }
 
 JobList expand_jobs(const DenoiseOptions& o) {
-    const bool patterned = std::any_of(o.inputs.begin(), o.inputs.end(), has_frame_pattern);
+    if (o.halves) check_halves_inputs(o);
+    const std::vector<std::string> inputs = primary_inputs(o);
+    const bool patterned = std::any_of(inputs.begin(), inputs.end(), has_frame_pattern);
     if (!o.frames.empty() && !patterned)
         throw std::invalid_argument("--frames needs an INPUT with a '#' frame pattern, such as render_####.exr");
     if (has_frame_pattern(o.output) && !patterned)
         throw std::invalid_argument("-o " + o.output + ": a '#' pattern output needs a '#' pattern INPUT");
     JobList list;
-    for (const std::string& input : o.inputs) {
+    const std::string half_b = o.halves ? o.inputs[1] : "";
+    for (const std::string& input : inputs) {
         if (!has_frame_pattern(input)) {
-            list.jobs.push_back({input, several_outputs(o) || is_folder_name(o.output) ? into_folder(o.output, input) : o.output});
+            list.jobs.push_back({input, several_outputs(o) || is_folder_name(o.output) ? into_folder(o.output, input) : o.output,
+                                 half_b});
             continue;
         }
         const std::vector<int> frames = o.frames.empty() ? frames_on_disk(input) : parse_frames(o.frames);
@@ -46,7 +70,8 @@ JobList expand_jobs(const DenoiseOptions& o) {
                 (o.skip_missing ? list.skipped : list.missing).push_back(path);
                 continue;
             }
-            list.jobs.push_back({path, has_frame_pattern(o.output) ? frame_path(o.output, f) : into_folder(o.output, path)});
+            list.jobs.push_back({path, has_frame_pattern(o.output) ? frame_path(o.output, f) : into_folder(o.output, path),
+                                 o.halves ? frame_path(half_b, f) : ""});
         }
     }
     list.total = list.jobs.size();
@@ -57,7 +82,7 @@ JobList expand_jobs(const DenoiseOptions& o) {
     return list;
 }
 
-std::string settings_record(const DenoiseOptions& o, const std::string& input) {
+std::string settings_record(const DenoiseOptions& o, const std::string& input, const std::string& half_b) {
     std::vector<std::pair<std::string, std::string>> params = o.params;
     std::sort(params.begin(), params.end());
     std::error_code ec;
@@ -71,6 +96,11 @@ std::string settings_record(const DenoiseOptions& o, const std::string& input) {
                         {"compression", o.compression},
                         {"zip_level", o.zip_level},
                         {"input", {{"bytes", ec ? 0 : bytes}, {"modified", ec ? 0 : when}}}};
+    if (!half_b.empty()) {
+        const auto b_bytes = fs::file_size(half_b, ec);
+        const auto b_when = fs::last_write_time(half_b, ec).time_since_epoch().count();
+        r["half_b"] = {{"bytes", ec ? 0 : b_bytes}, {"modified", ec ? 0 : b_when}};
+    }
     return r.dump();
 }
 

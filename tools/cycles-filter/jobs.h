@@ -12,6 +12,7 @@ namespace cli {
 
 struct Job {
     std::string input, output;
+    std::string half_b;  // --halves: the second half of the render (input is the first)
 };
 
 struct JobList {
@@ -31,6 +32,6 @@ bool several_outputs(const DenoiseOptions& o);
 /// The text recorded in an output's header (cyclesFilter.settings): the library's version,
 /// the filter and the parameters given, the output's compression, and the input's size and
 /// modification time. An output whose record equals this one is up to date.
-std::string settings_record(const DenoiseOptions& o, const std::string& input);
+std::string settings_record(const DenoiseOptions& o, const std::string& input, const std::string& half_b = "");
 
 }  // namespace cli

@@ -84,6 +84,13 @@ typedef struct LFPassSetImpl* LFPassSet;
 /* Reads the headers of a multilayer (or plain RGB) EXR; pixels are read when a filter needs
    them. maxPixels bounds width*height before anything is allocated (0: 2^28). */
 LF_API LFPassSet lfReadPassSet(const char* path, int64_t maxPixels);
+/* Reads two half renders of one frame as one pass set: half A (Cycles' sample_offset 0, N/2
+   samples) and half B (sample_offset N/2, N/2 samples). Its pixels are the whole N-sample
+   render, pass by pass, and its filters measure each pixel's variance from the halves'
+   difference. Fails, naming the files, unless they are two halves of one render: two files,
+   one size and channel list, one frame, scene and sample count; halves holding the same
+   samples fail when a filter reads them. */
+LF_API LFPassSet lfReadPassSetHalves(const char* pathA, const char* pathB, int64_t maxPixels);
 LF_API void lfRetainPassSet(LFPassSet passSet);
 LF_API void lfReleasePassSet(LFPassSet passSet);
 
@@ -110,8 +117,9 @@ LF_API void lfSetPassSetProgressMonitorFunction(LFPassSet passSet, LFProgressMon
                                                 void* userPtr);
 
 /* Writes every channel and header attribute of the input, with <layer>.Combined replaced by
-   the denoised image and the original kept as <layer>.Noisy Image, as Cycles does. Written to
-   a temporary file and renamed; refuses to overwrite the input. */
+   the denoised image and the original kept as <layer>.Noisy Image, as Cycles does (a layer no
+   filter ran on is written as it is: two halves give their whole render). Written to a
+   temporary file and renamed; refuses to overwrite the input (either half). */
 LF_API void lfWritePassSet(LFPassSet passSet, const char* path);
 
 /* Writes an 8-bit PNG through OpenColorIO with Blender's config. which: "noisy" or "denoised";

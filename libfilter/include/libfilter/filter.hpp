@@ -39,6 +39,13 @@ public:
     PassSet() = default;
     explicit PassSet(const std::string& path, int64_t maxPixels = 0)
         : h_(lfReadPassSet(path.c_str(), maxPixels)) { checkError(); }
+    /// Two half renders of one frame as one pass set (lfReadPassSetHalves).
+    static PassSet halves(const std::string& a, const std::string& b, int64_t maxPixels = 0) {
+        PassSet p;
+        p.h_ = lfReadPassSetHalves(a.c_str(), b.c_str(), maxPixels);
+        checkError();
+        return p;
+    }
     PassSet(const PassSet& o) : h_(o.h_) { lfRetainPassSet(h_); }
     PassSet(PassSet&& o) noexcept : h_(std::exchange(o.h_, nullptr)) {}
     PassSet& operator=(PassSet o) { std::swap(h_, o.h_); return *this; }

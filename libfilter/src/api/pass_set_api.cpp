@@ -82,6 +82,21 @@ int matching_layer(const LFPassSetImpl* ps, const LFPassSetImpl* ref, int layer)
     return rl;
 }
 
+// An output must not replace the render it is made from (either half of two).
+void refuse_input(const LFPassSetImpl& ps, const std::string& path) {
+    for (const lf::ExrFile* f = &ps.file; f; f = f->second_half.get())
+        if (lf::same_file(path, f->path) || path == f->path)
+            throw invalid(path + ": is the input render; refusing to overwrite it");
+}
+
+LFPassSet pass_set_of(lf::ExrFile file) {
+    auto ps = std::make_unique<LFPassSetImpl>();
+    ps->file = std::move(file);
+    ps->layers = ps->file.layers();
+    ps->results.resize(ps->layers.size());
+    return ps.release();
+}
+
 }  // namespace
 
 extern "C" {
@@ -89,11 +104,14 @@ extern "C" {
 LFPassSet lfReadPassSet(const char* path, int64_t maxPixels) {
     return guarded([&]() -> LFPassSet {
         if (!path || !*path) throw invalid("path is empty");
-        auto ps = std::make_unique<LFPassSetImpl>();
-        ps->file = lf::open_exr(path, maxPixels > 0 ? maxPixels : lf::kDefaultMaxPixels);
-        ps->layers = ps->file.layers();
-        ps->results.resize(ps->layers.size());
-        return ps.release();
+        return pass_set_of(lf::open_exr(path, maxPixels > 0 ? maxPixels : lf::kDefaultMaxPixels));
+    }, LFPassSet(nullptr));
+}
+
+LFPassSet lfReadPassSetHalves(const char* pathA, const char* pathB, int64_t maxPixels) {
+    return guarded([&]() -> LFPassSet {
+        if (!pathA || !*pathA || !pathB || !*pathB) throw invalid("a half's path is empty");
+        return pass_set_of(lf::open_exr_halves(pathA, pathB, maxPixels > 0 ? maxPixels : lf::kDefaultMaxPixels));
     }, LFPassSet(nullptr));
 }
 
@@ -191,8 +209,7 @@ void lfWritePassSet(LFPassSet p, const char* path) {
         LFPassSetImpl* ps = check(p);
         if (!path || !*path) throw invalid("output path is empty");
         std::lock_guard<std::mutex> lock(ps->mutex);
-        if (lf::same_file(path, ps->file.path) || std::string(path) == ps->file.path)
-            throw invalid(std::string(path) + ": is the input render; refusing to overwrite it");
+        refuse_input(*ps, path);
         const ApiProgress progress = ps->write_progress;
         lf::run_on_threads(ps->threads, [&] {
             lf::write_exr(path, ps->file, output_channels(*ps), progress.sink(), ps->write_options);
@@ -204,8 +221,7 @@ void lfWritePassSetPreview(LFPassSet p, const char* path, int layer, const char*
     guarded_void([&] {
         LFPassSetImpl* ps = check(p);
         if (!path || !*path) throw invalid("preview path is empty");
-        if (lf::same_file(path, ps->file.path))
-            throw invalid(std::string(path) + ": is the input render; refusing to overwrite it");
+        refuse_input(*ps, path);
         std::lock_guard<std::mutex> lock(ps->mutex);
         lf::write_preview(path, image_of(ps, layer_index(ps, layer), which), view && *view ? view : "Standard");
     });

@@ -30,6 +30,7 @@ nlohmann::json view_layer_report(const std::string& name, const ViewLayerResult&
                          {"sigma_albedo_diffuse", r.diffuse_without_albedo ? 0.0f : r.sigma_albedo},
                          {"timings_ms", {{"load", r.load_ms}, {"filter", r.filter_ms}, {"filter_stages", stages}}}};
     if (r.recombination_error >= 0) jl["recombination_error"] = r.recombination_error;
+    if (!r.variance.empty()) jl["variance"] = r.variance;
     if (r.light.input_total != 0.0)
         jl["light"] = {{"returned", r.light.returned / r.light.input_total},
                        {"held_back", r.light.held_back / r.light.input_total},

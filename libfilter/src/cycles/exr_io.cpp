@@ -2,6 +2,7 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "cycles/half_renders.h"
 
 #include <OpenImageIO/filesystem.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -178,6 +179,9 @@ std::vector<ViewLayerPasses> ExrFile::layers() const {
 }
 
 std::string ExrFile::attribute(const std::string& name) const {
+    if (second_half)
+        for (const auto& [key, value] : whole_render_attributes(*this))
+            if (key == name) return value;
     if (specs.empty()) return "";
     const OIIO::ParamValue* p = specs[0].find_attribute(name);
     return p ? p->get_string() : "";
@@ -229,8 +233,66 @@ Image read_channels(const ExrFile& file, const std::vector<int>& indices) {
     return out;
 }
 
+ExrFile open_exr_halves(const std::string& path_a, const std::string& path_b, long long max_pixels) {
+    ExrFile a = open_exr(path_a, max_pixels);
+    auto b = std::make_shared<const ExrFile>(open_exr(path_b, max_pixels));
+    check_halves(a, *b);
+    a.second_half = std::move(b);
+    return a;
+}
+
+void read_halves(const ExrFile& file, const std::vector<int>& indices, const std::vector<float*>& planes,
+                 const std::vector<float*>& diffs, std::vector<ValueScan>* scans) {
+    const ExrFile& half_b = *file.second_half;
+    const std::vector<HalfCombine> rules = half_rules(file);
+    const std::vector<int> needed = channels_to_combine(rules, indices);
+    const size_t n = size_t(file.width) * size_t(file.height);
+    // Half A straight into the planes (the colours they do not hold into planes of their
+    // own), half B into planes of its own; then combined in place.
+    std::vector<float*> a(file.channels.size(), nullptr), diff(file.channels.size(), nullptr);
+    std::vector<const float*> b(file.channels.size(), nullptr);
+    std::vector<std::pair<size_t, size_t>> copies;  // (k, from k): an index asked for twice
+    for (size_t k = 0; k < indices.size(); ++k) {
+        if (indices[k] < 0) continue;
+        float*& slot = a[size_t(indices[k])];
+        if (slot) {
+            copies.push_back({k, size_t(std::find(planes.begin(), planes.end(), slot) - planes.begin())});
+            continue;
+        }
+        slot = planes[k];
+        if (k < diffs.size()) diff[size_t(indices[k])] = diffs[k];
+    }
+    std::vector<Buffer> own;
+    own.reserve(2 * needed.size());
+    std::vector<float*> a_planes, b_planes;
+    for (int i : needed) {
+        if (!a[size_t(i)]) a[size_t(i)] = own.emplace_back(n).data();
+        b[size_t(i)] = own.emplace_back(n).data();
+        a_planes.push_back(a[size_t(i)]);
+        b_planes.push_back(const_cast<float*>(b[size_t(i)]));
+    }
+    ExrFile half_a = file;
+    half_a.second_half.reset();
+    read_channels(half_a, needed, a_planes);
+    read_channels(half_b, needed, b_planes);
+    parallel_chunks(n, size_t(file.width), [&](size_t begin, size_t end) { combine_halves(rules, a, b, diff, begin, end); });
+    if (scans) {
+        scans->assign(indices.size(), ValueScan{});
+        tbb::parallel_for(size_t(0), indices.size(), [&](size_t k) {
+            if (indices[k] >= 0 && a[size_t(indices[k])] == planes[k]) (*scans)[k] = scan_values(planes[k], n);
+        });
+    }
+    for (auto [k, from] : copies) {
+        std::copy(planes[from], planes[from] + n, planes[k]);
+        if (scans) (*scans)[k] = (*scans)[from];
+        if (k < diffs.size() && diffs[k] && from < diffs.size() && diffs[from])
+            std::copy(diffs[from], diffs[from] + n, diffs[k]);
+    }
+}
+
 void read_channels(const ExrFile& file, const std::vector<int>& indices, const std::vector<float*>& planes,
                    std::vector<ValueScan>* scans) {
+    if (file.second_half) return read_halves(file, indices, planes, {}, scans);
     if (scans) scans->assign(indices.size(), ValueScan{});
     if (file.chunks) return read_channels_by_chunk(file, indices, planes, scans);
     auto in = open_input(file.path);
@@ -295,6 +357,18 @@ ExrPixel pixel_of(OIIO::TypeDesc t) {
     return t == OIIO::TypeHalf ? ExrPixel::Half : t == OIIO::TypeUInt ? ExrPixel::Uint : ExrPixel::Float;
 }
 
+// Decodes rows [y0, y1) of the wanted channels (Core indices) into buf: channel i's rows at
+// buf + i * unit * W.
+void decode_unit(const ExrChunkReader& in, const std::vector<bool>& wanted, int lines, size_t y0, size_t y1,
+                 size_t unit, size_t W, float* buf) {
+    for (size_t y = y0; y < y1; y += size_t(lines)) {
+        std::vector<float*> rows(wanted.size(), nullptr);
+        for (size_t i = 0; i < wanted.size(); ++i)
+            if (wanted[i]) rows[i] = buf + (i * unit + (y - y0)) * W;
+        in.decode(0, int(y / size_t(lines)), rows);
+    }
+}
+
 // write_exr through Core. The image goes in units of rows that hold whole chunks of both the
 // input and the output: each unit decodes its input chunks into a scratch of its own (only
 // where a channel passes through), encodes its output chunks, and the encoded chunks of a
@@ -315,6 +389,8 @@ void write_exr_by_chunk(const std::string& tmp, const ExrFile& src, const std::v
     }
     std::vector<std::pair<std::string, std::string>> extra;
     if (!options.settings.empty()) extra.emplace_back(kSettingsAttribute, options.settings);
+    if (src.second_half)
+        for (auto& kv : whole_render_attributes(src)) extra.push_back(std::move(kv));
     ExrChunkWriter out(tmp, in, 0, channels, options.compression, options.zip_level, extra);
 
     // Where each output channel comes from: a given plane, or input channel `from`.
@@ -332,13 +408,27 @@ void write_exr_by_chunk(const std::string& tmp, const ExrFile& src, const std::v
         from[c] = int(it - in_list.begin());
         wanted[size_t(from[c])] = true;
     }
+    // Two halves: the whole render's pass-through channels are combined from both, as they
+    // are decoded (the colours of the colour-weighted ones decoded too).
+    const ExrChunkReader* half_b = src.second_half ? src.second_half->chunks.get() : nullptr;
+    std::vector<HalfCombine> rules;  // by Core index
+    if (half_b) {
+        const std::vector<HalfCombine> by_file = half_rules(src);
+        rules.resize(in_list.size());
+        for (size_t i = 0; i < by_file.size(); ++i) {
+            rules[size_t(core[i])] = by_file[i];
+            if (by_file[i].colour >= 0) rules[size_t(core[i])].colour = core[size_t(by_file[i].colour)];
+        }
+        for (size_t i = 0; i < in_list.size(); ++i)
+            if (wanted[i] && rules[i].rule == HalfCombine::Rule::ColourWeighted) wanted[size_t(rules[i].colour)] = true;
+    }
     const bool pass_through = std::find(wanted.begin(), wanted.end(), true) != wanted.end();
 
     const size_t W = size_t(src.width), H = size_t(src.height);
     const int in_lines = in.lines_per_chunk(0), out_lines = out.lines_per_chunk();
     const size_t unit = size_t(std::max(in_lines, out_lines));  // chunk heights are 1, 16 or 32
     const size_t units = (H + unit - 1) / unit;
-    struct Scratch { std::vector<float> data; };
+    struct Scratch { std::vector<float> data, half_b; };
     tbb::enumerable_thread_specific<Scratch> scratch;
     const size_t batch = 4 * size_t(std::max(1, tbb::this_task_arena::max_concurrency()));
     for (size_t b0 = 0; b0 < units; b0 += batch) {
@@ -349,11 +439,16 @@ void write_exr_by_chunk(const std::string& tmp, const ExrFile& src, const std::v
             std::vector<float>& buf = scratch.local().data;
             if (pass_through) {
                 buf.resize(in_list.size() * unit * W);
-                for (size_t y = y0; y < y1; y += size_t(in_lines)) {
-                    std::vector<float*> rows(in_list.size(), nullptr);
+                decode_unit(in, wanted, in_lines, y0, y1, unit, W, buf.data());
+                if (half_b) {
+                    std::vector<float>& other = scratch.local().half_b;
+                    other.resize(buf.size());
+                    decode_unit(*half_b, wanted, in_lines, y0, y1, unit, W, other.data());
+                    std::vector<float*> a(in_list.size(), nullptr);
+                    std::vector<const float*> b(in_list.size(), nullptr);
                     for (size_t i = 0; i < in_list.size(); ++i)
-                        if (wanted[i]) rows[i] = buf.data() + (i * unit + (y - y0)) * W;
-                    in.decode(0, int(y / size_t(in_lines)), rows);
+                        if (wanted[i]) a[i] = buf.data() + i * unit * W, b[i] = other.data() + i * unit * W;
+                    combine_halves(rules, a, b, {}, 0, (y1 - y0) * W);
                 }
             }
             for (size_t y = y0; y < y1; y += size_t(out_lines)) {

@@ -35,6 +35,9 @@ struct ExrFile {
     /// The open file, where every part is a scanline image; null where OpenImageIO reads the
     /// pixels (tiled parts).
     std::shared_ptr<const ExrChunkReader> chunks;
+    /// Half B of a render read as two halves (open_exr_halves): this file is half A, and every
+    /// read and write of its pixels gives the whole render (half_renders.h).
+    std::shared_ptr<const ExrFile> second_half;
 
     /// The view layers (and views) found, each with its passes, in file order.
     std::vector<ViewLayerPasses> layers() const;
@@ -49,6 +52,11 @@ constexpr long long kDefaultMaxPixels = 1ll << 28;
 /// not an EXR, no channels, parts of different sizes, over `max_pixels`.
 ExrFile open_exr(const std::string& path, long long max_pixels = kDefaultMaxPixels);
 
+/// Opens two half renders (half_renders.h) as one file: half A's header (with the whole
+/// render's sample counts) and path, with half B as its second_half. Throws Error naming the files where they are not two halves of one
+/// render (check_halves).
+ExrFile open_exr_halves(const std::string& path_a, const std::string& path_b, long long max_pixels = kDefaultMaxPixels);
+
 /// Decodes the channels with these indices (into ExrFile::channels) as planar floats; channel
 /// k of the result is indices[k]. An index of -1 gives a plane of zeros.
 Image read_channels(const ExrFile& file, const std::vector<int>& indices);
@@ -57,6 +65,10 @@ Image read_channels(const ExrFile& file, const std::vector<int>& indices);
 /// decoded (scan_values: NaN/Inf counted, denormals flushed, peak) into (*scans)[k].
 void read_channels(const ExrFile& file, const std::vector<int>& indices, const std::vector<float*>& planes,
                    std::vector<ValueScan>* scans = nullptr);
+/// The same for a file of two halves: planes[k] receives the whole render, and diffs[k], where
+/// diffs is given and diffs[k] is not null, the halves' difference (A - B) / 2.
+void read_halves(const ExrFile& file, const std::vector<int>& indices, const std::vector<float*>& planes,
+                 const std::vector<float*>& diffs, std::vector<ValueScan>* scans = nullptr);
 
 /// A plane to write, replacing the input channel of the same name or added after the others.
 struct OutChannel {

@@ -12,7 +12,10 @@
 namespace lf {
 
 void term_illumination(const Term& t, const PassImages& px, const Planes3& out) {
-    const Image& light = px.at(t.light);
+    term_illumination(t, px.at(t.light), px, out);
+}
+
+void term_illumination(const Term& t, const Image& light, const PassImages& px, const Planes3& out) {
     const size_t n = light.pixels();
     parallel_chunks(n, size_t(light.width), [&](size_t b, size_t e) {
         for (int c = 0; c < 3; ++c) {

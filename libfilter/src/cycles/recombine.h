@@ -22,6 +22,8 @@ using ConstPlanes3 = std::array<const float*, 3>;
 Image term_illumination(const Term& t, const PassImages& px);
 /// The same, written into three planes of the light pass's size.
 void term_illumination(const Term& t, const PassImages& px, const Planes3& out);
+/// The same of `light` in place of the term's light pass (e.g. a difference of two halves).
+void term_illumination(const Term& t, const Image& light, const PassImages& px, const Planes3& out);
 /// Sum over terms of colour * illumination[i] (illumination[i] may be a filtered estimate).
 Image recombine(const std::vector<Term>& terms, const std::vector<Image>& illumination,
                 const PassImages& px);

@@ -755,7 +755,8 @@ void gather_results(Image& out, const std::vector<const Image*>& done_in) {
 // the second of the stacks the levels write in turn.
 void atrous_levels(const Image& input, Image* consumed, const FeatureStack& fs, const Buffer& ld, const AtrousParams& p,
                    Image& dst, const ProgressSink& progress, const std::vector<int>& term_levels,
-                   const std::vector<float>& term_noise, const std::vector<const unsigned char*>& term_masks) {
+                   const std::vector<float>& term_noise, const std::vector<const unsigned char*>& term_masks,
+                   const std::vector<const float*>& variances) {
     // Level 0 reads the input; the levels then write into two stacks in turn. A consumed input
     // is the second: level 1 writes over it, where what passes through (the input) is already.
     Image buf[2];
@@ -772,6 +773,9 @@ void atrous_levels(const Image& input, Image* consumed, const FeatureStack& fs, 
     const std::vector<Span> spans = mask_spans(masks, W, H);
     const std::function<int(int)> levels_of = [&](int k) { return size_t(k) < term_levels.size() ? term_levels[size_t(k)] : p.levels; };
     std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap, variance_ranges(spans, W, H, levels_of));
+    for (int k = 0; k < L && size_t(k) < variances.size(); ++k)
+        if (const float* v = variances[size_t(k)])
+            parallel_chunks(var[size_t(k)].size(), size_t(W), [&](size_t b, size_t e) { std::copy(v + b, v + e, var[size_t(k)].data() + b); });
     for (int k = 0; k < L; ++k) var_next.emplace_back(color.pixels());  // not a copy of one: that is a serial memcpy each
     const Buffer inv_z = depth_scale(ld, W, H, p.sigma_depth);
     int max_levels = 0;
@@ -809,14 +813,14 @@ void atrous_levels(const Image& input, Image* consumed, const FeatureStack& fs, 
 
 void atrous(const Image& color, const FeatureStack& fs, const Buffer& ld, const AtrousParams& p, Image& dst,
             const ProgressSink& progress, const std::vector<int>& term_levels, const std::vector<float>& term_noise,
-            const std::vector<const unsigned char*>& masks) {
-    atrous_levels(color, nullptr, fs, ld, p, dst, progress, term_levels, term_noise, masks);
+            const std::vector<const unsigned char*>& masks, const std::vector<const float*>& variances) {
+    atrous_levels(color, nullptr, fs, ld, p, dst, progress, term_levels, term_noise, masks, variances);
 }
 
 void atrous(Image&& color, const FeatureStack& fs, const Buffer& ld, const AtrousParams& p, Image& dst,
             const ProgressSink& progress, const std::vector<int>& term_levels, const std::vector<float>& term_noise,
-            const std::vector<const unsigned char*>& masks) {
-    atrous_levels(color, &color, fs, ld, p, dst, progress, term_levels, term_noise, masks);
+            const std::vector<const unsigned char*>& masks, const std::vector<const float*>& variances) {
+    atrous_levels(color, &color, fs, ld, p, dst, progress, term_levels, term_noise, masks, variances);
 }
 
 }  // namespace lf

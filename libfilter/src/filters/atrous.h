@@ -40,15 +40,18 @@ struct AtrousParams {
 /// values elsewhere (multiplied by 0 in the recombination) pass through. This skips the
 /// pixels a term does not reach (glass covers a small part of an image), and keeps the term's zeros
 /// beyond its surface from darkening its edges.
+/// `variances[k]`, if given and not null, is term k's luminance variance per pixel, measured
+/// (two halves): it replaces the estimate from the 3x3 neighbourhood, and is not capped.
 void atrous(const Image& color, const FeatureStack& guides, const Buffer& log_depth,
             const AtrousParams& p, Image& dst, const ProgressSink& progress = {},
             const std::vector<int>& term_levels = {}, const std::vector<float>& term_noise = {},
-            const std::vector<const unsigned char*>& masks = {});
+            const std::vector<const unsigned char*>& masks = {}, const std::vector<const float*>& variances = {});
 /// The same, consuming `color`: its planes become the second of the two stacks that the levels
 /// write in turn, so that no second stack is allocated and what passes through a mask (the
 /// input) is copied at level 0 only, not again at level 1.
 void atrous(Image&& color, const FeatureStack& guides, const Buffer& log_depth, const AtrousParams& p, Image& dst,
             const ProgressSink& progress = {}, const std::vector<int>& term_levels = {},
-            const std::vector<float>& term_noise = {}, const std::vector<const unsigned char*>& masks = {});
+            const std::vector<float>& term_noise = {}, const std::vector<const unsigned char*>& masks = {},
+            const std::vector<const float*>& variances = {});
 
 }  // namespace lf

@@ -22,6 +22,7 @@ struct StackJob {
     const SharedGuides& guides;
     FeatureStack full, surface;  // the guides' planes, with which terms leave the albedo out
     std::vector<const unsigned char*> masks;
+    std::vector<const float*> variances;
     const ProgressSink& progress;
 };
 
@@ -44,8 +45,11 @@ std::vector<Buffer> color_planes(const StackJob& j) {
 
 void run_atrous(const StackJob& j, const std::vector<int>& levels, StackResult& r) {
     const std::vector<float> noise = term_noise(j);
-    if (j.consumed) atrous(std::move(*j.consumed), j.surface, j.guides.log_depth, j.s.atrous, r.out, j.progress, levels, noise, j.masks);
-    else atrous(j.stack, j.surface, j.guides.log_depth, j.s.atrous, r.out, j.progress, levels, noise, j.masks);
+    if (j.consumed)
+        atrous(std::move(*j.consumed), j.surface, j.guides.log_depth, j.s.atrous, r.out, j.progress, levels, noise, j.masks,
+               j.variances);
+    else
+        atrous(j.stack, j.surface, j.guides.log_depth, j.s.atrous, r.out, j.progress, levels, noise, j.masks, j.variances);
 }
 
 // auto: levels per term from its own noise; a term left as is gets 0 levels (its planes pass
@@ -67,11 +71,12 @@ void run_auto(const StackJob& j, StackResult& r) {
 // run_filter; `consumed`, where given, is `stack`, for atrous to take.
 StackResult filter_stack(const FilterSettings& s, const std::vector<StackTerm>& terms, const Image& stack,
                          Image* consumed, const SharedGuides& g, const ProgressSink& progress) {
-    StackJob j{s, terms, stack, consumed, g, g.full, g.surface, {}, progress};
+    StackJob j{s, terms, stack, consumed, g, g.full, g.surface, {}, {}, progress};
     for (const StackTerm& t : terms) {  // which terms leave their albedo planes out (kAlbedoByPass)
         j.full.without_albedo.push_back(leaves_albedo_out(s.bilateral.sigmas.albedo, g, t.light));
         j.surface.without_albedo.push_back(leaves_albedo_out(s.atrous.sigma_albedo, g, t.light));
         j.masks.push_back(t.mask);
+        j.variances.push_back(t.variance);
     }
     StackResult r;
     r.filtered.assign(terms.size(), 1);

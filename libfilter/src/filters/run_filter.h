@@ -24,6 +24,9 @@ struct StackTerm {
     /// Where the term is filtered (width x height, 0 or 1), or null: everywhere. atrous and
     /// auto skip the rest, and take no taps from it.
     const unsigned char* mask = nullptr;
+    /// The luminance variance of each pixel, measured (two halves: half_variance.h), or null:
+    /// atrous and auto estimate it from the neighbourhood.
+    const float* variance = nullptr;
 };
 
 struct StackResult {

@@ -10,6 +10,7 @@
 
 #include "filters/albedo_policy.h"
 #include "filters/run_filter.h"
+#include "pipeline/half_variance.h"
 #include "pipeline/noise.h"
 #include "pipeline/repair.h"
 #include "pipeline/shared_guides.h"
@@ -52,6 +53,7 @@ struct TermChoice {
 struct Stack {
     Image planes;
     std::vector<StackTerm> terms;
+    std::vector<Buffer> variances;  // per term, measured from two halves (empty: not measured)
     std::map<Pass, std::vector<unsigned char>> masks;  // one per colour pass (Direct and Indirect share it)
 };
 
@@ -168,6 +170,8 @@ void release_unused_passes(LoadedViewLayer& in, const TermChoice& choice, const 
         for (size_t k : *list) keep.insert(keep.end(), {res.plan.terms[k].light, res.plan.terms[k].color});
     for (auto it = in.px.begin(); it != in.px.end();)
         it = std::find(keep.begin(), keep.end(), it->first) == keep.end() ? in.px.erase(it) : std::next(it);
+    for (auto it = in.half_diff.begin(); it != in.half_diff.end();)
+        it = std::find(keep.begin(), keep.end(), it->first) == keep.end() ? in.half_diff.erase(it) : std::next(it);
 }
 
 // The albedo bandwidth the report names, and whether the diffuse passes went without it.
@@ -178,6 +182,26 @@ void note_albedo_term(const FilterSettings& s, const SharedGuides& guides, const
     res.diffuse_without_albedo = std::any_of(choice.to_filter.begin(), choice.to_filter.end(), [&](size_t k) {
         return leaves_albedo_out(set, guides, res.plan.terms[k].light);
     });
+}
+
+// Each term's luminance variance per pixel where two halves measured it and the filter uses
+// it (the atrous family); what the filter's variance comes from, in res.variance.
+std::vector<Buffer> measured_variances(const LoadedViewLayer& in, const FilterSettings& s, const std::vector<size_t>& todo,
+                                       ViewLayerResult& res) {
+    std::vector<Buffer> out(todo.size());
+    if (!s.atrous_family()) {
+        if (!in.half_diff.empty())
+            res.plan.warnings.push_back("the " + s.type +
+                                        " filter does not use the halves' variance: they only give it their mean");
+        return out;
+    }
+    res.variance = in.half_diff.empty() ? "estimated" : "halves";
+    tbb::parallel_for(size_t(0), todo.size(), [&](size_t j) {
+        const Term& t = res.plan.terms[todo[j]];
+        auto d = in.half_diff.find(t.light);
+        if (d != in.half_diff.end()) out[j] = half_variance(t, d->second, in.px);
+    });
+    return out;
 }
 
 // Each term to filter into the stack: its illumination, fireflies suppressed, its noise
@@ -195,17 +219,19 @@ Stack build_stack(LoadedViewLayer& in, const FilterSettings& s, const SharedGuid
         tr.fireflies = suppress_fireflies(st.planes, s.fireflies, c0);
         tr.noise = relative_noise(st.planes, guides.flat, c0);
     });
-    for (size_t k : todo) {
-        const TermResult& tr = res.terms[k];
+    st.variances = measured_variances(in, s, todo, res);
+    for (size_t j = 0; j < todo.size(); ++j) {
+        const TermResult& tr = res.terms[todo[j]];
         const unsigned char* m = nullptr;
         if (s.atrous_family()) {
             if (!st.masks.count(tr.term.color)) st.masks[tr.term.color] = term_mask(tr.term, in.px);
             if (!st.masks[tr.term.color].empty()) m = st.masks[tr.term.color].data();
         }
-        st.terms.push_back({tr.term.light, tr.noise, m});
+        st.terms.push_back({tr.term.light, tr.noise, m, st.variances[j].empty() ? nullptr : st.variances[j].data()});
     }
     for (size_t k : todo)
         if (res.plan.terms[k].light != res.plan.source) in.px.erase(res.plan.terms[k].light);
+    in.half_diff.clear();
     return st;
 }
 

@@ -57,6 +57,9 @@ struct ViewLayerResult {
     LightReturn light;                    // the light returned at large scales (return_light)
     float sigma_albedo = 0.0f;            // the albedo bandwidth used (0: the term was off)
     bool diffuse_without_albedo = false;  // the diffuse light passes were filtered without it
+    /// Where the filter's luminance variance came from: "halves" (measured per pixel from two
+    /// half renders), "estimated" (from each pixel's neighbourhood), or "" (the filter uses none).
+    std::string variance;
     double load_ms = 0.0, filter_ms = 0.0;
     /// filter_ms by stage, in order: prepare (guides, repair, recombination check, terms),
     /// stack (illumination, fireflies, noise), filter, recombine, light.

@@ -34,6 +34,31 @@ std::vector<Pass> passes_to_read(const Plan& plan, const ViewLayerPasses& lp) {
     return wanted;
 }
 
+// The planes that receive the halves' differences, in the order of the planes read (null
+// where no difference is kept): those of the light passes of the terms to filter.
+std::vector<float*> half_diff_planes(LoadedViewLayer& res, const std::vector<Pass>& wanted) {
+    std::vector<float*> out;
+    for (Pass p : wanted) {
+        const Image& im = res.px.at(p);
+        const bool light = std::any_of(res.plan.terms.begin(), res.plan.terms.end(),
+                                       [&](const Term& t) { return t.filter && t.light == p; });
+        Image* d = light ? &(res.half_diff[p] = Image(im.width, im.height, im.channels)) : nullptr;
+        for (int c = 0; c < im.channels; ++c) out.push_back(d ? d->plane(c) : nullptr);
+    }
+    return out;
+}
+
+// Two halves that do not differ in any light pass are one render given twice (the same
+// sample offset): their "variance" would be 0 everywhere.
+void refuse_equal_halves(const ExrFile& file, const LoadedViewLayer& res) {
+    for (const auto& [p, d] : res.half_diff)
+        if (std::any_of(d.data.begin(), d.data.end(), [](float v) { return v != 0.0f; })) return;
+    if (res.half_diff.empty()) return;
+    throw Error(Error::Kind::Io, file.path + " and " + file.second_half->path +
+                                     ": the halves hold the same samples (render the second with Cycles' "
+                                     "sample_offset at half the samples)");
+}
+
 }  // namespace
 
 Image load_pass(const ExrFile& file, const ViewLayerPasses& layer, Pass p, int channels) {
@@ -66,7 +91,12 @@ LoadedViewLayer load_view_layer(const ExrFile& file, const ViewLayerPasses& lp) 
         res.passes_used.push_back(lp.written_name(p));
     }
     std::vector<ValueScan> scans;
-    read_channels(file, idx, planes, &scans);
+    if (file.second_half) {
+        read_halves(file, idx, planes, half_diff_planes(res, wanted), &scans);
+        refuse_equal_halves(file, res);
+    } else {
+        read_channels(file, idx, planes, &scans);
+    }
     size_t at = 0;
     for (Pass p : wanted) {
         const size_t n = size_t(px.at(p).channels);

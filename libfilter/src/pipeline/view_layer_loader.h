@@ -24,10 +24,15 @@ struct LoadedViewLayer {
     /// pass not here is scanned by the pipeline; drop the entry of a pass that is changed.
     std::map<Pass, std::vector<ValueScan>> scans;
     std::vector<std::string> passes_used;
+    /// Read from two halves (half_renders.h): (A - B) / 2 of each light pass a term filters,
+    /// whose square is the variance of the whole render's value per pixel. Empty otherwise.
+    PassImages half_diff;
     double load_ms = 0.0;
 };
 
-/// Plans `layer` and decodes the passes the plan uses, straight into their planes.
+/// Plans `layer` and decodes the passes the plan uses, straight into their planes. From two
+/// halves, the planes hold the whole render, and half_diff the halves' differences; halves
+/// with the same samples (no difference in any light pass) are refused.
 LoadedViewLayer load_view_layer(const ExrFile& file, const ViewLayerPasses& layer);
 
 /// A view layer made of planar images: Combined (RGBA) and, where not empty, Denoising

@@ -1,0 +1,65 @@
+"""Rendering each frame as two halves of its sample budget, and denoising them as one.
+
+Cycles renders samples [0, N/2) with sample_offset 0 and [N/2, N) with sample_offset N/2: two
+renders of independent noise whose mean is the N-sample render. libfilter measures each
+pixel's variance from them. A render handler cannot start a render, so this is an entry
+point that renders the frames in turn, headless too:
+
+    blender -b scene.blend --addons cycles_filter -o //out_#### \\
+        --python-expr "import cycles_filter; cycles_filter.render_halves()"
+
+For each frame it writes <frame>_A.exr and <frame>_B.exr (the halves), <frame>.exr (the whole
+render, their mean, as Blender would have written it) and <frame><suffix>.exr (denoised).
+"""
+import os
+import time
+
+import bpy
+
+# True while render_halves renders: the add-on's render_write handler leaves the halves alone.
+active = [False]
+
+
+def frames_of(scene, animation):
+    return list(range(scene.frame_start, scene.frame_end + 1, scene.frame_step)) if animation else [scene.frame_current]
+
+
+def render_half(scene, path, samples, offset):
+    """One half: `samples` samples from `offset`, written to `path`; returns its seconds."""
+    scene.cycles.samples = samples
+    scene.cycles.sample_offset = offset
+    scene.render.filepath = path
+    t0 = time.perf_counter()
+    bpy.ops.render.render(write_still=True)
+    return time.perf_counter() - t0
+
+
+def render_frame(scene, frame, denoise, log):
+    """Renders `frame` as its two halves, then has `denoise(a, b, whole)` write the rest."""
+    n = scene.cycles.samples
+    if n < 2 or n % 2:
+        raise ValueError(f"two halves need an even sample count of 2 or more, not {n}")
+    scene.frame_set(frame)
+    whole = scene.render.frame_path(frame=frame)
+    stem = whole[:-4] if whole.lower().endswith(".exr") else whole
+    a, b = stem + "_A.exr", stem + "_B.exr"
+    ta = render_half(scene, a, n // 2, 0)
+    tb = render_half(scene, b, n // 2, n // 2)
+    log(f"rendered frame {frame} as two halves of {n // 2} samples: {ta:.2f} s + {tb:.2f} s")
+    denoise(a, b, whole)
+
+
+def render_halves(scene, animation, denoise, configure, log):
+    """Renders the frames (the scene's range, or the current frame) as halves; restores the
+    scene's samples, offset and output path after, whatever happens."""
+    r = scene.render
+    saved = (scene.cycles.samples, scene.cycles.sample_offset, r.filepath, scene.frame_current)
+    configure(scene)
+    active[0] = True
+    try:
+        for f in frames_of(scene, animation):
+            render_frame(scene, f, denoise, log)
+    finally:
+        active[0] = False
+        scene.cycles.samples, scene.cycles.sample_offset, r.filepath = saved[:3]
+        scene.frame_set(saved[3])

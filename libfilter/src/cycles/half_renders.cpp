@@ -1,0 +1,150 @@
+#include "cycles/half_renders.h"
+
+#include <algorithm>
+#include <map>
+#include <string>
+#include <tuple>
+
+#include "core/error.h"
+#include "cycles/exr_io.h"
+
+namespace lf {
+namespace {
+
+using Rule = HalfCombine::Rule;
+
+// The colour pass a light pass is written divided by; None for the others.
+Pass colour_of(Pass light) {
+    switch (light) {
+        case Pass::DiffDir: case Pass::DiffInd: return Pass::DiffCol;
+        case Pass::GlossDir: case Pass::GlossInd: return Pass::GlossCol;
+        case Pass::TransDir: case Pass::TransInd: return Pass::TransCol;
+        case Pass::SubsurfaceDir: case Pass::SubsurfaceInd: return Pass::SubsurfaceCol;
+        default: return Pass::None;
+    }
+}
+
+// The passes Cycles writes from a pixel's first sample only, not as a mean over its samples.
+bool first_sample_only(const ExrChannel& c) {
+    if (c.format == OIIO::TypeUInt || c.parsed.id == Pass::Depth) return true;
+    const std::string& p = c.parsed.pass;
+    return p == "IndexOB" || p == "IndexMA" || p == "Position" || p.rfind("Crypto", 0) == 0;
+}
+
+// A header attribute as the file holds it (ExrFile::attribute gives a whole render's).
+std::string header_attribute(const ExrFile& f, const std::string& name) {
+    const OIIO::ParamValue* p = f.specs.empty() ? nullptr : f.specs[0].find_attribute(name);
+    return p ? p->get_string() : "";
+}
+
+Error halves_error(const ExrFile& a, const ExrFile& b, const std::string& why) {
+    return Error(Error::Kind::Io, a.path + " and " + b.path + ": " + why);
+}
+
+}  // namespace
+
+std::vector<HalfCombine> half_rules(const ExrFile& file) {
+    std::map<std::tuple<std::string, std::string, Pass, std::string>, int> by_name;
+    for (size_t i = 0; i < file.channels.size(); ++i) {
+        const ChannelName& n = file.channels[i].parsed;
+        by_name[{n.layer, n.view, n.id, n.channel}] = int(i);
+    }
+    std::vector<HalfCombine> rules(file.channels.size());
+    for (size_t i = 0; i < file.channels.size(); ++i) {
+        const ExrChannel& c = file.channels[i];
+        if (first_sample_only(c)) {
+            rules[i].rule = Rule::First;
+            continue;
+        }
+        const Pass col = colour_of(c.parsed.id);
+        auto it = by_name.find({c.parsed.layer, c.parsed.view, col, c.parsed.channel});
+        if (col != Pass::None && it != by_name.end()) rules[i] = {Rule::ColourWeighted, it->second};
+    }
+    return rules;
+}
+
+std::vector<int> channels_to_combine(const std::vector<HalfCombine>& rules, const std::vector<int>& wanted) {
+    std::vector<int> out;
+    auto add = [&](int i) {
+        if (i >= 0 && std::find(out.begin(), out.end(), i) == out.end()) out.push_back(i);
+    };
+    for (int i : wanted) add(i);
+    for (int i : wanted)
+        if (i >= 0 && rules.at(size_t(i)).rule == Rule::ColourWeighted) add(rules[size_t(i)].colour);
+    return out;
+}
+
+void combine_halves(const std::vector<HalfCombine>& rules, const std::vector<float*>& a,
+                    const std::vector<const float*>& b, const std::vector<float*>& diff, size_t begin, size_t end) {
+    auto note_diff = [&](size_t c) {
+        if (c < diff.size() && diff[c])
+            for (size_t i = begin; i < end; ++i) diff[c][i] = 0.5f * (a[c][i] - b[c][i]);
+    };
+    // The colour-weighted channels first, while their colours still hold half A's values.
+    for (size_t c = 0; c < rules.size(); ++c) {
+        if (!a[c] || rules[c].rule != Rule::ColourWeighted) continue;
+        note_diff(c);
+        const float* ca = a.at(size_t(rules[c].colour));
+        const float* cb = b.at(size_t(rules[c].colour));
+        float* la = a[c];
+        const float* lb = b[c];
+        for (size_t i = begin; i < end; ++i) {
+            const float w = ca[i] + cb[i];
+            la[i] = w != 0.0f ? (la[i] * ca[i] + lb[i] * cb[i]) / w : 0.5f * (la[i] + lb[i]);
+        }
+    }
+    for (size_t c = 0; c < rules.size(); ++c) {
+        if (!a[c] || rules[c].rule == Rule::ColourWeighted) continue;
+        note_diff(c);
+        if (rules[c].rule == Rule::First) continue;
+        float* la = a[c];
+        const float* lb = b[c];
+        for (size_t i = begin; i < end; ++i) la[i] = 0.5f * (la[i] + lb[i]);
+    }
+}
+
+std::vector<std::pair<std::string, std::string>> whole_render_attributes(const ExrFile& file) {
+    std::vector<std::pair<std::string, std::string>> out;
+    for (const ViewLayerPasses& l : file.layers()) {
+        const std::string key = "cycles." + l.layer + ".samples";
+        if (std::any_of(out.begin(), out.end(), [&](const auto& kv) { return kv.first == key; })) continue;
+        try {
+            const long n = std::stol(header_attribute(file, key)) + std::stol(header_attribute(*file.second_half, key));
+            out.emplace_back(key, std::to_string(n));
+        } catch (const std::exception&) {  // absent or not a number: left as it is
+        }
+    }
+    return out;
+}
+
+void check_halves(const ExrFile& a, const ExrFile& b) {
+    if (a.path == b.path || same_file(a.path, b.path))
+        throw Error(Error::Kind::InvalidArgument, a.path + ": the same file given as both halves");
+    if (a.width != b.width || a.height != b.height)
+        throw halves_error(a, b, "halves of different sizes (" + std::to_string(a.width) + "x" + std::to_string(a.height) +
+                                     " and " + std::to_string(b.width) + "x" + std::to_string(b.height) + ")");
+    for (size_t i = 0; i < std::max(a.channels.size(), b.channels.size()); ++i) {
+        const std::string na = i < a.channels.size() ? a.channels[i].name : "nothing";
+        const std::string nb = i < b.channels.size() ? b.channels[i].name : "nothing";
+        if (na != nb || a.channels[i].format != b.channels[i].format)
+            throw halves_error(a, b, "halves with different channels (channel " + std::to_string(i) + " is " + na +
+                                         " in the first, " + nb + " in the second)");
+    }
+    for (const ExrFile* f : {&a, &b})
+        if (!f->chunks || f->specs.size() != 1)
+            throw Error(Error::Kind::Io, f->path + ": halves must be one-part scanline EXRs, as Blender writes them");
+    if (a.chunks->lines_per_chunk(0) != b.chunks->lines_per_chunk(0))
+        throw halves_error(a, b, "halves written with different compressions");
+    for (const char* attr : {"Frame", "Scene"})
+        if (a.attribute(attr) != b.attribute(attr))
+            throw halves_error(a, b, std::string("halves of different ") + (attr[0] == 'F' ? "frames" : "scenes") +
+                                         " ('" + a.attribute(attr) + "' and '" + b.attribute(attr) + "')");
+    for (const ViewLayerPasses& l : a.layers()) {
+        const std::string key = "cycles." + l.layer + ".samples";
+        if (a.attribute(key) != b.attribute(key))
+            throw halves_error(a, b, "halves of different sample counts in layer '" + l.layer + "' (" +
+                                         a.attribute(key) + " and " + b.attribute(key) + ")");
+    }
+}
+
+}  // namespace lf

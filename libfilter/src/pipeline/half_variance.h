@@ -1,0 +1,25 @@
+// The per-pixel variance of a light term, measured from two half renders (half_renders.h):
+// the halves' difference D = (A - B) / 2 of its light pass, demodulated as the term is, gives
+// the variance of the whole render's luminance as lum(D)^2 (Rousselle et al. 2012, "Adaptive
+// Rendering with Non-Local Means Filtering"). One pixel's lum(D)^2 has one degree of freedom,
+// so it is averaged over a small window, as Rousselle et al. do, before a filter uses it; the
+// a-trous filter then smooths it further (SVGF's 3x3 prefilter).
+#pragma once
+
+#include "core/image.h"
+#include "cycles/plan.h"
+#include "cycles/recombine.h"
+
+namespace lf {
+
+/// The half-window of the box that averages the per-pixel estimates: 3x3 pixels (wider boxes
+/// blur the variance across edges; docs/halves.md).
+constexpr int kHalfVarianceRadius = 1;
+
+/// Term t's luminance variance per pixel, as the a-trous luminance term uses it: twice the
+/// variance of a pixel (it tests the difference of two), from `light_diff` (the halves'
+/// difference of its light pass) and the whole render's passes `px` (its colour, to
+/// demodulate). Non-finite differences count as 0.
+Buffer half_variance(const Term& t, const Image& light_diff, const PassImages& px);
+
+}  // namespace lf

@@ -1,0 +1,115 @@
+#!/usr/bin/env python3
+"""cycles-filter --halves on real Blender half renders (Cycles' sample_offset 0 and N/2).
+
+usage: test_halves.py CYCLES_FILTER FIXTURES_DIR SCRATCH_DIR
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+import unittest
+
+from cli_case import OUT, fx, out, read_bytes, run
+
+
+def channel(path, name, to):
+    """One channel of an EXR, as a one-channel EXR at `to`."""
+    subprocess.run(["oiiotool", path, "--ch", name, "-o", to], check=True, capture_output=True)
+    return to
+
+
+def same_values(a, b, tolerance):
+    """idiff: every value of a within `tolerance` of b's."""
+    r = subprocess.run(["idiff", "-a", "-fail", str(tolerance), "-warn", str(tolerance), a, b],
+                       capture_output=True, text=True)
+    return r.returncode == 0, r.stdout
+
+
+class Halves(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        shutil.rmtree(OUT, ignore_errors=True)
+        os.makedirs(OUT)
+
+    def halves(self, *args):
+        return run("--halves", fx("fog_4spp_A.exr"), fx("fog_4spp_B.exr"), *args)
+
+    def test_output_is_the_whole_render_denoised(self):
+        r = self.halves("-o", out("fog.exr"), "--json")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        rep = json.loads(r.stdout)
+        self.assertEqual(rep["half_b_file"], fx("fog_4spp_B.exr"))
+        self.assertEqual(rep["layers"][0]["variance"], "halves")
+        self.assertEqual(rep["render"]["samples"], "4")  # the whole render's: 2 + 2
+        hdr = subprocess.run(["iinfo", "-v", out("fog.exr")], capture_output=True, text=True).stdout
+        self.assertIn('cycles.ViewLayer.samples: "4"', hdr)
+        # The passes the output carries over are the 4-spp render's: the mean of the halves,
+        # the light passes weighted by their colours, the depth of the first sample.
+        full = fx("fog_4spp.exr")
+        for ours, theirs in (("Noisy Image.R", "Combined.R"), ("DiffDir.G", "DiffDir.G"),
+                             ("GlossInd.B", "GlossInd.B"), ("Depth.Z", "Depth.Z"),
+                             ("Denoising Albedo.R", "Denoising Albedo.R"), ("Normal.X", "Normal.X")):
+            a = channel(out("fog.exr"), "ViewLayer." + ours, out("ours.exr"))
+            b = channel(full, "ViewLayer." + theirs, out("theirs.exr"))
+            ok, why = same_values(a, b, 1e-5)
+            self.assertTrue(ok, (ours, why))
+        # ...and the denoised Combined is not the noisy one.
+        a = channel(out("fog.exr"), "ViewLayer.Combined.R", out("ours.exr"))
+        b = channel(full, "ViewLayer.Combined.R", out("theirs.exr"))
+        self.assertFalse(same_values(a, b, 1e-3)[0])
+
+    def test_halves_denoise_against_the_reference(self):
+        r = run("--halves", fx("box_16spp_A.exr"), fx("box_16spp_B.exr"), "-o", out("box.exr"), "--json",
+                "--reference", fx("box_reference.exr"))
+        self.assertEqual(r.returncode, 0, r.stderr)
+        rep = json.loads(r.stdout)
+        single = json.loads(run(fx("box_16spp.exr"), "-o", out("box_single.exr"), "--json", "--reference",
+                                fx("box_reference.exr")).stdout)
+        # The same samples: the noisy input scores the same either way.
+        self.assertAlmostEqual(rep["input"]["relmse"], single["input"]["relmse"], delta=1e-3 * single["input"]["relmse"])
+        self.assertLess(rep["output"]["relmse"], rep["input"]["relmse"] / 2, rep)
+        self.assertLess(abs(rep["output"]["bias"]), 0.015, rep)
+
+    def test_bilateral_says_it_uses_the_mean_only(self):
+        r = self.halves("-o", out("bil.exr"), "--filter", "bilateral")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("does not use the halves' variance", r.stderr)
+
+    def test_refused_halves(self):
+        a, b = fx("fog_4spp_A.exr"), fx("fog_4spp_B.exr")
+        twin = out("fog_4spp_A_copy.exr")
+        shutil.copyfile(a, twin)
+        cases = [
+            ((a, a), "the same file given as both halves"),
+            ((a, fx("box_16spp_B.exr")), "halves of different sizes"),
+            ((a, fx("fog_4spp.exr")), "halves of different sample counts"),
+            ((a, fx("two_layers.exr")), "halves with different channels"),
+            ((a, twin), "the halves hold the same samples"),
+        ]
+        for (x, y), why in cases:
+            before = read_bytes(y)
+            r = run("--halves", x, y, "-o", out("refused.exr"))
+            self.assertEqual(r.returncode, 1, (why, r.stderr))
+            self.assertIn(why, r.stderr)
+            self.assertFalse(os.path.exists(out("refused.exr")), why)
+            self.assertEqual(read_bytes(y), before)
+
+    def test_usage(self):
+        for args in ([fx("fog_4spp_A.exr")], [fx("fog_4spp_A.exr"), fx("fog_4spp_B.exr"), fx("fog_4spp.exr")]):
+            r = run("--halves", *args, "-o", out("usage.exr"))
+            self.assertEqual(r.returncode, 2, r.stderr)
+            self.assertIn("--halves takes two INPUTs", r.stderr)
+
+    def test_never_writes_over_a_half(self):
+        b = out("b.exr")
+        shutil.copyfile(fx("fog_4spp_B.exr"), b)
+        before = read_bytes(b)
+        r = run("--halves", fx("fog_4spp_A.exr"), b, "-o", b)
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn("is the input render", r.stderr)
+        self.assertEqual(read_bytes(b), before)
+
+
+if __name__ == "__main__":
+    unittest.main(argv=[sys.argv[0], "-v"])
