@@ -145,6 +145,33 @@ void read_channels_by_chunk(const ExrFile& file, const std::vector<int>& indices
     }
 }
 
+// Half B's chunks decoded in parallel, each into a scratch of its own thread, and combined
+// into half A's planes `a` (by file channel; null: not read) over the chunk's rows.
+void combine_half_b(const ExrFile& half_b, const std::vector<HalfCombine>& rules, const std::vector<float*>& a,
+                    const std::vector<float*>& diff) {
+    const ExrChunkReader& r = *half_b.chunks;
+    const std::vector<int> core = core_indices(half_b);
+    const size_t W = size_t(half_b.width), lines = size_t(r.lines_per_chunk(0));
+    tbb::enumerable_thread_specific<Buffer> scratch;
+    tbb::parallel_for(0, r.chunk_count(0), [&](int c) {
+        const size_t y0 = size_t(c) * lines, rows = std::min(size_t(half_b.height), y0 + lines) - y0;
+        Buffer& buf = scratch.local();
+        buf.resize(a.size() * lines * W);
+        std::vector<float*> dst(r.channels(0).size(), nullptr), a_rows(a.size(), nullptr), d_rows(a.size(), nullptr);
+        std::vector<const float*> b_rows(a.size(), nullptr);
+        for (size_t i = 0; i < a.size(); ++i) {
+            if (!a[i]) continue;
+            float* b = buf.data() + i * lines * W;
+            dst[size_t(core[i])] = b;
+            b_rows[i] = b;
+            a_rows[i] = a[i] + y0 * W;
+            if (diff[i]) d_rows[i] = diff[i] + y0 * W;
+        }
+        r.decode(0, c, dst);
+        combine_halves(rules, a_rows, b_rows, d_rows, 0, rows * W);
+    });
+}
+
 }  // namespace
 
 std::vector<ViewLayerPasses> ExrFile::layers() const {
@@ -246,11 +273,10 @@ void read_halves(const ExrFile& file, const std::vector<int>& indices, const std
     const ExrFile& half_b = *file.second_half;
     const std::vector<HalfCombine> rules = half_rules(file);
     const std::vector<int> needed = channels_to_combine(rules, indices);
-    const size_t n = size_t(file.width) * size_t(file.height);
+    const size_t W = size_t(file.width), n = W * size_t(file.height);
     // Half A straight into the planes (the colours they do not hold into planes of their
-    // own), half B into planes of its own; then combined in place.
+    // own); then half B chunk by chunk, each combined into them as it is decoded.
     std::vector<float*> a(file.channels.size(), nullptr), diff(file.channels.size(), nullptr);
-    std::vector<const float*> b(file.channels.size(), nullptr);
     std::vector<std::pair<size_t, size_t>> copies;  // (k, from k): an index asked for twice
     for (size_t k = 0; k < indices.size(); ++k) {
         if (indices[k] < 0) continue;
@@ -263,19 +289,16 @@ void read_halves(const ExrFile& file, const std::vector<int>& indices, const std
         if (k < diffs.size()) diff[size_t(indices[k])] = diffs[k];
     }
     std::vector<Buffer> own;
-    own.reserve(2 * needed.size());
-    std::vector<float*> a_planes, b_planes;
+    own.reserve(needed.size());
+    std::vector<float*> a_planes;
     for (int i : needed) {
         if (!a[size_t(i)]) a[size_t(i)] = own.emplace_back(n).data();
-        b[size_t(i)] = own.emplace_back(n).data();
         a_planes.push_back(a[size_t(i)]);
-        b_planes.push_back(const_cast<float*>(b[size_t(i)]));
     }
     ExrFile half_a = file;
     half_a.second_half.reset();
     read_channels(half_a, needed, a_planes);
-    read_channels(half_b, needed, b_planes);
-    parallel_chunks(n, size_t(file.width), [&](size_t begin, size_t end) { combine_halves(rules, a, b, diff, begin, end); });
+    combine_half_b(half_b, rules, a, diff);
     if (scans) {
         scans->assign(indices.size(), ValueScan{});
         tbb::parallel_for(size_t(0), indices.size(), [&](size_t k) {
