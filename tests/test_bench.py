@@ -27,9 +27,24 @@ class Bench(unittest.TestCase):
         shutil.rmtree(WORK, ignore_errors=True)
         os.makedirs(os.path.join(DIR, "box"))
         for src, dst in (("box_4spp.exr", "box_4spp.exr"), ("box_16spp.exr", "box_16spp.exr"),
+                         ("box_16spp_A.exr", "box_16spp_A.exr"), ("box_16spp_B.exr", "box_16spp_B.exr"),
                          ("box_reference.exr", "reference.exr")):
             os.symlink(os.path.join(FIX, src), os.path.join(DIR, "box", dst))
         cls.first = bench()
+
+    def test_halves_beside_the_render_of_their_budget(self):
+        r = self.first
+        self.assertEqual(r.returncode, 0, r.stderr)
+        b = json.load(open(os.path.join(OUT, "bench.json")))
+        halves = {m["filter"]: m for m in b["measurements"] if m["setting"].endswith(", halves")}
+        self.assertEqual(set(halves), {"auto", "separable", "atrous", "manifold", "bilateral"})
+        self.assertEqual({m["spp"] for m in halves.values()}, {16})  # box_4spp has no halves
+        md = open(os.path.join(OUT, "bench.md")).read()
+        self.assertIn("## Two halves against one render of the same samples", md)
+        table = md.split("## Two halves against one render")[1]
+        for f in halves:
+            self.assertIn(f"| box | 16 | {f} | ", table)
+        self.assertIn("Geometric mean of relMSE halves / one: ", table)
 
     def test_every_file_is_written_and_well_formed(self):
         r = self.first

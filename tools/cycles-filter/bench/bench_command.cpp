@@ -45,7 +45,7 @@ void measure_all(const BenchRun& run, Journal& journal) {
     ProgressLine bar;
     for (const auto& s : run.scenes) {
         bar.total += s.renders.size();  // the raw renders
-        for (const auto& f : run.filters) bar.total += s.renders.size() * sweep(f, run.quick).size();
+        for (const auto& f : run.filters) bar.total += s.renders.size() * sweep(f, run.quick).size() + s.halves.size();
     }
     for (const auto& scene : run.scenes) {
         lf::PassSet ref(scene.reference.string());
@@ -62,6 +62,14 @@ void measure_all(const BenchRun& run, Journal& journal) {
                         journal.add(measure_setting(scene, spp, ref, st, run.threads, render_s));
                     ++bar.done;
                 }
+            if (!scene.halves.count(spp)) continue;
+            for (const auto& f : run.filters) {  // the default setting on the halves of the budget
+                const Setting st = sweep(f, true).front();
+                bar.show(at + f + " " + halves_label(st.label));
+                if (!journal.find(scene.name, spp, f, halves_label(st.label)))
+                    journal.add(measure_halves(scene, spp, ref, st, run.threads, render_s));
+                ++bar.done;
+            }
         }
     }
     bar.end();
@@ -93,6 +101,8 @@ int bench_main(int argc, char** argv) {
     CLI::App app{"Speed against error on real Blender renders.\n\n"
                  "DIR holds one folder per scene: DIR/<scene>/<scene>_<N>spp.exr for a ladder of sample\n"
                  "counts, and DIR/<scene>/reference.exr (multilayer with Combined, or plain RGB).\n"
+                 "Two halves of a budget, DIR/<scene>/<scene>_<N>spp_A.exr and _B.exr (samples/render.py\n"
+                 "--halves), are denoised too, each filter's default against the N-spp render.\n"
                  "samples/render_ladder.sh makes such a folder. Interrupted runs resume where they stopped.",
                  "cycles-filter bench"};
     app.add_option("DIR", dir, "folder of scenes")->required()->check(CLI::ExistingDirectory);

@@ -22,6 +22,8 @@ std::vector<Setting> sweep(const std::string& f, bool quick) {
     return s;
 }
 
+std::string halves_label(const std::string& setting) { return setting + ", halves"; }
+
 double parse_time(const std::string& t) {
     double total = 0;
     std::stringstream ss(t);
@@ -45,11 +47,18 @@ std::vector<Scene> find_scenes(const fs::path& dir) {
         s.reference = e.path() / "reference.exr";
         const std::regex re(std::regex_replace(s.name, std::regex(R"([.^$|()\[\]{}*+?\\])"), R"(\$&)") +
                             R"(_(\d+)spp\.exr)");
+        const std::regex half_a(std::regex_replace(s.name, std::regex(R"([.^$|()\[\]{}*+?\\])"), R"(\$&)") +
+                                R"(_(\d+)spp_A\.exr)");
         for (const auto& f : fs::directory_iterator(e.path())) {
             std::smatch m;
             const std::string fn = f.path().filename().string();
             if (std::regex_match(fn, m, re)) s.renders[std::stoi(m[1])] = f.path();
+            fs::path b = f.path();
+            b.replace_filename(fn.substr(0, fn.size() > 6 ? fn.size() - 6 : 0) + "_B.exr");
+            if (std::regex_match(fn, m, half_a) && fs::exists(b)) s.halves[std::stoi(m[1])] = {f.path(), b};
         }
+        for (auto it = s.halves.begin(); it != s.halves.end();)  // compared with the render of their budget
+            it = s.renders.count(it->first) ? std::next(it) : s.halves.erase(it);
         if (!s.renders.empty() && fs::exists(s.reference)) out.push_back(std::move(s));
     }
     std::sort(out.begin(), out.end(), [](auto& a, auto& b) { return a.name < b.name; });

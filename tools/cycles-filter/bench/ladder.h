@@ -13,10 +13,17 @@ namespace cli::bench {
 struct Scene {
     std::string name;
     std::map<int, std::filesystem::path> renders;  // spp -> file
+    /// spp -> the two halves of that budget (<scene>_<N>spp_A.exr and _B.exr), where a render
+    /// of N spp is there too
+    std::map<int, std::pair<std::filesystem::path, std::filesystem::path>> halves;
     std::filesystem::path reference;
 };
 
-/// DIR/<scene>/<scene>_<N>spp.exr with DIR/<scene>/reference.exr, sorted by scene name.
+/// The label of a setting run on two halves: "<setting>, halves".
+std::string halves_label(const std::string& setting);
+
+/// DIR/<scene>/<scene>_<N>spp.exr with DIR/<scene>/reference.exr, sorted by scene name; and
+/// the halves of the same budgets, <scene>_<N>spp_A.exr and _B.exr.
 std::vector<Scene> find_scenes(const std::filesystem::path& dir);
 
 /// One setting of a filter: its label and the parameters it sets (name -> value).

@@ -17,6 +17,9 @@ nlohmann::json measure_raw(const Scene& scene, int spp, const lf::PassSet& refer
 /// fresh pass set) and the first run's error. render_s is the raw render's, for the plots.
 nlohmann::json measure_setting(const Scene& scene, int spp, const lf::PassSet& reference, const Setting& setting,
                                int threads, const nlohmann::json& render_s);
+/// The same on the two halves of the budget (its label: halves_label(setting.label)).
+nlohmann::json measure_halves(const Scene& scene, int spp, const lf::PassSet& reference, const Setting& setting,
+                              int threads, const nlohmann::json& render_s);
 
 /// Denoises a render with a filter's defaults (for the crops).
 void denoise_with_defaults(lf::PassSet& in, const std::string& filter, int threads);

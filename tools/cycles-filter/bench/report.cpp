@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -85,6 +86,46 @@ void write_bench_json(const BenchRun& run) {
     std::ofstream(run.out / "bench.json") << bench.dump(2) << "\n";
 }
 
+// bench.md's comparison of each filter's default on two halves against the same on the
+// render of their budget, per cell, and the geometric mean of the relMSE ratios; "" if no
+// scene has halves.
+std::string halves_table(const BenchRun& run) {
+    std::ostringstream md;
+    char buf[512];
+    std::map<std::string, std::vector<double>> ratios;
+    for (const auto& scene : run.scenes)
+        for (const auto& [spp, pair] : scene.halves)
+            for (const auto& f : run.filters) {
+                const json* one = run.journal->find(scene.name, spp, f, run.default_label(f));
+                const json* two = run.journal->find(scene.name, spp, f, halves_label(run.default_label(f)));
+                if (!one || !two) continue;
+                if (ratios.empty())
+                    md << "\n## Two halves against one render of the same samples, default settings\n\n"
+                       << "| scene | spp | filter | relMSE one / halves | SSIM one / halves | bias one / halves | "
+                          "low-freq relMSE one / halves | filter ms one / halves | relMSE halves / one |\n"
+                       << "| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+                const json &a = (*one)["metrics"], &b = (*two)["metrics"];
+                const double r = b["relmse"].get<double>() / a["relmse"].get<double>();
+                ratios[f].push_back(r);
+                std::snprintf(buf, sizeof buf, "| %s | %d | %s | %.5f / %.5f | %.4f / %.4f | %+.2f%% / %+.2f%% | %.5f / %.5f | %.1f / %.1f | %.3f |\n",
+                              scene.name.c_str(), spp, f.c_str(), a["relmse"].get<double>(), b["relmse"].get<double>(),
+                              a["ssim"].get<double>(), b["ssim"].get<double>(), 100.0 * a.value("bias", 0.0),
+                              100.0 * b.value("bias", 0.0), a.value("relmse_lowfreq", 0.0), b.value("relmse_lowfreq", 0.0),
+                              (*one)["filter_ms"].get<double>(), (*two)["filter_ms"].get<double>(), r);
+                md << buf;
+            }
+    if (ratios.empty()) return "";
+    md << "\nGeometric mean of relMSE halves / one:";
+    for (const auto& [f, rs] : ratios) {
+        double lg = 0;
+        for (double r : rs) lg += std::log(r);
+        std::snprintf(buf, sizeof buf, " %s %.3f (%zu cells);", f.c_str(), std::exp(lg / double(rs.size())), rs.size());
+        md << buf;
+    }
+    md << "\n";
+    return md.str();
+}
+
 void write_bench_md(const BenchRun& run) {
     // bench.md: per scene, then the summary.
     std::ostringstream md;
@@ -147,6 +188,7 @@ void write_bench_md(const BenchRun& run) {
         }
         md << "\n";
     }
+    md << halves_table(run);
     if (!run.flags.empty()) {
         md << "\n## Flags\n\n";
         for (const auto& fl : run.flags)
