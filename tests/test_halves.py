@@ -71,10 +71,19 @@ class Halves(unittest.TestCase):
         self.assertLess(rep["output"]["relmse"], rep["input"]["relmse"] / 2, rep)
         self.assertLess(abs(rep["output"]["bias"]), 0.015, rep)
 
-    def test_bilateral_says_it_uses_the_mean_only(self):
-        r = self.halves("-o", out("bil.exr"), "--filter", "bilateral")
+    def test_bilateral_takes_each_terms_noise_from_the_halves(self):
+        r = self.halves("-o", out("bil.exr"), "--filter", "bilateral", "--json")
         self.assertEqual(r.returncode, 0, r.stderr)
-        self.assertIn("does not use the halves' variance", r.stderr)
+        halves = json.loads(r.stdout)["layers"][0]
+        self.assertEqual(halves["variance"], "halves: per term")
+        r = run(fx("fog_4spp.exr"), "-o", out("bil_one.exr"), "--filter", "bilateral", "--json")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        one = json.loads(r.stdout)["layers"][0]
+        self.assertNotIn("variance", one)
+        # The same samples; the noise figure of the volume's light measured two ways.
+        noise = lambda layer: next(t["noise"] for t in layer["terms"] if t["pass"] == "VolumeDir")
+        self.assertGreater(noise(halves), 0)
+        self.assertNotAlmostEqual(noise(halves), noise(one), delta=0.01 * noise(one))
 
     def test_refused_halves(self):
         a, b = fx("fog_4spp_A.exr"), fx("fog_4spp_B.exr")

@@ -40,16 +40,20 @@ Buffer box_mean(const Buffer& v, int W, int H, int r) {
 
 }  // namespace
 
-Buffer half_variance(const Term& t, const Image& light_diff, const PassImages& px) {
+Buffer half_difference_luminance(const Term& t, const Image& light_diff, const PassImages& px) {
     Image d = Image::uninitialized(light_diff.width, light_diff.height, 3);
     term_illumination(t, light_diff, px, {d.plane(0), d.plane(1), d.plane(2)});
-    Buffer v = term_luminance(d, 0);  // non-finite: 0
+    return term_luminance(d, 0);  // non-finite: 0
+}
+
+Buffer half_variance(const Buffer& lum_diff, int width, int height) {
     // The luminance term tests a difference of two pixels, l_p - l_q, whose variance is
     // Var_p + Var_q, about twice a pixel's: the variance the filter is given.
-    parallel_chunks(v.size(), size_t(d.width), [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) v[i] *= 2.0f * v[i];
+    Buffer v(lum_diff.size());
+    parallel_chunks(v.size(), size_t(width), [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) v[i] = 2.0f * lum_diff[i] * lum_diff[i];
     });
-    return box_mean(v, d.width, d.height, kHalfVarianceRadius);
+    return box_mean(v, width, height, kHalfVarianceRadius);
 }
 
 }  // namespace lf

@@ -16,10 +16,14 @@ namespace lf {
 /// blur the variance across edges; docs/halves.md).
 constexpr int kHalfVarianceRadius = 1;
 
-/// Term t's luminance variance per pixel, as the a-trous luminance term uses it: twice the
-/// variance of a pixel (it tests the difference of two), from `light_diff` (the halves'
-/// difference of its light pass) and the whole render's passes `px` (its colour, to
-/// demodulate). Non-finite differences count as 0.
-Buffer half_variance(const Term& t, const Image& light_diff, const PassImages& px);
+/// The luminance of term t's halves' difference, demodulated as the term is: from
+/// `light_diff` (the difference of its light pass) and the whole render's passes `px` (its
+/// colour). Non-finite values count as 0. A sample of the render's noise at each pixel.
+Buffer half_difference_luminance(const Term& t, const Image& light_diff, const PassImages& px);
+
+/// The luminance variance per pixel as the a-trous luminance term uses it, from
+/// half_difference_luminance: twice a pixel's variance (the term tests the difference of two
+/// pixels), averaged over the box.
+Buffer half_variance(const Buffer& lum_diff, int width, int height);
 
 }  // namespace lf

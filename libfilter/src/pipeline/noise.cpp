@@ -126,4 +126,28 @@ double relative_noise(const Image& im, const std::vector<unsigned char>& flat, i
     return sigma / mean;
 }
 
+double relative_noise_from_halves(const Buffer& lum_diff, const Image& im, int c0) {
+    const int W = im.width, H = im.height;
+    if (W < 3 || H < 3 || im.channels < c0 + 3) return 0.0;
+    const float *r = im.plane(c0), *g = im.plane(c0 + 1), *b = im.plane(c0 + 2);
+    const int step = noise_sample_step(W, H), rows = sampled_rows(H, step);
+    std::vector<float> d;
+    double mean = 0, mean_d = 0;
+    for (int k = 0; k < rows; ++k)
+        for (int x = 1, y = 1 + step * k; x < W - 1; x += step) {
+            const size_t i = size_t(y) * W + x;
+            const float v = std::abs(lum_diff[i]), l = 0.2126f * r[i] + 0.7152f * g[i] + 0.0722f * b[i];
+            if (!std::isfinite(v) || !std::isfinite(l)) continue;
+            d.push_back(v);
+            mean_d += v;
+            mean += std::abs(l);
+        }
+    if (d.size() < 16 || mean <= 0) return 0.0;
+    mean /= double(d.size());
+    mean_d /= double(d.size());
+    // As relative_noise: the median, or half the mean-based figure for sparse noise.
+    const double sigma = std::max(1.4826 * kth_smallest(d, d.size() / 2), 0.5 * mean_d / 0.798);
+    return sigma / mean;
+}
+
 }  // namespace lf

@@ -16,6 +16,13 @@ namespace lf {
 /// `c0`: the first channel of the term's RGB triple.
 double relative_noise(const Image& illum, const std::vector<unsigned char>& flat = {}, int c0 = 0);
 
+/// The same figure measured from two half renders: `lum_diff` is the luminance of the
+/// halves' difference (A - B) / 2 of the term's illumination, a sample of the whole render's
+/// noise at each pixel, so its robust standard deviation needs no neighbourhood, and no pixel
+/// is left out for an edge. Taken over the pixels relative_noise samples (every one, not only
+/// the flat ones), over the mean luminance of `illum` there.
+double relative_noise_from_halves(const Buffer& lum_diff, const Image& illum, int c0 = 0);
+
 /// The pixels relative_noise samples: every noise_sample_step-th in x and y from (1, 1), at
 /// odd positions. The smallest of 2, 4, 8, ... that keeps them to 150k (1080p: 4, 130k; 2160p:
 /// 8, 130k): a median needs a number of samples, not a share of the image (its relative error

@@ -184,24 +184,24 @@ void note_albedo_term(const FilterSettings& s, const SharedGuides& guides, const
     });
 }
 
-// Each term's luminance variance per pixel where two halves measured it and the filter uses
-// it (the atrous family); what the filter's variance comes from, in res.variance.
-std::vector<Buffer> measured_variances(const LoadedViewLayer& in, const FilterSettings& s, const std::vector<size_t>& todo,
-                                       ViewLayerResult& res) {
-    std::vector<Buffer> out(todo.size());
-    if (!s.atrous_family()) {
-        if (!in.half_diff.empty())
-            res.plan.warnings.push_back("the " + s.type +
-                                        " filter does not use the halves' variance: they only give it their mean");
-        return out;
-    }
-    res.variance = in.half_diff.empty() ? "estimated" : "halves";
+// Where two halves measured a term's noise: its noise figure, measured from them, and its
+// luminance variance per pixel where the filter uses one (the atrous family). What the
+// filter's variance came from goes into res.variance.
+std::vector<Buffer> measure_with_halves(const LoadedViewLayer& in, const FilterSettings& s, const Image& stack,
+                                        const std::vector<size_t>& todo, ViewLayerResult& res) {
+    std::vector<Buffer> variances(todo.size());
+    const bool halves = !in.half_diff.empty();
+    res.variance = s.atrous_family() ? (halves ? "halves" : "estimated") : (halves ? "halves: per term" : "");
+    if (!halves) return variances;
     tbb::parallel_for(size_t(0), todo.size(), [&](size_t j) {
-        const Term& t = res.plan.terms[todo[j]];
-        auto d = in.half_diff.find(t.light);
-        if (d != in.half_diff.end()) out[j] = half_variance(t, d->second, in.px);
+        TermResult& tr = res.terms[todo[j]];
+        auto d = in.half_diff.find(tr.term.light);
+        if (d == in.half_diff.end()) return;
+        const Buffer lum_diff = half_difference_luminance(tr.term, d->second, in.px);
+        tr.noise = relative_noise_from_halves(lum_diff, stack, int(3 * j));
+        if (s.atrous_family()) variances[j] = half_variance(lum_diff, stack.width, stack.height);
     });
-    return out;
+    return variances;
 }
 
 // Each term to filter into the stack: its illumination, fireflies suppressed, its noise
@@ -219,7 +219,7 @@ Stack build_stack(LoadedViewLayer& in, const FilterSettings& s, const SharedGuid
         tr.fireflies = suppress_fireflies(st.planes, s.fireflies, c0);
         tr.noise = relative_noise(st.planes, guides.flat, c0);
     });
-    st.variances = measured_variances(in, s, todo, res);
+    st.variances = measure_with_halves(in, s, st.planes, todo, res);
     for (size_t j = 0; j < todo.size(); ++j) {
         const TermResult& tr = res.terms[todo[j]];
         const unsigned char* m = nullptr;

@@ -58,7 +58,8 @@ struct ViewLayerResult {
     float sigma_albedo = 0.0f;            // the albedo bandwidth used (0: the term was off)
     bool diffuse_without_albedo = false;  // the diffuse light passes were filtered without it
     /// Where the filter's luminance variance came from: "halves" (measured per pixel from two
-    /// half renders), "estimated" (from each pixel's neighbourhood), or "" (the filter uses none).
+    /// half renders), "estimated" (from each pixel's neighbourhood); for the bilateral family,
+    /// "halves: per term" (each term's noise figure measured from them) or "".
     std::string variance;
     double load_ms = 0.0, filter_ms = 0.0;
     /// filter_ms by stage, in order: prepare (guides, repair, recombination check, terms),
