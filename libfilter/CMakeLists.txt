@@ -16,6 +16,7 @@ add_library(filter_core STATIC
   src/cycles/output_layout.cpp
   src/pipeline/guides.cpp
   src/pipeline/half_variance.cpp
+  src/pipeline/reprojection.cpp
   src/pipeline/features.cpp
   src/pipeline/statistics.cpp
   src/pipeline/repair.cpp

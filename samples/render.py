@@ -40,6 +40,9 @@ def parse_args():
     p.add_argument("--stereo", action="store_true", help="render left and right views")
     p.add_argument("--sample-offset", type=int, default=0,
                    help="skip this many samples of the sequence (Cycles' sample_offset)")
+    p.add_argument("--frames", metavar="A-B",
+                   help="render frames A to B of the scene's animation, with the Vector pass (motion "
+                        "blur off); --out is a pattern such as DIR/moving_####.exr")
     p.add_argument("--halves", action="store_true",
                    help="render each sample count N as halves A and B of N/2 samples each")
     return p.parse_args(argv)
@@ -76,6 +79,9 @@ def main():
         bpy.context.scene.render.image_settings.views_format = 'MULTIVIEW'
     if args.save_blend:
         bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(args.save_blend))
+    if args.frames:
+        render_frames(args)
+        return
     jobs = []  # (samples, sample offset, path)
     if args.out:
         jobs += halves(spps[0], args.out) if args.halves else [(spps[0], args.sample_offset, args.out)]
@@ -92,6 +98,23 @@ def main():
         bpy.context.scene.cycles.samples = n
         bpy.context.scene.cycles.sample_offset = offset
         render_to(path)
+
+
+def render_frames(args):
+    """Frames A-B of the animation at the first --spp, with the Vector pass Cycles writes
+    only without motion blur."""
+    first, last = (int(v) for v in args.frames.split("-"))
+    if not args.out or "#" not in args.out:
+        sys.exit("render.py: --frames needs --out with a '#' pattern, such as DIR/moving_####.exr")
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = first, last
+    scene.render.use_motion_blur = False
+    bpy.context.view_layer.use_pass_vector = True
+    scene.cycles.samples = int(args.spp.split(",")[0])
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    scene.render.filepath = os.path.abspath(args.out)
+    bpy.ops.render.render(animation=True)
+    print(f"render.py: wrote frames {first}-{last} as {args.out}", flush=True)
 
 
 def halves(n, path):

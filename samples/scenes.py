@@ -12,7 +12,7 @@ import math
 
 import bpy
 
-SCENES = ("box", "textured", "glossy_glass", "dof", "fog", "interior")
+SCENES = ("box", "textured", "glossy_glass", "dof", "fog", "interior", "moving")
 
 
 def _clear():
@@ -281,6 +281,25 @@ def build_interior():
     _world((0.05, 0.07, 0.1), 0.5)
 
 
+def build_moving():
+    """An animation, frames 1-8: in the Cornell box, a cube slides from left to right in
+    front of the tall block (uncovering what it passed) while the camera pans and rises."""
+    build_box()
+    scene = bpy.context.scene
+    scene.frame_start, scene.frame_end = 1, 8
+    cube = bpy.data.objects["Short"]
+    cam = scene.camera
+    for frame, t in ((1, 0.0), (8, 1.0)):
+        cube.location = (-0.6 + 1.1 * t, -0.35, 0.3)
+        cube.keyframe_insert("location", frame=frame)
+        cam.location = (-0.25 + 0.5 * t, -3.9, 0.9 + 0.2 * t)
+        cam.keyframe_insert("location", frame=frame)
+    for obj in (cube, cam):  # the same step every frame
+        for curve in obj.animation_data.action.fcurves:
+            for key in curve.keyframe_points:
+                key.interpolation = 'LINEAR'
+
+
 BUILDERS = {
     "box": build_box,
     "textured": build_textured,
@@ -288,6 +307,7 @@ BUILDERS = {
     "dof": build_dof,
     "fog": build_fog,
     "interior": build_interior,
+    "moving": build_moving,
 }
 
 

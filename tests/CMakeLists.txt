@@ -34,6 +34,7 @@ lf_gtest(unit test_parameters filter_core)
 lf_gtest(unit test_auto filter_core)
 lf_gtest(unit test_light_return filter_core)
 lf_gtest(unit test_exr_zip filter_core)
+lf_gtest(unit test_reprojection filter_core)
 lf_gtest(unit test_parameter_api libfilter::filter)
 
 # docs/api.md is what the library lists (cycles-filter params --markdown).
@@ -64,6 +65,7 @@ set_tests_properties(render_fixtures PROPERTIES FIXTURES_SETUP renders TIMEOUT 6
 lf_gtest(render test_exr_io filter_core)
 lf_gtest(render test_filters filter_core)
 lf_gtest(render test_robustness filter_core)
+lf_gtest(render test_reprojection_render filter_core)
 lf_gtest(render test_api libfilter::filter PkgConfig::OIIO)
 lf_gtest(render test_stress libfilter::filter)
 lf_gtest(render test_image_api libfilter::filter PkgConfig::OIIO)

@@ -37,6 +37,15 @@ r two_layers.exr --scene box --res 64 --spp 4 --second-layer "Back Layer"
 r stereo.exr --scene box --res 64 --spp 4 --stereo
 r fog_4spp.exr --scene fog --res 64 --spp 4
 r interior_4spp.exr --scene interior --res 64 --spp 4
+rf() {  # rf PATTERN FIRST LAST ARGS...: render frames FIRST-LAST as PATTERN (#### the frame) unless there
+  local pattern=$1 first=$2 last=$3; shift 3
+  local last_file=${pattern/\#\#\#\#/$(printf %04d "$last")}
+  [ -s "$out/$last_file" ] && return 0
+  blender -b --factory-startup --python "$render" -- "$@" --frames "$first-$last" --out "$out/$pattern" \
+    >"$out/${pattern%%#*}frames.log" 2>&1 || { cat "$out/${pattern%%#*}frames.log"; exit 1; }
+  [ -s "$out/$last_file" ] || { echo "blender wrote no $out/$last_file"; cat "$out/${pattern%%#*}frames.log"; exit 1; }
+}
 rh fog_4spp --scene fog --res 64 --spp 4
 rh box_16spp --scene box --res 96 --spp 16
+rf "moving_####.exr" 1 3 --scene moving --res 64 --spp 4
 echo "fixtures in $out"

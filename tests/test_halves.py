@@ -104,6 +104,22 @@ class Halves(unittest.TestCase):
             self.assertFalse(os.path.exists(out("refused.exr")), why)
             self.assertEqual(read_bytes(y), before)
 
+    def test_a_sequence_of_halves(self):
+        # Two '#' patterns: frame N of the first beside frame N of the second.
+        seq = out("seq")
+        os.makedirs(seq, exist_ok=True)
+        for f in (1, 2):
+            for half in ("A", "B"):
+                link = os.path.join(seq, f"{half}_{f:04d}.exr")
+                if not os.path.exists(link):
+                    os.symlink(fx(f"fog_4spp_{half}.exr"), link)
+        r = run("--halves", os.path.join(seq, "A_####.exr"), os.path.join(seq, "B_####.exr"),
+                "-o", os.path.join(seq, "out_####.exr"), "--json")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        for f in (1, 2):
+            self.assertTrue(os.path.exists(os.path.join(seq, f"out_{f:04d}.exr")), f)
+        self.assertIn(os.path.join(seq, "B_0002.exr"), r.stdout)
+
     def test_usage(self):
         for args in ([fx("fog_4spp_A.exr")], [fx("fog_4spp_A.exr"), fx("fog_4spp_B.exr"), fx("fog_4spp.exr")]):
             r = run("--halves", *args, "-o", out("usage.exr"))

@@ -20,10 +20,6 @@ std::string into_folder(const std::string& folder, const std::string& input) {
     return (fs::path(folder) / (fs::path(input).stem().string() + ".denoised.exr")).string();
 }
 
-}  // namespace
-
-namespace {
-
 // The renders the outputs are named after: every INPUT, or with --halves the first half.
 std::vector<std::string> primary_inputs(const DenoiseOptions& o) {
     if (o.halves) return {o.inputs.begin(), o.inputs.begin() + std::min<long>(1, long(o.inputs.size()))};

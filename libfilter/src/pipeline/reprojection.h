@@ -1,0 +1,62 @@
+// Reprojection: a neighbour frame's planes fetched at where this frame's pixels were (or will
+// be) in it, through Cycles' Vector pass, so that samples rendered for another frame count for
+// this one (Schied et al. 2017, "Spatiotemporal Variance-Guided Filtering"; the lecture's
+// "Reprojection"). A render is offline, so the next frame serves as well as the previous.
+//
+// Cycles' Vector pass (motion blur off; Blender writes none with it on), as Blender 3.4.1
+// writes it, checked on a render of an object moving right and up (docs/temporal.md): per
+// pixel, in pixels, with y up (the file's rows count down):
+//   (X, Y) = where the surface point was in the previous frame, minus where it is now;
+//   (Z, W) = where it is now, minus where it will be in the next frame.
+// So pixel (x, row) was at (x + X, row - Y) in the previous frame, and will be at
+// (x - Z, row + W) in the next.
+#pragma once
+
+#include <vector>
+
+#include "core/image.h"
+#include "pipeline/guides.h"
+
+namespace lf {
+
+enum class Towards { Previous, Next };
+
+/// Where pixel (x, row) of this frame lies in the neighbour frame, from its Vector pass
+/// values v = (X, Y, Z, W) (pixel centres at integer coordinates).
+inline void position_in(Towards t, const float v[4], int x, int row, float& nx, float& ny) {
+    if (t == Towards::Previous) nx = float(x) + v[0], ny = float(row) - v[1];
+    else nx = float(x) - v[2], ny = float(row) + v[3];
+}
+
+/// When a neighbour's sample is the same surface as this pixel's (disocclusions and objects
+/// crossing fail): its guides, fetched at the reprojected position, against this pixel's.
+struct ReprojectionTests {
+    float normal_cos = 0.9f;     // the normals' cosine at least this (about 25 degrees)
+    float depth_relative = 0.05f;  // depths within this fraction of this pixel's
+    float albedo = 0.1f;         // every albedo channel within this
+    float max_motion = 4096.0f;  // pixels; a vector longer than this is not a motion
+};
+
+/// What reproject() kept and why it rejected the rest, in pixels.
+struct ReprojectionCounts {
+    long long kept = 0, nonfinite = 0, outside = 0, disagree = 0;
+    long long rejected() const { return nonfinite + outside + disagree; }
+};
+
+struct Reprojected {
+    Image planes;                      // the neighbour's planes at this frame's pixels; 0 where rejected
+    std::vector<unsigned char> valid;  // 1 where kept
+    ReprojectionCounts counts;
+};
+
+/// Fetches `there` (any number of planes of the neighbour frame, this frame's size) bilinearly
+/// at the positions `vector` (this frame's Vector pass, 4 planes) gives towards that frame.
+/// A sample is rejected, never read, where the vector is not finite or longer than
+/// max_motion, where any of its four bilinear taps falls outside the image, or where the
+/// neighbour's guides `there_guides` at the position disagree with `here` (tests: each guide
+/// only where both frames have it; a miss, depth 0, matches only a miss). Rows run in parallel;
+/// the result does not depend on the thread count.
+Reprojected reproject(const Image& there, const Image& vector, Towards towards, const Guides& here,
+                      const Guides& there_guides, const ReprojectionTests& tests = {});
+
+}  // namespace lf

@@ -1,0 +1,117 @@
+// Reprojection through a Vector pass, on synthetic frames whose motion is known.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include <tbb/task_arena.h>
+
+#include "pipeline/reprojection.h"
+
+namespace lf {
+namespace {
+
+constexpr int W = 32, H = 24;
+
+// A smooth pattern, so that a bilinear fetch between pixels has a value to check.
+float pattern(float x, float y) { return 1.0f + 0.25f * x + 0.5f * y + 0.01f * x * y; }
+
+Image frame_of(float dx = 0, float dy = 0) {
+    Image im(W, H, 1);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) im.plane(0)[size_t(y) * W + x] = pattern(float(x) + dx, float(y) + dy);
+    return im;
+}
+
+// A Vector pass moving every pixel by the same (X, Y, Z, W).
+Image vectors(float X, float Y, float Z, float Wv) {
+    Image v(W, H, 4);
+    for (size_t i = 0; i < v.pixels(); ++i) v.plane(0)[i] = X, v.plane(1)[i] = Y, v.plane(2)[i] = Z, v.plane(3)[i] = Wv;
+    return v;
+}
+
+Guides flat_depth(float d) {
+    Guides g;
+    g.depth = Image(W, H, 1);
+    for (float& v : g.depth.data) v = d;
+    return g;
+}
+
+TEST(Reprojection, FollowsTheVectorsToThePreviousAndNextFrame) {
+    // (X, Y) = (-3, +2): each point was 3 px left and 2 px up (y up) in the previous frame,
+    // so pixel (x, row) was at (x - 3, row - 2). The neighbour's pixel (x', row') holds
+    // pattern(x', row').
+    const Image there = frame_of();
+    const Guides g = flat_depth(5.0f);
+    const Reprojected r = reproject(there, vectors(-3.0f, 2.0f, 0, 0), Towards::Previous, g, g);
+    long long outside = 0;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const size_t i = size_t(y) * W + x;
+            if (x < 3 || y < 2) {
+                ++outside;
+                EXPECT_EQ(r.valid[i], 0) << x << "," << y;
+                EXPECT_EQ(r.planes.plane(0)[i], 0.0f);
+            } else {
+                ASSERT_EQ(r.valid[i], 1) << x << "," << y;
+                EXPECT_NEAR(r.planes.plane(0)[i], pattern(float(x - 3), float(y - 2)), 1e-4f);
+            }
+        }
+    EXPECT_EQ(r.counts.outside, outside);
+    EXPECT_EQ(r.counts.kept, W * H - outside);
+
+    // Towards the next frame the point moves by -(Z, W): (Z, W) = (1.5, -0.5) puts pixel
+    // (x, row) at (x - 1.5, row - 0.5), between pixels: the bilinear mean of four.
+    const Reprojected n = reproject(there, vectors(0, 0, 1.5f, -0.5f), Towards::Next, g, g);
+    const size_t i = size_t(10) * W + 10;
+    ASSERT_EQ(n.valid[i], 1);
+    const float* p = there.plane(0);  // (8.5, 9.5): columns 8 and 9 of rows 9 and 10
+    const float four = 0.25f * (p[9 * W + 8] + p[9 * W + 9] + p[10 * W + 8] + p[10 * W + 9]);
+    EXPECT_NEAR(n.planes.plane(0)[i], four, 1e-5f);
+}
+
+TEST(Reprojection, RejectsBadVectorsAndOtherSurfaces) {
+    const Image there = frame_of();
+    Image v = vectors(1.0f, 0.0f, 0, 0);
+    const size_t nan_at = size_t(5) * W + 5, huge_at = size_t(6) * W + 6;
+    v.plane(0)[nan_at] = std::numeric_limits<float>::quiet_NaN();
+    v.plane(1)[huge_at] = 1e30f;
+    Guides here = flat_depth(5.0f), before = flat_depth(5.0f);
+    // A nearer object covered columns 20-23 in the neighbour frame: here they see the far
+    // surface again (a disocclusion), whose history there is the object's.
+    for (int y = 0; y < H; ++y)
+        for (int x = 20; x < 24; ++x) before.depth.plane(0)[size_t(y) * W + x] = 2.0f;
+    // Where the neighbour saw nothing (a miss, depth 0) this pixel's surface did not exist.
+    before.depth.plane(0)[size_t(12) * W + 5] = 0.0f;
+    const Reprojected r = reproject(there, v, Towards::Previous, here, before);
+    EXPECT_EQ(r.valid[nan_at], 0);
+    EXPECT_EQ(r.valid[huge_at], 0);
+    EXPECT_EQ(r.counts.nonfinite, 2);
+    for (int y = 0; y < H; ++y) {
+        // x + 1 in [20, 24) reads the object: x in [19, 23) (the shift is whole pixels).
+        for (int x = 19; x < 23; ++x) EXPECT_EQ(r.valid[size_t(y) * W + x], 0) << x << "," << y;
+        EXPECT_EQ(r.valid[size_t(y) * W + 18], 1) << y;  // reads column 19, the far surface
+        EXPECT_EQ(r.valid[size_t(y) * W + W - 1], 0) << y;  // reads column W, outside
+    }
+    EXPECT_EQ(r.valid[size_t(12) * W + 4], 0);  // reads the miss at (5, 12)
+    EXPECT_EQ(r.counts.outside, H);
+    EXPECT_EQ(r.counts.disagree, 4 * H + 1);
+    EXPECT_EQ(r.counts.kept + r.counts.rejected(), W * H);
+    // Nothing rejected reads the neighbour: the planes stay 0 there.
+    for (size_t i = 0; i < r.valid.size(); ++i)
+        if (!r.valid[i]) EXPECT_EQ(r.planes.plane(0)[i], 0.0f);
+}
+
+TEST(Reprojection, TheSameForAnyThreadCount) {
+    const Image there = frame_of();
+    const Guides g = flat_depth(3.0f);
+    const Image v = vectors(-0.3f, 0.7f, 0, 0);
+    Reprojected one, all = reproject(there, v, Towards::Previous, g, g);
+    tbb::task_arena(1).execute([&] { one = reproject(there, v, Towards::Previous, g, g); });
+    EXPECT_EQ(one.planes.data, all.planes.data);
+    EXPECT_EQ(one.valid, all.valid);
+    EXPECT_GT(all.counts.kept, 0);
+}
+
+}  // namespace
+}  // namespace lf
