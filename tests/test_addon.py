@@ -117,16 +117,18 @@ class Addon(unittest.TestCase):
         self.assertLessEqual(peaks[99], 1.05 * peaks[9], peaks)
 
     def test_two_halves(self):
-        # Each frame rendered as two halves of its 4 samples (sample_offset 0 and 2): the
-        # halves, their whole render and its denoised image are written; the denoise uses
-        # the variance the halves measure.
+        # The scene's frames 1-2, each rendered as two halves of its 4 samples (sample_offset
+        # 0 and 2): the halves, their whole render and its denoised image are written; the
+        # denoise uses the variance the halves measure.
         r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("halves_####"), "--python-expr",
-                    "import cycles_filter; cycles_filter.render_halves(animation=False)")
+                    "import cycles_filter; cycles_filter.render_halves()")
         out = r.stdout + r.stderr
         self.assertEqual(r.returncode, 0, out)
-        for name in ("halves_0001_A.exr", "halves_0001_B.exr", "halves_0001.exr", "halves_0001.denoised.exr"):
-            self.assertTrue(os.path.exists(w(name)), name + "\n" + out)
-        self.assertIn("rendered frame 1 as two halves of 2 samples", out)
+        for f in (1, 2):
+            for name in (f"halves_000{f}_A.exr", f"halves_000{f}_B.exr", f"halves_000{f}.exr",
+                         f"halves_000{f}.denoised.exr"):
+                self.assertTrue(os.path.exists(w(name)), name + "\n" + out)
+            self.assertIn(f"rendered frame {f} as two halves of 2 samples", out)
         self.assertIn("variance: halves", out)
         self.assertNotIn("error", out.replace("sample_offset", ""))
         hdr = lambda p: subprocess.run(["iinfo", "-v", p], capture_output=True, text=True).stdout
@@ -137,6 +139,13 @@ class Addon(unittest.TestCase):
                         relmse(w("halves_0001.exr"), w("ref_0001.exr")))
         # Not one denoise per half: only the pair is denoised.
         self.assertNotIn("denoised " + w("halves_0001_A.exr"), out)
+
+    def test_two_halves_need_an_even_sample_count(self):
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("odd_####"), "--python-expr",
+                    "import bpy, cycles_filter; bpy.context.scene.cycles.samples = 3; "
+                    "cycles_filter.render_halves(animation=False)")
+        self.assertIn("cycles-filter: error: two halves need an even sample count of 2 or more, not 3", r.stdout)
+        self.assertFalse([f for f in os.listdir(WORK) if f.startswith("odd_")])
 
     def test_only_the_passes_the_scene_needs(self):
         r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("passes_####"), "-f", "1")

@@ -143,7 +143,8 @@ def render_halves(animation=None, scene=None):
     """Renders the scene's frames (an animation: its frame range; a still: the current frame)
     as two halves each, and writes the whole render and its denoised image per frame. For
     `blender -b ... --python-expr "import cycles_filter; cycles_filter.render_halves()"`;
-    `animation` defaults to True in the background when the range has several frames."""
+    `animation` defaults to True when the scene's frame range has several frames. A sample
+    count that cannot be halved is logged as an error, and nothing is rendered."""
     scene = scene or bpy.context.scene
     if animation is None:
         animation = scene.frame_end > scene.frame_start
@@ -154,7 +155,10 @@ def render_halves(animation=None, scene=None):
         except Exception as e:  # the halves are kept as rendered
             log_error(f"denoising halves {a} + {b} failed: {e} (the halves are kept as rendered)")
 
-    halves.render_halves(scene, animation, denoise, lambda s: scene_passes.configure(s, log), log)
+    try:
+        halves.render_halves(scene, animation, denoise, lambda s: scene_passes.configure(s, log), log)
+    except ValueError as e:
+        log_error(str(e))
 
 
 _render_started = [0.0]

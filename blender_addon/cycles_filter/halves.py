@@ -1,7 +1,7 @@
 """Rendering each frame as two halves of its sample budget, and denoising them as one.
 
 Cycles renders samples [0, N/2) with sample_offset 0 and [N/2, N) with sample_offset N/2: two
-renders of independent noise whose mean is the N-sample render. libfilter measures each
+renders of independent noise which together are a render of all N samples. libfilter measures each
 pixel's variance from them. A render handler cannot start a render, so this is an entry
 point that renders the frames in turn, headless too:
 
@@ -11,7 +11,6 @@ point that renders the frames in turn, headless too:
 For each frame it writes <frame>_A.exr and <frame>_B.exr (the halves), <frame>.exr (the whole
 render, their mean, as Blender would have written it) and <frame><suffix>.exr (denoised).
 """
-import os
 import time
 
 import bpy
@@ -34,12 +33,11 @@ def render_half(scene, path, samples, offset):
     return time.perf_counter() - t0
 
 
-def render_frame(scene, frame, denoise, log):
-    """Renders `frame` as its two halves, then has `denoise(a, b, whole)` write the rest."""
-    n = scene.cycles.samples
-    if n < 2 or n % 2:
-        raise ValueError(f"two halves need an even sample count of 2 or more, not {n}")
+def render_frame(scene, frame, n, output, denoise, log):
+    """Renders `frame` as its two halves of n/2 samples, named after the frame's file under
+    the scene's `output` path, then has `denoise(a, b, whole)` write the rest."""
     scene.frame_set(frame)
+    scene.render.filepath = output  # each half's render set it to the half's file
     whole = scene.render.frame_path(frame=frame)
     stem = whole[:-4] if whole.lower().endswith(".exr") else whole
     a, b = stem + "_A.exr", stem + "_B.exr"
@@ -51,14 +49,18 @@ def render_frame(scene, frame, denoise, log):
 
 def render_halves(scene, animation, denoise, configure, log):
     """Renders the frames (the scene's range, or the current frame) as halves; restores the
-    scene's samples, offset and output path after, whatever happens."""
+    scene's samples, offset and output path after, whatever happens. Raises ValueError,
+    before any render, for a sample count that cannot be halved."""
+    n = scene.cycles.samples
+    if n < 2 or n % 2:
+        raise ValueError(f"two halves need an even sample count of 2 or more, not {n}")
     r = scene.render
-    saved = (scene.cycles.samples, scene.cycles.sample_offset, r.filepath, scene.frame_current)
+    saved = (n, scene.cycles.sample_offset, r.filepath, scene.frame_current)
     configure(scene)
     active[0] = True
     try:
         for f in frames_of(scene, animation):
-            render_frame(scene, f, denoise, log)
+            render_frame(scene, f, n, saved[2], denoise, log)
     finally:
         active[0] = False
         scene.cycles.samples, scene.cycles.sample_offset, r.filepath = saved[:3]
