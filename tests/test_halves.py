@@ -59,6 +59,14 @@ class Halves(unittest.TestCase):
         b = channel(full, "ViewLayer.Combined.R", out("theirs.exr"))
         self.assertFalse(same_values(a, b, 1e-3)[0])
 
+    def test_the_text_report_names_both_halves(self):
+        r = self.halves("-o", out("text.exr"))
+        self.assertEqual(r.returncode, 0, r.stderr)
+        first = r.stdout.splitlines()[0]
+        self.assertTrue(first.startswith(fx("fog_4spp_A.exr") + " + " + fx("fog_4spp_B.exr") + " -> "), first)
+        self.assertIn("rendered at 4 spp", first)
+        self.assertIn("variance from the halves", r.stdout)
+
     def test_halves_denoise_against_the_reference(self):
         r = run("--halves", fx("box_16spp_A.exr"), fx("box_16spp_B.exr"), "-o", out("box.exr"), "--json",
                 "--reference", fx("box_reference.exr"))

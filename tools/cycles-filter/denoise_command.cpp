@@ -177,7 +177,8 @@ json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& lab
 }
 
 void print_text(const json& r) {
-    std::printf("%s -> %s  (%dx%d, filter %s", r["input_file"].get<std::string>().c_str(),
+    const std::string half_b = r.contains("half_b_file") ? " + " + r["half_b_file"].get<std::string>() : "";
+    std::printf("%s%s -> %s  (%dx%d, filter %s", r["input_file"].get<std::string>().c_str(), half_b.c_str(),
                 r["output_file"].get<std::string>().c_str(), r["width"].get<int>(),
                 r["height"].get<int>(), r["filter"].get<std::string>().c_str());
     const auto& rd = r["render"];
@@ -186,8 +187,11 @@ void print_text(const json& r) {
                     rd["render_time"].get<std::string>().c_str());
     std::printf(")\n");
     for (const auto& l : r["layers"]) {
-        std::printf("  layer %-12s %s:", l["name"].get<std::string>().c_str(),
-                    l["path"].get<std::string>().c_str());
+        const std::string variance = l.value("variance", "") == "halves" ? ", variance from the halves"
+                                     : l.value("variance", "") == "halves: per term" ? ", noise from the halves"
+                                                                                      : "";
+        std::printf("  layer %-12s %s%s:", l["name"].get<std::string>().c_str(), l["path"].get<std::string>().c_str(),
+                    variance.c_str());
         for (const auto& t : l["terms"])
             if (t["filtered"].get<bool>()) std::printf(" %s", t["pass"].get<std::string>().c_str());
         std::printf("\n");
