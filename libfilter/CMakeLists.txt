@@ -17,6 +17,7 @@ add_library(filter_core STATIC
   src/pipeline/guides.cpp
   src/pipeline/half_variance.cpp
   src/pipeline/reprojection.cpp
+  src/pipeline/temporal_window.cpp
   src/pipeline/features.cpp
   src/pipeline/statistics.cpp
   src/pipeline/repair.cpp

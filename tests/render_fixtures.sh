@@ -48,4 +48,5 @@ rf() {  # rf PATTERN FIRST LAST ARGS...: render frames FIRST-LAST as PATTERN (##
 rh fog_4spp --scene fog --res 64 --spp 4
 rh box_16spp --scene box --res 96 --spp 16
 rf "moving_####.exr" 1 3 --scene moving --res 64 --spp 4
+rf "moving_ref_####.exr" 2 2 --scene moving --res 64 --spp 256
 echo "fixtures in $out"

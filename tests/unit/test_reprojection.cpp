@@ -7,6 +7,7 @@
 #include <tbb/task_arena.h>
 
 #include "pipeline/reprojection.h"
+#include "pipeline/temporal_window.h"
 
 namespace lf {
 namespace {
@@ -111,6 +112,19 @@ TEST(Reprojection, TheSameForAnyThreadCount) {
     EXPECT_EQ(one.planes.data, all.planes.data);
     EXPECT_EQ(one.valid, all.valid);
     EXPECT_GT(all.counts.kept, 0);
+}
+
+TEST(WindowMean, AveragesTheSamplesEachPixelHas) {
+    Image here(2, 1, 1);
+    here.data = {1.0f, 1.0f};
+    Reprojected a, b;
+    a.planes = Image(2, 1, 1), b.planes = Image(2, 1, 1);
+    a.planes.data = {3.0f, 7.0f}, a.valid = {1, 0};  // pixel 1's history rejected
+    b.planes.data = {5.0f, std::numeric_limits<float>::quiet_NaN()}, b.valid = {1, 1};  // a NaN does not count
+    const WindowMean w = window_mean(here, {&a, &b});
+    EXPECT_EQ(w.samples, (std::vector<unsigned char>{3, 1}));
+    EXPECT_FLOAT_EQ(w.planes.data[0], 3.0f);  // (1 + 3 + 5) / 3
+    EXPECT_EQ(w.planes.data[1], 1.0f);        // its own value, untouched
 }
 
 }  // namespace
