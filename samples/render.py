@@ -6,8 +6,8 @@
 writes renders/box/box_<N>spp.exr for each N, and renders/box/reference.exr.
 `--out FILE.exr --spp N` renders a single file instead; `--save-blend FILE` saves the scene.
 `--halves` renders each N as two independent halves of N/2 samples, at sample offsets 0 and
-N/2 (Cycles' sample_offset): <scene>_<N>spp_A.exr and _B.exr, whose mean is the N-sample
-render (`cycles-filter --halves A B`). Rendering is reproducible: fixed seed, adaptive
+N/2 (Cycles' sample_offset): <scene>_<N>spp_A.exr and _B.exr, together the N-sample budget
+(`cycles-filter --halves A B`). Rendering is reproducible: fixed seed, adaptive
 sampling off.
 """
 import argparse
@@ -118,7 +118,7 @@ def render_frames(args):
 
 
 def halves(n, path):
-    """The two renders of N/2 samples whose mean is the N-sample render at `path`."""
+    """The two renders of N/2 samples that share the N-sample budget of `path`."""
     if n < 2 or n % 2:
         sys.exit(f"render.py: --halves needs an even sample count, not {n}")
     stem = path[:-4] if path.endswith(".exr") else path
