@@ -22,11 +22,13 @@ namespace {
 
 const char* kTypes[] = {"separable", "atrous", "manifold", "bilateral", "auto"};
 
+// The first view layer of `f`, loaded.
+lf::LoadedViewLayer first_layer(const lf::ExrFile& f) { return lf::load_view_layer(f, f.layers().at(0)); }
+
 const lf::LoadedViewLayer& workload() {
     static const lf::LoadedViewLayer loaded = [] {
         const char* path = std::getenv("LF_BENCH_EXR");
-        lf::ExrFile f = lf::open_exr(path ? path : "glass_1080p.exr");
-        return lf::load_view_layer(f, f.layers().at(0));
+        return first_layer(lf::open_exr(path ? path : "glass_1080p.exr"));
     }();
     return loaded;
 }
@@ -38,8 +40,7 @@ const lf::LoadedViewLayer& halves_workload() {
         const std::string pair = env ? env : "";
         const size_t comma = pair.find(',');
         if (comma == std::string::npos) return lf::LoadedViewLayer{};
-        lf::ExrFile f = lf::open_exr_halves(pair.substr(0, comma), pair.substr(comma + 1));
-        return lf::load_view_layer(f, f.layers().at(0));
+        return first_layer(lf::open_exr_halves(pair.substr(0, comma), pair.substr(comma + 1)));
     }();
     return loaded;
 }

@@ -206,9 +206,8 @@ std::vector<ViewLayerPasses> ExrFile::layers() const {
 }
 
 std::string ExrFile::attribute(const std::string& name) const {
-    if (second_half)
-        for (const auto& [key, value] : whole_render_attributes(*this))
-            if (key == name) return value;
+    for (const auto& [key, value] : attribute_overrides)
+        if (key == name) return value;
     if (specs.empty()) return "";
     const OIIO::ParamValue* p = specs[0].find_attribute(name);
     return p ? p->get_string() : "";
@@ -265,6 +264,7 @@ ExrFile open_exr_halves(const std::string& path_a, const std::string& path_b, lo
     auto b = std::make_shared<const ExrFile>(open_exr(path_b, max_pixels));
     check_halves(a, *b);
     a.second_half = std::move(b);
+    a.attribute_overrides = whole_render_attributes(a);
     return a;
 }
 
@@ -295,9 +295,7 @@ void read_halves(const ExrFile& file, const std::vector<int>& indices, const std
         if (!a[size_t(i)]) a[size_t(i)] = own.emplace_back(n).data();
         a_planes.push_back(a[size_t(i)]);
     }
-    ExrFile half_a = file;
-    half_a.second_half.reset();
-    read_channels(half_a, needed, a_planes);
+    read_channels_by_chunk(file, needed, a_planes, nullptr);  // half A alone (check_halves: scanline)
     combine_half_b(half_b, rules, a, diff);
     if (scans) {
         scans->assign(indices.size(), ValueScan{});
@@ -412,8 +410,7 @@ void write_exr_by_chunk(const std::string& tmp, const ExrFile& src, const std::v
     }
     std::vector<std::pair<std::string, std::string>> extra;
     if (!options.settings.empty()) extra.emplace_back(kSettingsAttribute, options.settings);
-    if (src.second_half)
-        for (auto& kv : whole_render_attributes(src)) extra.push_back(std::move(kv));
+    extra.insert(extra.end(), src.attribute_overrides.begin(), src.attribute_overrides.end());
     ExrChunkWriter out(tmp, in, 0, channels, options.compression, options.zip_level, extra);
 
     // Where each output channel comes from: a given plane, or input channel `from`.
@@ -503,6 +500,7 @@ void write_exr_by_strip(const std::string& path, const std::string& tmp, const E
     spec.tile_width = spec.tile_height = spec.tile_depth = 0;
     spec.erase_attribute("oiio:subimages");
     if (!options.settings.empty()) spec.attribute(kSettingsAttribute, options.settings);
+    for (const auto& [key, value] : src.attribute_overrides) spec.attribute(key, value);
     for (size_t i = 0; i < src.channels.size(); ++i) {
         slots.push_back({int(i), nullptr});
         spec.channelnames.push_back(src.channels[i].name);

@@ -9,6 +9,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/image.h"
@@ -38,6 +39,9 @@ struct ExrFile {
     /// Half B of a render read as two halves (open_exr_halves): this file is half A, and every
     /// read and write of its pixels gives the whole render (half_renders.h).
     std::shared_ptr<const ExrFile> second_half;
+    /// Header attributes this file gives, and writes, in place of its own (two halves: the
+    /// whole render's sample counts).
+    std::vector<std::pair<std::string, std::string>> attribute_overrides;
 
     /// The view layers (and views) found, each with its passes, in file order.
     std::vector<ViewLayerPasses> layers() const;

@@ -31,7 +31,7 @@ bool first_sample_only(const ExrChannel& c) {
     return p == "IndexOB" || p == "IndexMA" || p == "Position" || p.rfind("Crypto", 0) == 0;
 }
 
-// A header attribute as the file holds it (ExrFile::attribute gives a whole render's).
+// A header attribute as the file holds it (not its attribute_overrides).
 std::string header_attribute(const ExrFile& f, const std::string& name) {
     const OIIO::ParamValue* p = f.specs.empty() ? nullptr : f.specs[0].find_attribute(name);
     return p ? p->get_string() : "";

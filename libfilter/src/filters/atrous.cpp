@@ -655,6 +655,30 @@ std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, in
     return var;
 }
 
+// Each term's luminance variance: measured where `variances` gives it (copied), else
+// estimated from its neighbourhood where its levels reach (none is estimated for a term
+// that was measured).
+std::vector<Buffer> term_variances(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs,
+                                   const std::vector<float>& cap, const std::vector<Span>& spans,
+                                   const std::function<int(int)>& levels_of, const std::vector<const float*>& variances) {
+    auto measured = [&](int k) { return size_t(k) < variances.size() ? variances[size_t(k)] : nullptr; };
+    const int L = int(l.size());
+    bool estimate = false;
+    for (int k = 0; k < L; ++k) estimate = estimate || (!measured(k) && levels_of(k) > 0);
+    std::vector<Buffer> var;
+    if (estimate) {
+        var = estimate_luminance_variance(l, W, H, fs, cap, variance_ranges(spans, W, H, [&](int k) {
+            return measured(k) ? 0 : levels_of(k);
+        }));
+    } else {
+        for (int k = 0; k < L; ++k) var.emplace_back(l[size_t(k)].size());
+    }
+    for (int k = 0; k < L; ++k)
+        if (const float* v = measured(k))
+            parallel_chunks(var[size_t(k)].size(), size_t(W), [&](size_t b, size_t e) { std::copy(v + b, v + e, var[size_t(k)].data() + b); });
+    return var;
+}
+
 }  // namespace
 
 namespace {
@@ -772,10 +796,7 @@ void atrous_levels(const Image& input, Image* consumed, const FeatureStack& fs, 
     luminance_of_terms(color, masks, l, lum_eps);
     const std::vector<Span> spans = mask_spans(masks, W, H);
     const std::function<int(int)> levels_of = [&](int k) { return size_t(k) < term_levels.size() ? term_levels[size_t(k)] : p.levels; };
-    std::vector<Buffer> var = estimate_luminance_variance(l, W, H, fs, cap, variance_ranges(spans, W, H, levels_of));
-    for (int k = 0; k < L && size_t(k) < variances.size(); ++k)
-        if (const float* v = variances[size_t(k)])
-            parallel_chunks(var[size_t(k)].size(), size_t(W), [&](size_t b, size_t e) { std::copy(v + b, v + e, var[size_t(k)].data() + b); });
+    std::vector<Buffer> var = term_variances(l, W, H, fs, cap, spans, levels_of, variances);
     for (int k = 0; k < L; ++k) var_next.emplace_back(color.pixels());  // not a copy of one: that is a serial memcpy each
     const Buffer inv_z = depth_scale(ld, W, H, p.sigma_depth);
     int max_levels = 0;

@@ -44,6 +44,14 @@ int noise_sample_step(int W, int H) {
 
 namespace {
 int sampled_rows(int H, int step) { return H < 3 ? 0 : (H - 3) / step + 1; }  // y = 1 + step k <= H - 2
+
+// The standard deviation of noise from |samples| of it (mean_abs their mean): 1.4826 times
+// their median. Sparse, heavy-tailed noise (1-4 spp indirect light: most pixels 0) has a
+// median of 0; half the mean-based estimate (mean |r| = 0.798 sigma for Gaussian noise)
+// keeps it from reading as noise-free.
+double robust_sigma(const std::vector<float>& abs_samples, double mean_abs) {
+    return std::max(1.4826 * kth_smallest(abs_samples, abs_samples.size() / 2), 0.5 * mean_abs / 0.798);
+}
 }  // namespace
 
 std::vector<unsigned char> flat_pixels(const FeatureStack& fs, const Buffer& ld, int W, int H) {
@@ -118,12 +126,7 @@ double relative_noise(const Image& im, const std::vector<unsigned char>& flat, i
     mean_r /= double(r.size());
     mean /= double(r.size());
     if (mean <= 0) return 0.0;
-    // Sparse, heavy-tailed noise (1-4 spp indirect light: most pixels 0) has a median residual
-    // of 0; half the mean-based estimate (mean |r| = 0.798 sigma for Gaussian noise) keeps it
-    // from reading as noise-free.
-    const double robust = 1.4826 * kth_smallest(r, r.size() / 2);
-    const double sigma = std::max(robust, 0.5 * mean_r / 0.798) * std::sqrt(8.0 / 9.0);
-    return sigma / mean;
+    return robust_sigma(r, mean_r) * std::sqrt(8.0 / 9.0) / mean;
 }
 
 double relative_noise_from_halves(const Buffer& lum_diff, const Image& im, int c0) {
@@ -145,9 +148,7 @@ double relative_noise_from_halves(const Buffer& lum_diff, const Image& im, int c
     if (d.size() < 16 || mean <= 0) return 0.0;
     mean /= double(d.size());
     mean_d /= double(d.size());
-    // As relative_noise: the median, or half the mean-based figure for sparse noise.
-    const double sigma = std::max(1.4826 * kth_smallest(d, d.size() / 2), 0.5 * mean_d / 0.798);
-    return sigma / mean;
+    return robust_sigma(d, mean_d) / mean;
 }
 
 }  // namespace lf

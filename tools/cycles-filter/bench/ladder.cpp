@@ -45,10 +45,8 @@ std::vector<Scene> find_scenes(const fs::path& dir) {
         Scene s;
         s.name = e.path().filename().string();
         s.reference = e.path() / "reference.exr";
-        const std::regex re(std::regex_replace(s.name, std::regex(R"([.^$|()\[\]{}*+?\\])"), R"(\$&)") +
-                            R"(_(\d+)spp\.exr)");
-        const std::regex half_a(std::regex_replace(s.name, std::regex(R"([.^$|()\[\]{}*+?\\])"), R"(\$&)") +
-                                R"(_(\d+)spp_A\.exr)");
+        const std::string name = std::regex_replace(s.name, std::regex(R"([.^$|()\[\]{}*+?\\])"), R"(\$&)");
+        const std::regex re(name + R"(_(\d+)spp\.exr)"), half_a(name + R"(_(\d+)spp_A\.exr)");
         for (const auto& f : fs::directory_iterator(e.path())) {
             std::smatch m;
             const std::string fn = f.path().filename().string();
