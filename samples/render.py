@@ -102,7 +102,8 @@ def main():
 
 def render_frames(args):
     """Frames A-B of the animation at the first --spp, with the Vector pass Cycles writes
-    only without motion blur."""
+    only without motion blur, and a seed per frame: the same seed every frame repeats one
+    noise pattern, which a window of frames cannot average away."""
     first, last = (int(v) for v in args.frames.split("-"))
     if not args.out or "#" not in args.out:
         sys.exit("render.py: --frames needs --out with a '#' pattern, such as DIR/moving_####.exr")
@@ -110,6 +111,7 @@ def render_frames(args):
     scene.frame_start, scene.frame_end = first, last
     scene.render.use_motion_blur = False
     bpy.context.view_layer.use_pass_vector = True
+    scene.cycles.use_animated_seed = True
     scene.cycles.samples = int(args.spp.split(",")[0])
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     scene.render.filepath = os.path.abspath(args.out)

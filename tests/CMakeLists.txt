@@ -83,6 +83,12 @@ add_test(NAME test_halves
           $<TARGET_FILE:cycles-filter> ${FIXTURES} ${CMAKE_CURRENT_BINARY_DIR}/halves_out)
 set_tests_properties(test_halves PROPERTIES FIXTURES_REQUIRED renders TIMEOUT 600 LABELS render)
 
+# A window of frames on real animations: convergence, ghosts, fallbacks, shards and resume.
+add_test(NAME test_temporal
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_temporal.py
+          $<TARGET_FILE:cycles-filter> ${FIXTURES} ${CMAKE_CURRENT_BINARY_DIR}/temporal_out)
+set_tests_properties(test_temporal PROPERTIES FIXTURES_REQUIRED renders TIMEOUT 600 LABELS render)
+
 # The whole job under faults: compressions, a full disk, a kill mid-write, a replaced input.
 add_test(NAME test_faults
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_faults.py

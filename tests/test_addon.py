@@ -103,6 +103,31 @@ class Addon(unittest.TestCase):
             self.assertTrue(os.path.exists(w(f"anim_000{f}.denoised.exr")), r.stdout)
             self.assertIn(f"denoised {w(f'anim_000{f}.exr')}", r.stdout)
 
+    def test_animation_with_a_window_of_frames(self):
+        # An -a render of frames 1-3 with a window of 1: the Vector pass and a seed per frame
+        # turned on, each frame denoised once its next frame is written (the last when the
+        # render ends), with the frames either side of it.
+        expr = "import bpy; s = bpy.context.scene; s.frame_end = 3; s.cycles_filter.window = 1"
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("win_####"), "--python-expr", expr, "-a")
+        out = r.stdout + r.stderr
+        self.assertEqual(r.returncode, 0, out)
+        self.assertIn("ViewLayer: Vector", out)
+        self.assertIn("a seed per frame", out)
+        self.assertIn("ViewLayer.Vector.X", channels(w("win_0001.exr")))
+        for f, frames in ((1, "+1"), (2, "-1, +1"), (3, "-1")):
+            self.assertIn(f"denoised {w(f'win_000{f}.exr')} -> {w(f'win_000{f}.denoised.exr')} (auto, window: frames {frames})",
+                          out)
+        # Frame 1 is denoised after frame 2 is written, not before.
+        self.assertLess(out.index("Saved: '" + w("win_0002.exr")), out.index(f"denoised {w('win_0001.exr')}"))
+        self.assertNotIn("error", out)
+
+    def test_a_still_is_denoised_alone_and_its_passes_kept(self):
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("still_####"), "-f", "2")
+        out = r.stdout + r.stderr
+        self.assertEqual(r.returncode, 0, out)
+        self.assertIn(f"denoised {w('still_0002.exr')} -> {w('still_0002.denoised.exr')} (auto)", out)
+        self.assertNotIn("ViewLayer.Vector.X", channels(w("still_0002.exr")))
+
     def test_memory_is_flat_over_100_frames(self):
         # A 100-frame -a render (32x32, 1 spp): Blender's peak memory, ours in it, as the
         # add-on logs it after each frame, grows by at most 5% from frame 10 to frame 100.

@@ -12,6 +12,12 @@ Headless:
         --python-expr "import bpy; bpy.context.scene.cycles_filter.filter = 'atrous'" -a
     (one line)
 
+Animations (-a): each frame is denoised with the Window (2) frames either side of it
+(window.py), reprojected through the Vector pass the add-on turns on, once they are written;
+the last ones when the render ends. Window 0 denoises each frame alone:
+    blender -b scene.blend --addons cycles_filter
+        --python-expr "import bpy; bpy.context.scene.cycles_filter.window = 0" -a
+
 Two halves (halves.py): each frame rendered as two renders of half its samples, whose
 difference gives the filter each pixel's variance:
     blender -b scene.blend --addons cycles_filter -o //out_####
@@ -35,7 +41,7 @@ import time
 import bpy
 from bpy.app.handlers import persistent
 
-from . import binding, halves, scene_passes
+from . import binding, halves, scene_passes, window
 
 FILTERS = [
     ("auto", "Auto", "Per light layer, a filter sized to the noise measured in it"),
@@ -75,6 +81,11 @@ class CyclesFilterSettings(bpy.types.PropertyGroup):
                                      description="Output: <frame><suffix>.exr next to the render")
     write_png: bpy.props.BoolProperty(name="PNG preview", default=False,
                                       description="Also write <frame><suffix>.png through the view transform")
+    window: bpy.props.IntProperty(
+        name="Window", default=2, min=0, max=8,
+        description="Animations (blender -b ... -a): denoise each frame with this many frames either side of "
+                    "it, reprojected through the Vector pass (turned on, with a seed per frame); 0: each "
+                    "frame alone")
 
 
 def preferences():
@@ -123,6 +134,23 @@ def denoise_halves(scene, half_a, half_b, whole):
     variance = ", ".join(sorted({l.get("variance", "") for l in report.get("layers", [])} - {""})) or "none"
     log_report(f"denoised halves {half_a} + {half_b} -> {whole} and {dst} ({filter_type}, variance: {variance})",
                report, t0)
+    return dst
+
+
+def denoise_in_window(scene, src, neighbours):
+    """Denoises one frame of an animation with its neighbours ({offset: path}); raises
+    LibFilterError."""
+    lib, filter_type, params, dst, png, view = filter_arguments(scene, src)
+    params = dict(params, window=int(scene.cycles_filter.window))
+    t0 = time.perf_counter()
+    report = lib.denoise_window(src, neighbours, dst, filter_type, params, png, view)
+    used = [l.get("window", {}) for l in report.get("layers", [])]
+    frames = sorted({n["offset"] for w in used for n in w.get("frames", [])})
+    what = f"frames {', '.join(f'{d:+d}' for d in frames)}" if frames else "alone"
+    log_report(f"denoised {src} -> {dst} ({filter_type}, window: {what})", report, t0)
+    for layer in report.get("layers", []):
+        for w in layer.get("window", {}).get("warnings", []):
+            log(f"warning: {layer.get('name')}: {w}")
     return dst
 
 
@@ -177,9 +205,28 @@ def written_frame(scene):
     return max(fresh, key=os.path.getmtime) if fresh else candidates[0]
 
 
+_window = [None]  # the animation's FrameWindow while a render with a window runs
+
+
+def denoise_ready(scene, frames):
+    """Denoises frames of the window, each with the neighbours written; the render is kept
+    as written where one fails."""
+    w = _window[0]
+    for f in frames:
+        w.done.add(f)
+        src = w.written[f]
+        try:
+            denoise_in_window(scene, src, w.neighbours(f))
+        except Exception as e:
+            log_error(f"denoising {src} failed: {e} (the render is kept as Blender wrote it)")
+
+
 @persistent
 def on_render_init(scene, *args):
     _render_started[0] = time.time()
+    if scene.cycles_filter.enabled and scene.cycles_filter.window > 0 and window.animation_render() \
+            and _window[0] is None:
+        _window[0] = window.FrameWindow(scene.cycles_filter.window)
     try:
         if scene.cycles_filter.enabled:
             scene_passes.configure(scene, log)
@@ -192,12 +239,31 @@ def on_render_write(scene, *args):
     if not scene.cycles_filter.enabled or halves.active[0]:  # halves: denoised as a pair
         return
     src = written_frame(scene)
+    if _window[0] is not None:
+        denoise_ready(scene, _window[0].add(scene.frame_current, src))
+        return
     try:
         denoise_file(scene, src)
     except binding.LibFilterError as e:
         log_error(f"{e} (the render is kept as Blender wrote it)")
     except Exception as e:
         log_error(f"denoising {src} failed: {e} (the render is kept as Blender wrote it)")
+
+
+@persistent
+def on_render_end(scene, *args):
+    """The frames a window still holds: the last k of an animation, or a still."""
+    w = _window[0]
+    if w is None:
+        return
+    try:
+        denoise_ready(scene, w.finish())
+    finally:
+        _window[0] = None
+        try:  # what the window kept open goes back
+            binding.load(preferences().library_path if preferences() else "").close_frames()
+        except binding.LibFilterError:
+            pass
 
 
 class CYCLES_FILTER_OT_denoise(bpy.types.Operator):
@@ -262,6 +328,7 @@ class RENDER_PT_cycles_filter(bpy.types.Panel):
             col.prop(s, "strength")
         col.prop(s, "suffix")
         col.prop(s, "write_png")
+        col.prop(s, "window")
         row = self.layout.row()
         row.operator(CYCLES_FILTER_OT_denoise.bl_idname, text="Denoise EXR...")
         op = row.operator(CYCLES_FILTER_OT_denoise.bl_idname, text="Denoise Frames")
@@ -271,7 +338,9 @@ class RENDER_PT_cycles_filter(bpy.types.Panel):
 CLASSES = (CyclesFilterPreferences, CyclesFilterSettings, CYCLES_FILTER_OT_denoise, RENDER_PT_cycles_filter)
 HANDLERS = ((bpy.app.handlers.render_init, on_render_init),
             (bpy.app.handlers.render_pre, on_render_init),
-            (bpy.app.handlers.render_write, on_render_write))
+            (bpy.app.handlers.render_write, on_render_write),
+            (bpy.app.handlers.render_complete, on_render_end),
+            (bpy.app.handlers.render_cancel, on_render_end))
 
 
 def register():

@@ -51,6 +51,7 @@ class LibFilter:
             "lfNewFilter": (vp, [cp]),
             "lfReleaseFilter": (None, [vp]),
             "lfSetFilterPassSet": (None, [vp, vp]),
+            "lfSetFilterNeighbour": (None, [vp, i, vp]),
             "lfSetFilterInt": (None, [vp, cp, i]),
             "lfSetFilterFloat": (None, [vp, cp, f]),
             "lfSetFilterString": (None, [vp, cp, cp]),
@@ -63,6 +64,7 @@ class LibFilter:
             fn.restype, fn.argtypes = res, args
         self.lib, self.path = lib, path
         self.lib.lfGetError(None)
+        self._frames = {}  # path -> pass set: the frames a window of frames keeps open
 
     def version(self):
         return self.lib.lfGetVersionString().decode()
@@ -102,13 +104,51 @@ class LibFilter:
         finally:
             self.lib.lfReleasePassSet(ps)
 
-    def _denoise(self, ps, dst, filter_type, params, png, view):
+    def denoise_window(self, src, neighbours, dst, filter_type="auto", params=None, png=None, view="Standard"):
+        """Denoises `src` as denoise() does, with the frames `neighbours` ({offset: path})
+        either side of it in a window of frames. The neighbours' pass sets stay open for the
+        next frame's window (what each lends is kept with it); those not named are closed.
+        A neighbour that cannot be read is left out, and named in the report's warnings."""
+        lib = self.lib
+        ps = lib.lfReadPassSet(src.encode(), 0)
+        self.check()
+        warnings, keep = [], {}
+        for offset, path in sorted(neighbours.items()):
+            n = self._frames.get(path)
+            if n is None:
+                n = lib.lfReadPassSet(path.encode(), 0)
+                try:
+                    self.check()
+                except LibFilterError as e:
+                    warnings.append(f"frame at offset {offset} left out of the window: {e}")
+                    continue
+            keep[path] = (offset, n)
+        self.close_frames(keep={p for p in keep})
+        self._frames.update({p: n for p, (_, n) in keep.items()})
+        try:
+            report = self._denoise(ps, dst, filter_type, params, png, view,
+                                   {offset: n for offset, n in keep.values()})
+            for layer in report.get("layers", []):
+                layer.setdefault("window", {}).setdefault("warnings", [])[:0] = warnings
+            return report
+        finally:
+            lib.lfReleasePassSet(ps)
+
+    def close_frames(self, keep=()):
+        """Closes the frames a window kept open, but those in `keep`."""
+        for path in [p for p in self._frames if p not in keep]:
+            self.lib.lfReleasePassSet(self._frames.pop(path))
+
+    def _denoise(self, ps, dst, filter_type, params, png, view, neighbours=None):
         lib = self.lib
         flt = None
         try:
             flt = lib.lfNewFilter(filter_type.encode())
             self.check()
             lib.lfSetFilterPassSet(flt, ps)
+            for offset, n in (neighbours or {}).items():
+                lib.lfSetFilterNeighbour(flt, offset, n)
+                self.check()
             for name, value in (params or {}).items():
                 if isinstance(value, bool) or isinstance(value, int):
                     lib.lfSetFilterInt(flt, name.encode(), int(value))

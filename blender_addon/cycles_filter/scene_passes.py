@@ -1,6 +1,8 @@
 """Which passes a scene needs, from its materials, world and lights; turning on those only."""
 import bpy
 
+from . import window
+
 GLOSSY_NODES = {"ShaderNodeBsdfGlossy", "ShaderNodeBsdfAnisotropic", "ShaderNodeBsdfGlass",
                 "ShaderNodeBsdfHair", "ShaderNodeBsdfHairPrincipled", "ShaderNodeBsdfToon",
                 "ShaderNodeBsdfVelvet", "ShaderNodeBsdfPrincipled"}
@@ -92,6 +94,26 @@ def cycles_has_oidn():
         return False
 
 
+def configure_window(scene, log):
+    """A window of frames needs the Vector pass, which Cycles writes only without motion
+    blur, and a seed per frame (one noise pattern repeated in every frame cannot be averaged
+    away). Returns what it changed; says so where motion blur leaves the frames alone."""
+    if scene.cycles_filter.window <= 0 or not window.animation_render():
+        return []
+    changed = []
+    if scene.render.use_motion_blur:
+        log("warning: motion blur is on, and Cycles writes no Vector pass with it: each frame is denoised "
+            "alone (turn motion blur off for the window of frames)")
+    for vl in scene.view_layers:
+        if vl.use and not vl.use_pass_vector:
+            vl.use_pass_vector = True
+            changed.append(f"{vl.name}: Vector")
+    if not scene.cycles.use_animated_seed:
+        scene.cycles.use_animated_seed = True
+        changed.append("a seed per frame (Sampling > Advanced > Seed, animated)")
+    return changed
+
+
 def configure(scene, log):
     """Turns on the Denoising Data and the light passes the scene needs, and sets the output
     to OpenEXR multilayer. Logs what it changed."""
@@ -126,6 +148,7 @@ def configure(scene, log):
                 if not getattr(vl.cycles, prop):
                     setattr(vl.cycles, prop, True)
                     changed.append(f"{vl.name}: {prop[9:]}")
+    changed += configure_window(scene, log)
     if changed:
         log("passes for " + ", ".join(sorted(features)) + ": turned on " + "; ".join(changed))
     return changed

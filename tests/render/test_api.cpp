@@ -3,6 +3,7 @@
 #include <OpenImageIO/imageio.h>
 #include <libfilter/filter.h>
 #include <libfilter/filter.hpp>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -141,6 +142,45 @@ TEST(Api, BadFileNamesTheFile) {
     const std::string path = fixture("does_not_exist.exr");
     EXPECT_EQ(lfReadPassSet(path.c_str(), 0), nullptr);
     EXPECT_EQ(expect_error(path.c_str()), LF_ERROR_IO);
+}
+
+TEST(Api, NeighboursOfAWindowOfFrames) {
+    LFPassSet prev = lfReadPassSet(fixture("moving_0001.exr").c_str(), 0);
+    LFPassSet here = lfReadPassSet(fixture("moving_0002.exr").c_str(), 0);
+    LFPassSet other = lfReadPassSet(fixture("box_4spp.exr").c_str(), 0);  // 96 px, not 64
+    ASSERT_TRUE(prev && here && other);
+    LFFilter f = lfNewFilter("auto");
+    lfSetFilterPassSet(f, here);
+    lfSetFilterNeighbour(f, 0, prev);
+    expect_error("offset 0 is not in -8..-1 or 1..8");
+    lfSetFilterNeighbour(f, 9, prev);
+    expect_error("offset 9");
+    lfSetFilterNeighbour(f, -1, here);
+    expect_error("own pass set cannot be its neighbour");
+    lfSetFilterNeighbour(f, -1, prev);
+    lfSetFilterNeighbour(f, 1, other);
+    expect_no_error();
+    lfCommitFilter(f);
+    lfExecuteFilter(f);
+    expect_no_error();
+    const auto report = nlohmann::json::parse(lfGetFilterReport(f));
+    const auto& w = report["layers"][0]["window"];
+    EXPECT_TRUE(w["used"].get<bool>());
+    ASSERT_EQ(w["frames"].size(), 1u);  // the 96 px frame is left out, and named
+    EXPECT_EQ(w["frames"][0]["offset"].get<int>(), -1);
+    ASSERT_EQ(w["warnings"].size(), 1u);
+    EXPECT_NE(w["warnings"][0].get<std::string>().find("box_4spp.exr"), std::string::npos);
+    EXPECT_GT(w["neighbours_bytes"].get<double>(), 64.0 * 64 * 4 * 10);
+    // Unset, and window 0: the frame alone.
+    lfSetFilterNeighbour(f, 1, nullptr);
+    lfSetFilterInt(f, "window", 0);
+    lfCommitFilter(f);
+    lfExecuteFilter(f);
+    expect_no_error();
+    EXPECT_FALSE(nlohmann::json::parse(lfGetFilterReport(f))["layers"][0].contains("window"));
+    lfReleaseFilter(f);
+    for (LFPassSet p : {prev, here, other}) lfReleasePassSet(p);
+    lfGetError(nullptr);
 }
 
 TEST(Api, NoSuchLayer) {

@@ -3,11 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 #include <string>
 
 #include "cycles/exr_io.h"
 #include "pipeline/reprojection.h"
 #include "pipeline/temporal_window.h"
+#include "pipeline/view_layer_denoiser.h"
 #include "pipeline/view_layer_loader.h"
 
 namespace lf {
@@ -72,6 +74,24 @@ TEST(ReprojectionOnARender, FrameThreeFetchedIntoFrameTwoTowardsTheNext) {
     expect_reprojects(frame(2), frame(3), Towards::Next);
 }
 
+TEST(ReprojectionOnARender, FrameOneFetchedIntoFrameThreeThroughFrameTwo) {
+    // Two frames back: frame 3's vectors to frame 2, then frame 2's from where the point is.
+    const Frame one = frame(1), two = frame(2), three = frame(3);
+    const Reprojected r = reproject(one.albedo, {&three.vector, &two.vector}, Towards::Previous, three.guides, one.guides);
+    EXPECT_GT(r.counts.kept, static_cast<long long>(0.7 * double(three.albedo.pixels()))) << r.counts.kept;
+    const double chained = mean_error(r.planes, three.albedo, r.valid);
+    const double still = mean_error(one.albedo, three.albedo, r.valid);
+    // Frame 3's vectors alone take the point to frame 2, not frame 1: half the motion.
+    const Reprojected once = reproject(one.albedo, three.vector, Towards::Previous, three.guides, one.guides);
+    const double half_way = mean_error(once.planes, three.albedo, r.valid);
+    // One step from frame 2 to frame 1 is as good as the chain's.
+    const Reprojected step = reproject(one.albedo, two.vector, Towards::Previous, two.guides, one.guides);
+    const double one_step = mean_error(step.planes, two.albedo, step.valid);
+    EXPECT_LT(chained, 0.6 * still) << "chained " << chained << ", not moved " << still;
+    EXPECT_LT(chained, half_way) << "chained " << chained << ", frame 3's vectors alone " << half_way;
+    EXPECT_LT(chained, 1.5 * one_step) << "chained " << chained << ", one step " << one_step;
+}
+
 // relMSE (x - r)^2 / (r^2 + 0.01) over RGB where `where` holds for the pixel.
 template <class Where>
 double relmse(const Image& x, const Image& r, Where where) {
@@ -108,6 +128,55 @@ TEST(WindowOnARender, ThreeFramesHoldMoreSamplesThanOne) {
         }
     }
     EXPECT_LT(own, static_cast<long long>(w.samples.size() / 10));
+}
+
+// One view layer of a fixture frame, loaded with its Vector pass.
+LoadedViewLayer loaded(const std::string& name) {
+    const ExrFile f = open_exr(std::string(LF_FIXTURES) + "/" + name);
+    return load_view_layer(f, f.layers().at(0), true);
+}
+
+TEST(WindowOnARender, UncoveredPixelsAreNoWorseThanFrameByFrame) {
+    // Frame 2 of "moving" denoised with frames 1 and 3 either side, against frame 2 alone. The
+    // pixels frame 1 cannot lend a sample (the cube uncovered them, or they entered the view)
+    // are the ghosts' place: there the window must not be worse.
+    const FilterSettings s;
+    FrameWindow w;
+    w.frames[-1] = std::make_shared<const TemporalFrame>(temporal_frame(loaded("moving_0001.exr"), s));
+    w.frames[1] = std::make_shared<const TemporalFrame>(temporal_frame(loaded("moving_0003.exr"), s));
+    const ViewLayerResult windowed = process_view_layer(loaded("moving_0002.exr"), s, false, {}, &w);
+    const ViewLayerResult alone = process_view_layer(loaded("moving_0002.exr"), s, false);
+    ASSERT_TRUE(windowed.window.used);
+    ASSERT_EQ(windowed.window.neighbours.size(), 2u);
+    EXPECT_FALSE(alone.window.used);
+
+    const Frame one = frame(1), two = frame(2), ref = frame(2, "moving_ref_");
+    const Reprojected from_one = reproject(one.albedo, two.vector, Towards::Previous, two.guides, one.guides);
+    auto uncovered = [&](size_t i) { return from_one.valid[i] == 0; };
+    auto everywhere = [](size_t) { return true; };
+    long long n = 0;
+    for (unsigned char v : from_one.valid) n += v == 0;
+    ASSERT_GT(n, 40) << "the cube uncovers too few pixels to judge";
+    const double ghost = relmse(windowed.denoised, ref.combined, uncovered);
+    const double own = relmse(alone.denoised, ref.combined, uncovered);
+    RecordProperty("uncovered_pixels", int(n));
+    RecordProperty("uncovered_relmse_window", std::to_string(ghost));
+    RecordProperty("uncovered_relmse_alone", std::to_string(own));
+    EXPECT_LE(ghost, 1.05 * own) << "uncovered: window " << ghost << ", frame by frame " << own;
+    EXPECT_LT(relmse(windowed.denoised, ref.combined, everywhere), relmse(alone.denoised, ref.combined, everywhere));
+    EXPECT_NEAR(windowed.light.balance, 0.0, 1e-3);  // the window's light kept
+}
+
+TEST(WindowOnARender, WithoutAVectorPassTheFrameIsAlone) {
+    const FilterSettings s;
+    FrameWindow w;
+    w.frames[-1] = std::make_shared<const TemporalFrame>(temporal_frame(loaded("box_4spp.exr"), s));
+    const ViewLayerResult r = process_view_layer(loaded("box_4spp.exr"), s, false, {}, &w);
+    const ViewLayerResult alone = process_view_layer(loaded("box_4spp.exr"), s, false);
+    EXPECT_FALSE(r.window.used);
+    ASSERT_EQ(r.window.warnings.size(), 1u);
+    EXPECT_NE(r.window.warnings[0].find("no Vector pass"), std::string::npos);
+    EXPECT_EQ(r.denoised.data, alone.denoised.data);
 }
 
 }  // namespace

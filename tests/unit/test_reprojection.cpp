@@ -100,7 +100,9 @@ TEST(Reprojection, RejectsBadVectorsAndOtherSurfaces) {
     EXPECT_EQ(r.counts.kept + r.counts.rejected(), W * H);
     // Nothing rejected reads the neighbour: the planes stay 0 there.
     for (size_t i = 0; i < r.valid.size(); ++i)
-        if (!r.valid[i]) EXPECT_EQ(r.planes.plane(0)[i], 0.0f);
+        if (!r.valid[i]) {
+            EXPECT_EQ(r.planes.plane(0)[i], 0.0f);
+        }
 }
 
 TEST(Reprojection, TheSameForAnyThreadCount) {
@@ -125,6 +127,79 @@ TEST(WindowMean, AveragesTheSamplesEachPixelHas) {
     EXPECT_EQ(w.samples, (std::vector<unsigned char>{3, 1}));
     EXPECT_FLOAT_EQ(w.planes.data[0], 3.0f);  // (1 + 3 + 5) / 3
     EXPECT_EQ(w.planes.data[1], 1.0f);        // its own value, untouched
+}
+
+TEST(Reprojection, AChainAddsTheMotionOfEachFrameOnTheWay) {
+    // This frame moved (-2, +1) (y up) since the previous, which moved (-1, +3) since the one
+    // before: pixel (x, row) was at (x - 2, row - 1), and before that at (x - 3, row - 4).
+    const Image there = frame_of();
+    const Guides g = flat_depth(4.0f);
+    const Image here_v = vectors(-2.0f, 1.0f, 0, 0), previous_v = vectors(-1.0f, 3.0f, 0, 0);
+    const Reprojected r = reproject(there, {&here_v, &previous_v}, Towards::Previous, g, g);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const size_t i = size_t(y) * W + x;
+            ASSERT_EQ(r.valid[i], x >= 3 && y >= 4 ? 1 : 0) << x << "," << y;
+            if (r.valid[i]) {
+                EXPECT_NEAR(r.planes.plane(0)[i], pattern(float(x - 3), float(y - 4)), 1e-4f);
+            }
+        }
+    // A NaN in the previous frame's vectors, where a point passes, stops that point.
+    Image bad = previous_v;
+    bad.plane(0)[size_t(10) * W + 10] = std::numeric_limits<float>::quiet_NaN();  // (12, 11) - (2, 1)
+    const Reprojected stopped = reproject(there, {&here_v, &bad}, Towards::Previous, g, g);
+    EXPECT_EQ(stopped.valid[size_t(11) * W + 12], 0);
+    EXPECT_EQ(stopped.counts.nonfinite, 1);
+}
+
+TEST(Reprojection, AnEdgeMixesItsSurfacesAndStillPasses) {
+    // An edge pixel of this frame mixes depths 2 and 6 (3.0); the neighbour's, with other
+    // samples, mixes them otherwise (4.5): the same edge, within its neighbourhood's range.
+    // A flat pixel with a depth far from its neighbourhood is still another surface.
+    const Image there = frame_of();
+    Guides here = flat_depth(2.0f), before = flat_depth(2.0f);
+    for (int y = 0; y < H; ++y)
+        for (int x = 16; x < W; ++x) here.depth.plane(0)[size_t(y) * W + x] = before.depth.plane(0)[size_t(y) * W + x] = 6.0f;
+    const size_t edge = size_t(8) * W + 15, flat = size_t(8) * W + 5;
+    here.depth.plane(0)[edge] = 3.0f, before.depth.plane(0)[edge] = 4.5f;
+    before.depth.plane(0)[flat] = 4.5f;
+    const Image still = vectors(0, 0, 0, 0);
+    const Reprojected r = reproject(there, still, Towards::Previous, here, before);
+    EXPECT_EQ(r.valid[edge], 1);
+    EXPECT_EQ(r.valid[flat], 0);
+    ReprojectionTests own_value;
+    own_value.neighbourhood = 0;  // tested against the pixel's own depth, the edge fails too
+    EXPECT_EQ(reproject(there, still, Towards::Previous, here, before, own_value).valid[edge], 0);
+}
+
+TEST(WindowMean, ANeighbourWhoseLightChangedIsRejected) {
+    // A still surface whose light is 1 +- 0.2 here. In the neighbour a highlight has moved
+    // onto columns 12 and up (light 4 there); elsewhere its light is here's, with one bright
+    // sample (3), as a few samples per pixel give. The moved light is rejected; the bright
+    // sample is not (a test of single samples would take such samples out, and darken).
+    constexpr int S = 24;
+    Image here(S, S, 3);
+    for (size_t i = 0; i < here.pixels(); ++i)
+        for (int c = 0; c < 3; ++c) here.plane(c)[i] = (i % 2) ? 1.2f : 0.8f;
+    Reprojected r;
+    r.planes = here;
+    r.valid.assign(here.pixels(), 1);
+    for (int y = 0; y < S; ++y)
+        for (int x = 12; x < S; ++x)
+            for (int c = 0; c < 3; ++c) r.planes.plane(c)[size_t(y) * S + x] = 4.0f;
+    const size_t bright = size_t(10) * S + 4;
+    for (int c = 0; c < 3; ++c) r.planes.plane(c)[bright] = 3.0f;
+    const LightBounds b = light_bounds(here, 2);
+    ASSERT_EQ(b.terms(), 1);
+    const long long rejected = reject_changed_light(r, b, 2.0f);
+    EXPECT_EQ(r.valid[bright], 1);
+    for (int y = 0; y < S; ++y) {
+        for (int x = 0; x < 8; ++x) EXPECT_EQ(r.valid[size_t(y) * S + x], 1) << x << "," << y;
+        for (int x = 12; x < S; ++x) EXPECT_EQ(r.valid[size_t(y) * S + x], 0) << x << "," << y;
+    }
+    long long cleared = 0;
+    for (unsigned char v : r.valid) cleared += v == 0;
+    EXPECT_EQ(rejected, cleared);
 }
 
 }  // namespace

@@ -5,13 +5,16 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <set>
 #include <nlohmann/json.hpp>
 
 #include "filter_options.h"
+#include "frame_sequence.h"
 #include "jobs.h"
 #include "metrics_json.h"
 #include "progress_bar.h"
@@ -31,7 +34,8 @@ Blender loads back like any render: <layer>.Combined is replaced by the denoised
 original goes to <layer>.Noisy Image, and every other channel and header attribute is kept.
 
 For the best result render with View Layer > Passes > Data > Denoising Data on, and the
-Light passes (Diffuse, Glossy, Transmission: Direct, Indirect, Color; Emission; Environment).
+Light passes (Diffuse, Glossy, Transmission: Direct, Indirect, Color; Emission; Environment);
+for an animation also Passes > Data > Vector (motion blur off) and Sampling > Seed animated.
 With only Denoising Data, Combined is demodulated by the albedo; with neither, it is filtered
 on colour alone (a warning says so).
 
@@ -40,6 +44,8 @@ Examples:
   cycles-filter render.exr -o out.exr --reference ref.exr --json
   cycles-filter frames/*.exr -o denoised/            (a frame sequence into a folder)
   cycles-filter render_####.exr --frames 1-48 -o out_####.exr --resume --shard 2/4
+      (each frame with the 2 either side of it, through the Vector pass: --window K, --temporal off)
+  cycles-filter r_####.exr -o o_####.exr --reference ref_####.exr   (per frame error, flicker)
   cycles-filter --halves frame_A.exr frame_B.exr -o frame.denoised.exr
   cycles-filter render.exr -o out.exr --png out.png --png-noisy in.png --view Filmic
   cycles-filter --compare out.exr --reference ref.exr    (score a file as it is)
@@ -89,7 +95,58 @@ bool up_to_date(const std::string& output, const std::string& record) {
     }
 }
 
-json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& label, FrameShape* shape) {
+// The frames a window around the current one reads, open for as long as a window needs them:
+// each keeps what it lends (its light terms, guides and vectors) for the next frame's window.
+class OpenFrames {
+public:
+    /// The pass sets of `window` (offset, job), opened where not open yet; those no longer in
+    /// a window are closed. A frame that cannot be opened is left out, with a warning.
+    std::map<int, lf::PassSet> window(const DenoiseOptions& o, const std::vector<std::pair<int, const Job*>>& window,
+                                      std::vector<std::string>& warnings) {
+        std::map<std::string, lf::PassSet> keep;
+        std::map<int, lf::PassSet> out;
+        for (const auto& [offset, job] : window) {
+            auto it = open_.find(job->input);
+            try {
+                lf::PassSet p = it != open_.end() ? it->second
+                                : job->half_b.empty() ? lf::PassSet(job->input, o.max_pixels)
+                                                      : lf::PassSet::halves(job->input, job->half_b, o.max_pixels);
+                keep[job->input] = p;
+                out[offset] = p;
+            } catch (const lf::Exception& e) {
+                warnings.push_back(std::string("frame at offset ") + std::to_string(offset) + " left out of the window: " + e.what());
+            }
+        }
+        open_ = std::move(keep);
+        return out;
+    }
+
+private:
+    std::map<std::string, lf::PassSet> open_;
+};
+
+// k, the frames each side of a frame in its window: --window, else the library's default.
+int window_radius(const DenoiseOptions& o) {
+    for (const auto& [name, value] : o.params)
+        if (name == "window") return std::stoi(value);
+    return lf::Filter(o.filter).getInt("window");
+}
+
+// The previous frame of a sequence scored against a reference pattern: its denoised pass set
+// and its reference, for the flicker from it to the next frame.
+struct ScoredFrame {
+    lf::PassSet in, ref;
+    int frame = -1;
+};
+
+// The reference of `job`: --reference, or its frame of a '#' pattern --reference.
+std::string reference_of(const DenoiseOptions& o, const Job& job) {
+    return job.frame >= 0 && has_frame_pattern(o.reference) ? frame_path(o.reference, job.frame) : o.reference;
+}
+
+json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& label, FrameShape* shape,
+                 const std::map<int, lf::PassSet>& neighbours = {}, const std::vector<std::string>& window_warnings = {},
+                 ScoredFrame* previous = nullptr) {
     using clock = std::chrono::steady_clock;
     const std::string &input = job.input, &output = job.output;
     for (const std::string& from : {input, job.half_b})
@@ -112,7 +169,8 @@ json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& lab
                                     .c_str());
     }
     lf::PassSet ref;
-    if (!o.reference.empty()) ref = lf::PassSet(o.reference, o.max_pixels);
+    const std::string reference = reference_of(o, job);
+    if (!o.reference.empty()) ref = lf::PassSet(reference, o.max_pixels);
 
     lf::Filter f(o.filter);
     for (const auto& [name, value] : o.params) set_param(f, o.filter, name, value);
@@ -123,6 +181,7 @@ json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& lab
     // longer than filtering it (1080p atrous: 1.1 s for a first run, 0.3 s for the next).
     f.set("keep_buffers", o.inputs.size() > 1 ? 1 : 0);
     f.setPassSet(in);
+    for (const auto& [offset, p] : neighbours) f.setNeighbour(offset, p);
     ProgressBar bar;
     bar.enabled = !o.quiet && isatty(STDERR_FILENO);
     bar.label = label + fs::path(input).filename().string();
@@ -136,6 +195,14 @@ json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& lab
     }
     bar.done();
     json rep = json::parse(f.report());
+    for (auto& l : rep["layers"]) {  // the frames the CLI could not open, before those the library left out
+        if (window_warnings.empty()) break;
+        json& w = l["window"];
+        if (w.is_null()) w = {{"used", false}, {"frames", json::array()}, {"mean_samples", 1.0}, {"warnings", json::array()}};
+        json warnings = window_warnings;
+        for (const auto& m : w["warnings"]) warnings.push_back(m);
+        w["warnings"] = warnings;
+    }
 
     t0 = clock::now();
     in.set("compression", o.compression);
@@ -167,16 +234,51 @@ json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& lab
     rep["render"] = {{"samples", in.attribute("cycles." + lname + ".samples")},
                      {"render_time", in.attribute("cycles." + lname + ".render_time")}};
     if (!o.reference.empty()) {
-        rep["reference_file"] = o.reference;
+        rep["reference_file"] = reference;
         rep["input"] = metrics_json(in.compare(ref, layer, "noisy"));
         rep["output"] = metrics_json(in.compare(ref, layer, "denoised"));
+        if (previous && previous->frame >= 0 && previous->frame == job.frame - 1) {
+            rep["input"]["flicker"] = in.compareChange(previous->in, previous->ref, ref, layer, "noisy");
+            rep["output"]["flicker"] = in.compareChange(previous->in, previous->ref, ref, layer, "denoised");
+        }
+        if (previous) *previous = {in, ref, job.frame};
     }
     if (!o.png.empty()) in.writePreview(o.png, layer, "denoised", o.view.c_str());
     if (!o.png_noisy.empty()) in.writePreview(o.png_noisy, layer, "noisy", o.view.c_str());
     return rep;
 }
 
-void print_text(const json& r) {
+// The means over a sequence scored against a reference: per-frame relMSE and trimmed relMSE,
+// and the flicker between consecutive frames, of the input and the output.
+struct SequenceScore {
+    int frames = 0, pairs = 0;
+    double sum[2][3] = {};  // input, output: relMSE, relMSE-0.1%, flicker
+    void add(const json& r) {
+        if (!r.contains("output")) return;
+        ++frames;
+        const bool flicker = r["output"].contains("flicker");
+        pairs += flicker;
+        for (int k = 0; k < 2; ++k) {
+            const json& m = r[k ? "output" : "input"];
+            sum[k][0] += m["relmse"].get<double>();
+            sum[k][1] += m["relmse_trim"].get<double>();
+            if (flicker) sum[k][2] += m["flicker"].get<double>();
+        }
+    }
+    void print() const {
+        std::printf("sequence: %d frames scored, means       relMSE  relMSE-0.1%%     flicker\n", frames);
+        for (int k = 0; k < 2; ++k)
+            std::printf("  %-8s %36.5f %12.5f %11.5f\n", k ? "output" : "input", sum[k][0] / frames, sum[k][1] / frames,
+                        pairs ? sum[k][2] / pairs : 0.0);
+    }
+};
+
+// Prints a run's report. A warning given in the same words for an earlier frame (a sequence
+// without a Vector pass) is not repeated: `said` holds those printed.
+void print_text(const json& r, std::set<std::string>& said) {
+    auto warn = [&](const std::string& w) {
+        if (said.insert(w).second) std::fprintf(stderr, "warning: %s\n", w.c_str());
+    };
     const std::string half_b = r.contains("half_b_file") ? " + " + r["half_b_file"].get<std::string>() : "";
     std::printf("%s%s -> %s  (%dx%d, filter %s", r["input_file"].get<std::string>().c_str(), half_b.c_str(),
                 r["output_file"].get<std::string>().c_str(), r["width"].get<int>(),
@@ -198,19 +300,36 @@ void print_text(const json& r) {
         for (const auto& t : l["terms"])
             if (t.contains("note"))
                 std::printf("    %-10s %s\n", t["pass"].get<std::string>().c_str(), t["note"].get<std::string>().c_str());
-        for (const auto& w : l["warnings"]) std::fprintf(stderr, "warning: %s\n", w.get<std::string>().c_str());
+        for (const auto& w : l["warnings"]) warn(w.get<std::string>());
+        if (!l.contains("window")) continue;
+        const auto& w = l["window"];
+        if (w["used"].get<bool>()) {
+            std::printf("    window     %.2f frames per pixel:", w["mean_samples"].get<double>());
+            for (const auto& n : w["frames"]) {
+                const auto& rj = n["rejected"];
+                const long long rejected = rj["vector"].get<long long>() + rj["outside"].get<long long>() +
+                                           rj["other_surface"].get<long long>();
+                std::printf(" %+d kept %lld, rejected %lld;", n["offset"].get<int>(), n["kept"].get<long long>(), rejected);
+            }
+            std::printf("\n");
+        }
+        for (const auto& m : w["warnings"]) warn(m.get<std::string>());
     }
     const auto& t = r["timings_ms"];
     std::printf("  time: load %.0f ms, filter %.0f ms, write %.0f ms; peak memory %.0f MiB\n",
                 t["load"].get<double>(), t["filter"].get<double>(), t["write"].get<double>(),
                 r["peak_rss_mib"].get<double>());
     if (r.contains("input")) {
-        std::printf("  %-8s %10s %12s %8s %7s %8s %10s\n", "", "relMSE", "relMSE-0.1%", "PSNR", "SSIM", "bias", "lowfreq");
+        const bool flicker = r["input"].contains("flicker");
+        std::printf("  %-8s %10s %12s %8s %7s %8s %10s%s\n", "", "relMSE", "relMSE-0.1%", "PSNR", "SSIM", "bias", "lowfreq",
+                    flicker ? "    flicker" : "");
         for (const char* k : {"input", "output"}) {
             const auto& m = r[k];
-            std::printf("  %-8s %10.5f %12.5f %8.2f %7.4f %+7.2f%% %10.5f\n", k, m["relmse"].get<double>(),
+            std::printf("  %-8s %10.5f %12.5f %8.2f %7.4f %+7.2f%% %10.5f", k, m["relmse"].get<double>(),
                         m["relmse_trim"].get<double>(), m["psnr"].get<double>(), m["ssim"].get<double>(),
                         100.0 * m["bias"].get<double>(), m["relmse_lowfreq"].get<double>());
+            if (flicker) std::printf(" %10.5f", m["flicker"].get<double>());
+            std::printf("\n");
         }
     }
 }
@@ -246,6 +365,12 @@ int compare_all(const DenoiseOptions& o) {
 
 }  // namespace
 
+bool uses_window(const DenoiseOptions& o) {
+    // A '#' pattern is a sequence of frames; files listed may be unrelated renders.
+    const bool frames = std::any_of(o.inputs.begin(), o.inputs.end(), has_frame_pattern);
+    return (o.temporal == "window" || (o.temporal.empty() && frames)) && window_radius(o) > 0;
+}
+
 int denoise_main(int argc, char** argv) {
     DenoiseOptions o;
     CLI::App app{kDescription, "cycles-filter"};
@@ -263,6 +388,10 @@ int denoise_main(int argc, char** argv) {
     app.add_flag("--skip-missing", o.skip_missing, "denoise the frames there are; without it a missing frame stops the run");
     app.add_option("--shard", o.shard, "I/N: denoise only the I-th of N equal, contiguous shares of the frames (a farm's tasks)");
     app.add_flag("--resume", o.resume, "skip frames whose output exists, made from the same input with the same settings");
+    app.add_option("--temporal", o.temporal,
+                   "off: each frame alone; window: each frame with its neighbours (--window K each side), "
+                   "reprojected through the Vector pass (default for a '#' frame pattern)")
+        ->check(CLI::IsMember({"off", "window"}));
     app.add_flag("--compare", o.compare, "score each INPUT's Combined against --reference as it is, without denoising (no -o)");
     app.add_option("--filter", o.filter, "filter type: " + filter_type_list() + " (cycles-filter params: what each does)")
         ->capture_default_str();
@@ -354,14 +483,24 @@ int denoise_main(int argc, char** argv) {
     }
     int failures = 0;
     FrameShape shape;
+    OpenFrames open;
+    ScoredFrame scored;
+    SequenceScore summary;
+    std::set<std::string> said;
+    const bool window = uses_window(o);
     for (size_t k = 0; k < list.jobs.size(); ++k) {
         const Job& job = list.jobs[k];
         const std::string label = list.jobs.size() > 1 ? "[" + std::to_string(k + 1) + "/" + std::to_string(list.jobs.size()) + "] " : "";
         try {
-            json r = denoise_one(o, job, label, sequence ? &shape : nullptr);
+            std::vector<std::string> window_warnings;
+            const std::map<int, lf::PassSet> neighbours =
+                window ? open.window(o, window_of(list.all, list.first + k, window_radius(o)), window_warnings)
+                       : std::map<int, lf::PassSet>();
+            json r = denoise_one(o, job, label, sequence ? &shape : nullptr, neighbours, window_warnings, &scored);
+            summary.add(r);
             if (o.json) std::cout << r.dump(2) << std::endl;
             else if (r.contains("skipped")) std::printf("%s: %s\n", job.output.c_str(), r["skipped"].get<std::string>().c_str());
-            else print_text(r);
+            else print_text(r, said);
         } catch (const lf::Exception& e) {
             std::fprintf(stderr, "cycles-filter: %s\n", e.what());
             ++failures;
@@ -370,6 +509,7 @@ int denoise_main(int argc, char** argv) {
             ++failures;
         }
     }
+    if (!o.json && summary.frames > 1) summary.print();
     return failures ? 1 : 0;
 }
 

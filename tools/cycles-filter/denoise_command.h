@@ -18,8 +18,12 @@ struct DenoiseOptions {
     std::string frames, shard;  // --frames 1-48 for '#' patterns; --shard I/N
     bool skip_missing = false, resume = false;
     bool halves = false;  // INPUT is two half renders A B (Cycles' sample_offset 0 and N/2)
+    std::string temporal;  // --temporal off|window; empty: window for a '#' pattern, off otherwise
     std::vector<std::pair<std::string, std::string>> params;  // filter parameters given, as text
 };
+
+/// Whether the run denoises a window of frames: --temporal, by default for a '#' pattern.
+bool uses_window(const DenoiseOptions& o);
 
 /// Parses the command line and runs; returns the exit status (0, 1 input/output, 2 usage).
 int denoise_main(int argc, char** argv);

@@ -55,7 +55,7 @@ JobList expand_jobs(const DenoiseOptions& o) {
     for (const std::string& input : inputs) {
         if (!has_frame_pattern(input)) {
             list.jobs.push_back({input, several_outputs(o) || is_folder_name(o.output) ? into_folder(o.output, input) : o.output,
-                                 half_b});
+                                 half_b, -1, ""});
             continue;
         }
         const std::vector<int> frames = o.frames.empty() ? frames_on_disk(input) : parse_frames(o.frames);
@@ -67,15 +67,36 @@ JobList expand_jobs(const DenoiseOptions& o) {
                 continue;
             }
             list.jobs.push_back({path, has_frame_pattern(o.output) ? frame_path(o.output, f) : into_folder(o.output, path),
-                                 o.halves ? frame_path(half_b, f) : ""});
+                                 o.halves ? frame_path(half_b, f) : "", f, input});
         }
     }
     list.total = list.jobs.size();
+    list.all = list.jobs;
     if (!o.shard.empty()) {
         const auto [b, e] = shard_range(o.shard, list.jobs.size());
         list.jobs = std::vector<Job>(list.jobs.begin() + long(b), list.jobs.begin() + long(e));
+        list.first = b;
     }
     return list;
+}
+
+std::vector<std::pair<int, const Job*>> window_of(const std::vector<Job>& all, size_t at, int k) {
+    std::vector<std::pair<int, const Job*>> out;
+    const Job& here = all[at];
+    for (int step : {-1, 1})
+        for (int d = 1; d <= k; ++d) {
+            const Job* n = nullptr;
+            if (here.frame < 0) {
+                const long i = long(at) + step * d;
+                if (i >= 0 && i < long(all.size()) && all[size_t(i)].frame < 0) n = &all[size_t(i)];
+            } else {
+                for (const Job& j : all)
+                    if (j.frame == here.frame + step * d && j.pattern == here.pattern) n = &j;
+            }
+            if (!n) break;
+            out.emplace_back(step * d, n);
+        }
+    return out;
 }
 
 std::string settings_record(const DenoiseOptions& o, const std::string& input, const std::string& half_b) {
@@ -91,6 +112,7 @@ std::string settings_record(const DenoiseOptions& o, const std::string& input, c
                         {"passes", o.passes},
                         {"compression", o.compression},
                         {"zip_level", o.zip_level},
+                        {"temporal", uses_window(o) ? "window" : "off"},
                         {"input", {{"bytes", ec ? 0 : bytes}, {"modified", ec ? 0 : when}}}};
     if (!half_b.empty()) {
         const auto b_bytes = fs::file_size(half_b, ec);

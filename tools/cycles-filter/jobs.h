@@ -13,10 +13,14 @@ namespace cli {
 struct Job {
     std::string input, output;
     std::string half_b;  // --halves: the second half of the render (input is the first)
+    int frame = -1;      // the frame number of a '#' pattern INPUT; -1 for a file given as it is
+    std::string pattern;  // that INPUT
 };
 
 struct JobList {
     std::vector<Job> jobs;              // this shard's, in order
+    std::vector<Job> all;               // every shard's, in order: the frames a window reads
+    size_t first = 0;                   // where jobs[0] is in all
     std::vector<std::string> missing;   // frames of a range that do not exist (an error unless --skip-missing)
     std::vector<std::string> skipped;   // missing frames skipped (--skip-missing)
     size_t total = 0;                   // jobs over every shard
@@ -25,6 +29,11 @@ struct JobList {
 /// Expands o.inputs. Throws std::invalid_argument for a usage error (a bad --frames or
 /// --shard, --frames without a '#' pattern, a pattern output for inputs without one).
 JobList expand_jobs(const DenoiseOptions& o);
+
+/// The jobs of `all` a window of k frames each side of all[at] reads, by offset: for a
+/// pattern's frames, the frames at frame +- 1..k that exist; for files given as they are,
+/// their neighbours in the order given. A window stops at the first frame missing.
+std::vector<std::pair<int, const Job*>> window_of(const std::vector<Job>& all, size_t at, int k);
 
 /// True if the run writes several files (so -o names a folder or a '#' pattern).
 bool several_outputs(const DenoiseOptions& o);

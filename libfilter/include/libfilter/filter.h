@@ -143,6 +143,12 @@ typedef struct LFMetrics {
 LF_API void lfComparePassSet(LFPassSet passSet, LFPassSet reference, int layer,
                              const char* which, LFMetrics* metrics);
 
+/* Flicker between two frames of a sequence: the relMSE of the change from `previous` to
+   `current` (which: as for lfComparePassSet) against the change from `referencePrevious` to
+   `referenceCurrent` (metrics.h: relmse_of_change), of layer `layer`. */
+LF_API double lfComparePassSetChange(LFPassSet previous, LFPassSet current, LFPassSet referencePrevious,
+                                     LFPassSet referenceCurrent, int layer, const char* which);
+
 /* ---- Filters -------------------------------------------------------------------------------- */
 
 typedef struct LFFilterImpl* LFFilter;
@@ -181,6 +187,15 @@ LF_API void lfSetFilterImage(LFFilter filter, const char* name, float* data, int
                              int height, int channels);
 LF_API void lfUnsetFilterImage(LFFilter filter, const char* name);
 LF_API void lfSetFilterPassSet(LFFilter filter, LFPassSet passSet);
+/* A window of frames: the pass set of the frame `offset` frames from the filter's own
+   (-8..8, not 0), or NULL to unset it. Each light term is averaged over the filter's frame
+   and its neighbours within the "window" parameter, reprojected through their Vector passes
+   where the guides agree, before the filter; the window goes only as far as the frames
+   between are given. Neighbours are read, never written. What a neighbour lends (its light
+   terms' illumination, its guides and vectors, not its file) stays with its pass set, so the
+   next frame's window reuses it: keep a sequence's pass sets for as long as a window needs
+   them. A neighbour that cannot be read, or differs in size, is left out with a warning. */
+LF_API void lfSetFilterNeighbour(LFFilter filter, int offset, LFPassSet passSet);
 
 LF_API void lfSetFilterInt(LFFilter filter, const char* name, int value);
 LF_API void lfSetFilterFloat(LFFilter filter, const char* name, float value);
@@ -199,8 +214,9 @@ LF_API void lfExecuteFilter(LFFilter filter);
 
 /* After execute: one JSON object describing the run: filter, params, width, height,
    passes_used, layers (path, terms, warnings, light: returned, held_back and balance as
-   fractions of the input's light) and timings_ms {load, filter} (each layer's also
-   filter_stages: prepare, stack, filter, recombine, light). */
+   fractions of the input's light, window: the frames a window of frames used and what the
+   reprojection kept and rejected of each) and timings_ms {load, filter} (each layer's also
+   filter_stages: prepare, stack, window, filter, recombine, light). */
 LF_API const char* lfGetFilterReport(LFFilter filter);
 
 #ifdef __cplusplus

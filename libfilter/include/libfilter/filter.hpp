@@ -75,6 +75,13 @@ public:
         checkError();
         return m;
     }
+    /// Flicker from `previous` to this frame against the reference's (lfComparePassSetChange).
+    double compareChange(const PassSet& previous, const PassSet& refPrevious, const PassSet& ref, int layer,
+                         const char* which) const {
+        const double v = lfComparePassSetChange(previous.h_, h_, refPrevious.h_, ref.h_, layer, which);
+        checkError();
+        return v;
+    }
 
 private:
     LFPassSet h_ = nullptr;
@@ -102,6 +109,8 @@ public:
         lfSetFilterImage(h_, n, data, w, h, c); checkError();
     }
     void setPassSet(const PassSet& p) { lfSetFilterPassSet(h_, p.handle()); checkError(); }
+    void setNeighbour(int offset, const PassSet& p) { lfSetFilterNeighbour(h_, offset, p.handle()); checkError(); }
+    void unsetNeighbour(int offset) { lfSetFilterNeighbour(h_, offset, nullptr); checkError(); }
     void setProgressMonitorFunction(LFProgressMonitorFunction fn, void* user) {
         lfSetFilterProgressMonitorFunction(h_, fn, user); checkError();
     }

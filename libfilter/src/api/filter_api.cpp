@@ -4,7 +4,9 @@
 #include <tbb/task_arena.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -137,6 +139,56 @@ void execute_images(LFFilterImpl* f, const lf::ProgressSink& progress, json& rep
     rep["timings_ms"] = {{"load", 0.0}, {"filter", r.filter_ms}};
 }
 
+// The settings a frame's TemporalFrame is made with: the filter and its parameters.
+std::string temporal_key(const LFFilterImpl& f) { return lf::filter_name(f.kind) + params_json(f).dump(); }
+
+// What neighbour n lends its view layer `name` to a window, made now unless it is kept from
+// an earlier window with the same settings; null (and a warning) where it cannot be read or
+// does not match this frame.
+std::shared_ptr<const lf::TemporalFrame> lent_frame(LFPassSetImpl* n, const LFPassSetImpl& here, const std::string& name,
+                                                   const std::string& key, const lf::FilterSettings& s, int offset,
+                                                   std::vector<std::string>& warnings) {
+    const std::string at = "frame at offset " + std::to_string(offset) + " (" + n->file.path + ")";
+    if (n->file.width != here.file.width || n->file.height != here.file.height) {
+        warnings.push_back(at + " left out of the window: it is " + std::to_string(n->file.width) + "x" +
+                           std::to_string(n->file.height) + ", this frame " + std::to_string(here.file.width) + "x" +
+                           std::to_string(here.file.height));
+        return nullptr;
+    }
+    std::lock_guard<std::mutex> lock(n->mutex);
+    if (n->temporal_key != key) n->temporal.clear(), n->temporal_key = key;
+    size_t layer = n->layers.size();
+    for (size_t i = 0; i < n->layers.size(); ++i)
+        if (n->layers[i].layer == name) layer = i;
+    if (layer == n->layers.size()) {
+        warnings.push_back(at + " left out of the window: it has no view layer '" + name + "'");
+        return nullptr;
+    }
+    auto it = n->temporal.find(layer);
+    if (it != n->temporal.end()) return it->second;
+    try {
+        auto f = std::make_shared<const lf::TemporalFrame>(lf::temporal_frame(lf::load_view_layer(n->file, n->layers[layer], true), s));
+        return n->temporal[layer] = f;
+    } catch (const std::exception& e) {
+        warnings.push_back(at + " left out of the window: " + e.what());
+        return nullptr;
+    }
+}
+
+// The window of frames of view layer `layer`: the neighbours within the window parameter.
+lf::FrameWindow frame_window(LFFilterImpl* f, const lf::FilterSettings& s, size_t layer, std::vector<std::string>& warnings) {
+    lf::FrameWindow w;
+    w.radius = s.window;
+    if (!f->pass_set->layers[layer].has(lf::Pass::Vector)) return w;  // nothing to reproject by: none read
+    const std::string key = temporal_key(*f);
+    for (const auto& [offset, n] : f->neighbours) {
+        if (std::abs(offset) > w.radius) continue;
+        auto lent = lent_frame(n, *f->pass_set, f->pass_set->layers[layer].layer, key, s, offset, warnings);
+        if (lent) w.frames[offset] = lent;
+    }
+    return w;
+}
+
 void execute_pass_set(LFFilterImpl* f, const lf::ProgressSink& progress, json& rep) {
     LFPassSetImpl* ps = f->pass_set;
     std::lock_guard<std::mutex> lock(ps->mutex);
@@ -152,7 +204,11 @@ void execute_pass_set(LFFilterImpl* f, const lf::ProgressSink& progress, json& r
     json layers = json::array();
     for (size_t k = 0; k < todo.size(); ++k) {
         const lf::ProgressSink part = progress.sub(double(k) / todo.size(), double(k + 1) / todo.size());
-        lf::ViewLayerResult r = lf::denoise_view_layer(ps->file, ps->layers[todo[k]], s, keep, part);
+        std::vector<std::string> window_warnings;
+        std::optional<lf::FrameWindow> window;
+        if (!f->neighbours.empty() && s.window > 0) window = frame_window(f, s, todo[k], window_warnings);
+        lf::ViewLayerResult r = lf::denoise_view_layer(ps->file, ps->layers[todo[k]], s, keep, part, window ? &*window : nullptr);
+        r.window.warnings.insert(r.window.warnings.begin(), window_warnings.begin(), window_warnings.end());
         load += r.load_ms;
         filt += r.filter_ms;
         used.insert(r.passes_used.begin(), r.passes_used.end());
@@ -222,6 +278,20 @@ void lfSetFilterPassSet(LFFilter filter, LFPassSet passSet) {
         if (passSet) lfRetainPassSet(passSet);
         if (f->pass_set) lfReleasePassSet(f->pass_set);
         f->pass_set = passSet;
+        f->committed = false;
+    });
+}
+
+void lfSetFilterNeighbour(LFFilter filter, int offset, LFPassSet passSet) {
+    guarded_void([&] {
+        LFFilterImpl* f = check(filter);
+        if (offset == 0 || std::abs(offset) > 8)
+            throw invalid("neighbour offset " + std::to_string(offset) + " is not in -8..-1 or 1..8");
+        if (passSet && passSet == f->pass_set) throw invalid("the filter's own pass set cannot be its neighbour");
+        if (passSet) lfRetainPassSet(passSet);
+        auto it = f->neighbours.find(offset);
+        if (it != f->neighbours.end()) lfReleasePassSet(it->second), f->neighbours.erase(it);
+        if (passSet) f->neighbours[offset] = passSet;
         f->committed = false;
     });
 }

@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -43,6 +44,10 @@ struct LFPassSetImpl {
     std::vector<lf::ViewLayerPasses> layers;
     std::vector<std::optional<lf::ViewLayerResult>> results;
     std::map<std::pair<int, lf::Pass>, lf::Image> cache;  // RGB read on demand
+    /// What each view layer lends a neighbour's window of frames (by layer index), made by
+    /// the first filter that asks, with the settings `temporal_key` names.
+    std::map<size_t, std::shared_ptr<const lf::TemporalFrame>> temporal;
+    std::string temporal_key;
     std::string scratch;
     std::mutex mutex;
 
@@ -61,6 +66,7 @@ struct LFFilterImpl {
     std::map<std::string, lf::ParamValue> params;  // every parameter the kind takes, from its default
     std::map<std::string, ImageArg> images;
     LFPassSet pass_set = nullptr;
+    std::map<int, LFPassSet> neighbours;  // a window of frames, by offset (retained)
     bool committed = false;
     LFProgressMonitorFunction progress = nullptr;
     void* progress_user = nullptr;
@@ -69,6 +75,7 @@ struct LFFilterImpl {
 
     ~LFFilterImpl() {
         if (pass_set) lfReleasePassSet(pass_set);
+        for (auto& n : neighbours) lfReleasePassSet(n.second);
     }
     const lf::ParamSpec& spec(const std::string& name) const { return *lf::find_param(name, kind); }
     int int_param(const char* name) const { return std::get<int>(params.at(name)); }

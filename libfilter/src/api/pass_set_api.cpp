@@ -249,4 +249,28 @@ void lfComparePassSet(LFPassSet p, LFPassSet reference, int layer, const char* w
     });
 }
 
+double lfComparePassSetChange(LFPassSet previous, LFPassSet current, LFPassSet referencePrevious,
+                              LFPassSet referenceCurrent, int layer, const char* which) {
+    return guarded([&] {
+        LFPassSetImpl* frames[2] = {check(previous), check(current)};
+        LFPassSetImpl* refs[2] = {check(referencePrevious), check(referenceCurrent)};
+        lf::Image x[2], r[2];
+        for (int k = 0; k < 2; ++k) {
+            {
+                std::lock_guard<std::mutex> lock(frames[k]->mutex);
+                x[k] = image_of(frames[k], layer_index(frames[k], layer), which);
+            }
+            if (refs[k]->layers.empty()) throw io_error(refs[k]->file.path + ": no Combined pass (nor R, G, B channels)");
+            std::lock_guard<std::mutex> lock(refs[k]->mutex);
+            r[k] = refs[k]->rgb(matching_layer(frames[k], refs[k], layer), lf::Pass::Combined);
+            if (!x[k].same_size(r[k]))
+                throw io_error(refs[k]->file.path + ": reference is " + std::to_string(r[k].width) + "x" +
+                               std::to_string(r[k].height) + " but the render is " + std::to_string(x[k].width) + "x" +
+                               std::to_string(x[k].height));
+        }
+        if (!x[0].same_size(x[1])) throw io_error(frames[1]->file.path + ": not the size of the previous frame");
+        return lf::relmse_of_change(x[0], x[1], r[0], r[1]);
+    }, -1.0);
+}
+
 }  // extern "C"

@@ -58,7 +58,7 @@ enum class ParamId {
     Threads, Passes, KeepBuffers, ViewLayer, Fireflies, FireflyK, LightRadius,
     Radius, SigmaSpatial, SigmaColor, Slices,
     Levels, SigmaLuminance, VarianceCap, Strength,
-    SigmaAlbedo, SigmaNormal, SigmaDepth,
+    SigmaAlbedo, SigmaNormal, SigmaDepth, Window,
 };
 
 /// One parameter as one filter family takes it. A name may have several specs, one per
@@ -102,6 +102,11 @@ inline constexpr ParamSpec kParams[] = {
      "the output keeps the input's light at scales above this many pixels: the low frequencies of "
      "input - output (fireflies clipped, light spread thin) go back where light is, at this radius "
      "and, what a neighbourhood cannot take, at 2 and 4 times it; 0 turns it off"},
+    // A window of frames: every filter.
+    {ParamId::Window, "window", ParamType::Int, kEveryFilter, 2, 0, 8, kNone, ParamRole::Filter,
+     "k: with neighbour frames given (lfSetFilterNeighbour; the CLI's sequences), each light term is "
+     "averaged over frames t-k .. t+k, reprojected through their Vector passes where the guides agree, "
+     "before the filter; 0 denoises each frame alone"},
     // The cross-bilateral family.
     {ParamId::Radius, "radius", ParamType::Int, kBilateralFamily, 6, 0, 64, kNone, ParamRole::Filter,
      "half width of the window, pixels"},

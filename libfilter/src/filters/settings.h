@@ -28,6 +28,8 @@ struct FilterSettings {
     FireflyParams fireflies;
     /// The scale in pixels above which the output keeps the input's light (light_return.h).
     int light_radius = int(param_default(ParamId::LightRadius, FilterKind::Auto));
+    /// Frames each side of this one in a window of frames, where neighbours are given.
+    int window = int(param_default(ParamId::Window, FilterKind::Auto));
 
     /// The filter kind `type` names; throws Error(InvalidArgument) for an unknown name.
     FilterKind kind() const;

@@ -21,11 +21,11 @@ namespace lf {
 
 enum class Towards { Previous, Next };
 
-/// Where pixel (x, row) of this frame lies in the neighbour frame, from its Vector pass
-/// values v = (X, Y, Z, W) (pixel centres at integer coordinates).
-inline void position_in(Towards t, const float v[4], int x, int row, float& nx, float& ny) {
-    if (t == Towards::Previous) nx = float(x) + v[0], ny = float(row) - v[1];
-    else nx = float(x) - v[2], ny = float(row) + v[3];
+/// Where the point at (x, row) of a frame lies in its neighbour frame, from the frame's Vector
+/// pass values v = (X, Y, Z, W) there (pixel centres at integer coordinates).
+inline void position_in(Towards t, const float v[4], float x, float row, float& nx, float& ny) {
+    if (t == Towards::Previous) nx = x + v[0], ny = row - v[1];
+    else nx = x - v[2], ny = row + v[3];
 }
 
 /// When a neighbour's sample is the same surface as this pixel's (disocclusions and objects
@@ -34,6 +34,12 @@ struct ReprojectionTests {
     float normal_cos = 0.9f;     // the normals' cosine at least this (about 25 degrees)
     float depth_relative = 0.05f;  // depths within this fraction of this pixel's
     float albedo = 0.1f;         // every albedo channel within this
+    float normal = 0.1f;         // or every normal channel within this of this pixel's neighbourhood
+    /// Each guide is tested against the range of this frame's guides over the pixel's
+    /// (2r+1)^2 neighbourhood, widened by the tolerances above (guide_bounds): a pixel on an
+    /// edge mixes the surfaces either side in proportions that change with each frame's
+    /// samples. 0 tests against the pixel's own value.
+    int neighbourhood = 1;
     float max_motion = 4096.0f;  // pixels; a vector longer than this is not a motion
 };
 
@@ -42,6 +48,15 @@ struct ReprojectionCounts {
     long long kept = 0, nonfinite = 0, outside = 0, disagree = 0;
     long long rejected() const { return nonfinite + outside + disagree; }
 };
+
+/// Per pixel, the least and greatest value of each guide channel over a neighbourhood.
+struct GuideBounds {
+    Guides lo, hi;
+};
+
+/// The bounds of `g` over each pixel's (2 radius + 1)^2 neighbourhood (depth: over the hits
+/// there; misses, depth 0, count only where nothing was hit). Rows run in parallel.
+GuideBounds guide_bounds(const Guides& g, int radius);
 
 struct Reprojected {
     Image planes;                      // the neighbour's planes at this frame's pixels; 0 where rejected
@@ -54,9 +69,26 @@ struct Reprojected {
 /// A sample is rejected, never read, where the vector is not finite or longer than
 /// max_motion, where any of its four bilinear taps falls outside the image, or where the
 /// neighbour's guides `there_guides` at the position disagree with `here` (tests: each guide
-/// only where both frames have it; a miss, depth 0, matches only a miss). Rows run in parallel;
-/// the result does not depend on the thread count.
+/// only where both frames have it, against this frame's bounds, ReprojectionTests; a miss,
+/// depth 0, matches only a miss). Rows run in parallel; the result does not depend on the
+/// thread count.
 Reprojected reproject(const Image& there, const Image& vector, Towards towards, const Guides& here,
                       const Guides& there_guides, const ReprojectionTests& tests = {});
+
+/// The same for a neighbour several frames away: `chain` holds the Vector passes of this
+/// frame and of each frame between it and the neighbour, in the order a point passes them
+/// (for the frame two before: this frame's, then the previous frame's). The point is moved by
+/// each in turn: by this frame's at the pixel, by each later one's at the nearest pixel to
+/// where the point is (a bilinear mix of vectors across an edge would be neither object's
+/// motion). Each step's vector is tested as above, and each position must lie in the image.
+Reprojected reproject(const Image& there, const std::vector<const Image*>& chain, Towards towards,
+                      const Guides& here, const Guides& there_guides, const ReprojectionTests& tests = {});
+
+/// The same for the planes of several images of the neighbour at once (one fetch, their
+/// planes in order in the result), with this frame's bounds computed once by the caller
+/// (guide_bounds with tests.neighbourhood) for all its neighbours.
+Reprojected reproject(const std::vector<const Image*>& there, const std::vector<const Image*>& chain, Towards towards,
+                      const Guides& here, const GuideBounds& here_bounds, const Guides& there_guides,
+                      const ReprojectionTests& tests = {});
 
 }  // namespace lf

@@ -1,30 +1,132 @@
 #include "pipeline/temporal_window.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/parallel.h"
+#include "pipeline/statistics.h"
 
 namespace lf {
 
-WindowMean window_mean(const Image& here, const std::vector<const Reprojected*>& neighbours) {
-    WindowMean out;
-    out.planes = here;
-    out.samples.assign(here.pixels(), 1);
-    parallel_chunks(here.pixels(), size_t(here.width), [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) {
-            for (const Reprojected* n : neighbours) {
-                if (!n->valid[i]) continue;
-                bool finite = true;
-                for (int c = 0; c < here.channels; ++c) finite = finite && std::isfinite(n->planes.plane(c)[i]);
-                if (!finite) continue;
-                for (int c = 0; c < here.channels; ++c) out.planes.plane(c)[i] += n->planes.plane(c)[i];
-                ++out.samples[i];
+namespace {
+
+// The mean over each pixel's (2r+1)^2 neighbourhood (clipped at the borders), rows then columns.
+Buffer box_mean(const Buffer& v, int W, int H, int r) {
+    Buffer rows(v.size()), out(v.size());
+    parallel_chunks(size_t(H), 1, [&](size_t b, size_t e) {
+        for (size_t y = b; y < e; ++y)
+            for (int x = 0; x < W; ++x) {
+                double s = 0;
+                const int x0 = std::max(0, x - r), x1 = std::min(W - 1, x + r);
+                for (int k = x0; k <= x1; ++k) s += v[y * W + size_t(k)];
+                rows[y * W + size_t(x)] = float(s / double(x1 - x0 + 1));
             }
-            if (out.samples[i] > 1)
-                for (int c = 0; c < here.channels; ++c) out.planes.plane(c)[i] /= float(out.samples[i]);
-        }
+    });
+    parallel_chunks(size_t(H), 1, [&](size_t b, size_t e) {
+        for (size_t y = b; y < e; ++y)
+            for (int x = 0; x < W; ++x) {
+                double s = 0;
+                const int y0 = std::max(0, int(y) - r), y1 = std::min(H - 1, int(y) + r);
+                for (int k = y0; k <= y1; ++k) s += rows[size_t(k) * W + size_t(x)];
+                out[y * W + size_t(x)] = float(s / double(y1 - y0 + 1));
+            }
     });
     return out;
+}
+
+}  // namespace
+
+LightBounds light_bounds(const Image& stack, int radius) {
+    LightBounds b;
+    b.radius = radius;
+    const int W = stack.width, H = stack.height;
+    for (int k = 0; 3 * k + 2 < stack.channels; ++k) {
+        const Buffer l = term_luminance(stack, k);
+        Buffer sq(l.size());
+        for (size_t i = 0; i < l.size(); ++i) sq[i] = l[i] * l[i];
+        Buffer mean = box_mean(l, W, H, radius), m2 = box_mean(sq, W, H, radius);
+        for (size_t i = 0; i < l.size(); ++i) m2[i] = std::sqrt(std::max(0.0f, m2[i] - mean[i] * mean[i]));
+        b.mean.push_back(std::move(mean));
+        b.sd.push_back(std::move(m2));
+    }
+    return b;
+}
+
+long long reject_changed_light(Reprojected& r, const LightBounds& bounds, float gamma) {
+    const int W = r.planes.width, H = r.planes.height;
+    const size_t N = r.valid.size();
+    const float area = float((2 * bounds.radius + 1) * (2 * bounds.radius + 1));
+    Buffer kept(N);
+    for (size_t i = 0; i < N; ++i) kept[i] = r.valid[i];
+    const Buffer kept_share = box_mean(kept, W, H, bounds.radius);
+    std::vector<unsigned char> changed(N, 0);
+    for (int k = 0; k < bounds.terms(); ++k) {
+        Buffer l = term_luminance(r.planes, k), sq(N);
+        for (size_t i = 0; i < N; ++i) l[i] *= kept[i], sq[i] = l[i] * l[i];
+        const Buffer sum_share = box_mean(l, W, H, bounds.radius), sq_share = box_mean(sq, W, H, bounds.radius);
+        const Buffer& mean = bounds.mean[size_t(k)];
+        const Buffer& sd = bounds.sd[size_t(k)];
+        parallel_chunks(N, size_t(W), [&](size_t b, size_t e) {
+            for (size_t i = b; i < e; ++i) {
+                const float n = kept_share[i] * area;  // the neighbour's samples around the pixel
+                if (!r.valid[i] || n < 2.0f) continue;
+                const float there = sum_share[i] / kept_share[i];
+                const float there_var = std::max(0.0f, sq_share[i] / kept_share[i] - there * there);
+                // Two means of about n samples each, each with its own spread: the brighter side
+                // is the noisier one, and a tolerance from one side alone would reject more of
+                // the neighbours brighter than this frame than of those darker.
+                if (std::abs(there - mean[i]) > gamma * std::sqrt((sd[i] * sd[i] + there_var) / n)) changed[i] = 1;
+            }
+        });
+    }
+    long long rejected = 0;
+    for (size_t i = 0; i < N; ++i)
+        if (changed[i]) r.valid[i] = 0, ++rejected;
+    return rejected;
+}
+
+WindowMean begin_window(Image here) {
+    WindowMean w;
+    w.samples.assign(here.pixels(), 1);
+    w.planes = std::move(here);
+    return w;
+}
+
+void add_to_window(WindowMean& w, const Reprojected& n) { add_to_sum(w.planes, w.samples, n); }
+
+void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected& n) {
+    // Plane by plane over each chunk: first which pixels count (valid, every channel finite),
+    // then their values.
+    parallel_chunks(sum.pixels(), size_t(sum.width), [&](size_t b, size_t e) {
+        std::vector<unsigned char> ok(n.valid.begin() + long(b), n.valid.begin() + long(e));
+        for (int c = 0; c < sum.channels; ++c) {
+            const float* v = n.planes.plane(c);
+            for (size_t i = b; i < e; ++i) ok[i - b] &= std::isfinite(v[i]) ? 1 : 0;
+        }
+        for (int c = 0; c < sum.channels; ++c) {
+            const float* v = n.planes.plane(c);
+            float* s = sum.plane(c);
+            for (size_t i = b; i < e; ++i)
+                if (ok[i - b]) s[i] += v[i];
+        }
+        for (size_t i = b; i < e; ++i) count[i] += ok[i - b];
+    });
+}
+
+void finish_window(WindowMean& w) {
+    Image& sum = w.planes;
+    parallel_chunks(sum.pixels(), size_t(sum.width), [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i)
+            if (w.samples[i] > 1)
+                for (int c = 0; c < sum.channels; ++c) sum.plane(c)[i] /= float(w.samples[i]);
+    });
+}
+
+WindowMean window_mean(const Image& here, const std::vector<const Reprojected*>& neighbours) {
+    WindowMean w = begin_window(here);
+    for (const Reprojected* n : neighbours) add_to_window(w, *n);
+    finish_window(w);
+    return w;
 }
 
 }  // namespace lf

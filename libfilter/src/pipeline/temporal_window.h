@@ -12,12 +12,48 @@
 namespace lf {
 
 struct WindowMean {
-    Image planes;                        // per pixel, the mean over its samples
+    Image planes;                        // per pixel, the sum over its samples until finish_window, then their mean
     std::vector<unsigned char> samples;  // per pixel, how many frames it holds (1: its own only)
 };
 
-/// The mean of `here` and, where valid, each of `neighbours` (each this frame's size and
-/// channel count), every sample weighing 1. Non-finite neighbour values are not counted.
+/// This frame's light as a neighbour's sample is tested against it: per term (RGB triple k of a
+/// stack), the mean and standard deviation of its luminance over each pixel's (2r+1)^2
+/// neighbourhood.
+struct LightBounds {
+    std::vector<Buffer> mean, sd;
+    int radius = 0;
+    int terms() const { return int(mean.size()); }
+};
+LightBounds light_bounds(const Image& stack, int radius);
+
+/// Rejects (clears `valid`) the pixels of a reprojected neighbour whose light differs from
+/// this frame's: where, for a term of its first bounds.terms() triples, the mean luminance of
+/// its kept samples around the pixel (the bounds' neighbourhood) is more than `gamma`
+/// standard deviations of a difference of two such means (each side's own spread) from this
+/// frame's local mean. The
+/// surface is the same (its guides agreed) but its light changed: a shadow or a highlight
+/// moved (after Salvi 2016, "An Excursion in Temporal Supersampling", variance clipping).
+/// Means, not single samples, are tested: at a few samples per pixel the light is skewed (a
+/// few bright samples), and a test of each sample would reject the bright ones and darken
+/// the window. Returns how many it rejected.
+long long reject_changed_light(Reprojected& r, const LightBounds& bounds, float gamma);
+
+/// A window holding this frame's planes alone (consumed): one sample per pixel.
+WindowMean begin_window(Image here);
+
+/// Adds a neighbour's reprojected planes (this frame's size and channel count) where they are
+/// valid and every channel is finite. Neighbours are added one at a time, so that a window
+/// holds one reprojected neighbour at once, not all of them.
+void add_to_window(WindowMean& w, const Reprojected& neighbour);
+
+/// Adds a neighbour's reprojected planes into `sum` (their size and channel count) where they
+/// are valid and every channel is finite, and counts them in `count`.
+void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected& neighbour);
+
+/// Divides each pixel's sum by its samples: every sample weighs 1.
+void finish_window(WindowMean& w);
+
+/// begin_window, add_to_window for each neighbour, finish_window.
 WindowMean window_mean(const Image& here, const std::vector<const Reprojected*>& neighbours);
 
 }  // namespace lf

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <map>
 
+#include "core/parallel.h"
 #include "filters/albedo_policy.h"
 #include "filters/run_filter.h"
 #include "pipeline/half_variance.h"
@@ -15,6 +16,7 @@
 #include "pipeline/repair.h"
 #include "pipeline/shared_guides.h"
 #include "pipeline/statistics.h"
+#include "pipeline/temporal_window.h"
 #include "pipeline/term_mask.h"
 
 namespace lf {
@@ -64,23 +66,41 @@ bool scanned_finite(const LoadedViewLayer& in, Pass p) {
            std::all_of(it->second.begin(), it->second.end(), [](const ValueScan& v) { return v.nonfinite == 0; });
 }
 
-// Guides: the Denoising passes, else the plain Normal and Depth passes, sanitised, into the
-// shared guide planes. The guide passes leave px, but the albedo goes back (a colour to
-// demodulate by): moved, not copied.
-SharedGuides take_guides(LoadedViewLayer& in, const FilterSettings& s) {
+// Guides: the Denoising passes, else the plain Normal and Depth passes, sanitised. The guide
+// passes leave px, but the albedo is a colour to demodulate by too: with `copy_albedo` a copy
+// of it goes back to px at once, else share_guides moves it back.
+Guides take_guide_passes(LoadedViewLayer& in, bool copy_albedo) {
     PassImages& px = in.px;
     Guides g;
-    const bool has_albedo = px.count(Pass::DenoisingAlbedo) > 0;
-    if (has_albedo) g.albedo = std::move(px[Pass::DenoisingAlbedo]);
+    if (px.count(Pass::DenoisingAlbedo)) g.albedo = std::move(px[Pass::DenoisingAlbedo]), px.erase(Pass::DenoisingAlbedo);
     const Pass normal = px.count(Pass::DenoisingNormal) ? Pass::DenoisingNormal : Pass::Normal;
     if (px.count(normal)) g.normal = std::move(px[normal]);
     if (px.count(Pass::DenoisingDepth)) g.depth = std::move(px[Pass::DenoisingDepth]);
     else if (px.count(Pass::Depth)) g.depth = std::move(px[Pass::Depth]);
     for (Pass p : {Pass::DenoisingNormal, Pass::Normal, Pass::DenoisingDepth, Pass::Depth}) px.erase(p);
     sanitize_guides(g, scanned_finite(in, Pass::DenoisingAlbedo), scanned_finite(in, normal));
-    SharedGuides guides = make_shared_guides(g, s, in.width, in.height);
-    if (has_albedo) px[Pass::DenoisingAlbedo] = std::move(g.albedo);  // as sanitised
-    return guides;
+    if (copy_albedo && !g.albedo.empty()) px[Pass::DenoisingAlbedo] = g.albedo;  // as sanitised
+    return g;
+}
+
+// The guide planes of the filter s names, from the guides (consumed); the albedo goes back to
+// px where take_guide_passes took it.
+SharedGuides share_guides(LoadedViewLayer& in, Guides& g, const FilterSettings& s) {
+    SharedGuides shared = make_shared_guides(g, s, in.width, in.height);
+    if (!g.albedo.empty() && !in.px.count(Pass::DenoisingAlbedo)) in.px[Pass::DenoisingAlbedo] = std::move(g.albedo);
+    g = Guides();
+    return shared;
+}
+
+// The Vector pass leaves px before the repair: a non-finite vector is rejected by the
+// reprojection, never read as a motion of 0.
+Image take_vector(LoadedViewLayer& in) {
+    auto it = in.px.find(Pass::Vector);
+    if (it == in.px.end()) return {};
+    Image v = std::move(it->second);
+    in.px.erase(it);
+    in.scans.erase(Pass::Vector);
+    return v;
 }
 
 // Repairs what the decoder's scan found (a pass it did not scan is scanned now), and keeps
@@ -235,6 +255,191 @@ Stack build_stack(LoadedViewLayer& in, const FilterSettings& s, const SharedGuid
     return st;
 }
 
+// The Vector passes a point of this frame passes through on its way to the frame at `offset`:
+// this frame's, then each frame's between; empty if one of them is missing or has none.
+std::vector<const Image*> vector_chain(const Image& here, const FrameWindow& w, int offset) {
+    std::vector<const Image*> chain = {&here};
+    const int step = offset < 0 ? -1 : 1;
+    for (int d = step; d != offset; d += step) {
+        auto it = w.frames.find(d);
+        if (it == w.frames.end() || it->second->vector.empty()) return {};
+        chain.push_back(&it->second->vector);
+    }
+    return chain;
+}
+
+// The light passes of the terms to filter, in stack order.
+std::vector<Pass> stack_terms(const TermChoice& choice, const ViewLayerResult& res) {
+    std::vector<Pass> terms;
+    for (size_t k : choice.to_filter) terms.push_back(res.plan.terms[k].light);
+    return terms;
+}
+
+// The colour passes of the terms to filter, each once, in the order of the terms.
+std::vector<Pass> stack_colours(const TermChoice& choice, const ViewLayerResult& res) {
+    std::vector<Pass> colours;
+    for (size_t k : choice.to_filter) {
+        const Pass c = res.plan.terms[k].color;
+        if (c != Pass::None && std::find(colours.begin(), colours.end(), c) == colours.end()) colours.push_back(c);
+    }
+    return colours;
+}
+
+// Whether frame f lends the guides this frame has (what it lacks cannot be summed in).
+bool same_guides(const TemporalFrame& f, const Guides& g) {
+    return f.guides.albedo.empty() == g.albedo.empty() && f.guides.normal.empty() == g.normal.empty() &&
+           f.guides.depth.empty() == g.depth.empty();
+}
+
+// This frame's illumination of each term to filter, before its fireflies are clipped: what a
+// neighbour's light is tested against.
+Image this_light(const LoadedViewLayer& in, const TermChoice& choice, const ViewLayerResult& res) {
+    Image out = Image::uninitialized(in.width, in.height, int(3 * choice.to_filter.size()));
+    for (size_t j = 0; j < choice.to_filter.size(); ++j) {
+        const int c0 = int(3 * j);
+        term_illumination(res.plan.terms[choice.to_filter[j]], in.px, {out.plane(c0), out.plane(c0 + 1), out.plane(c0 + 2)});
+    }
+    return out;
+}
+
+// The neighbours' samples a window sums into this frame: their stacks, colours and guides,
+// reprojected through the Vector passes where the guides agree (one fetch for all), summed,
+// and how many frames each pixel holds besides its own. The colours are averaged with the
+// illumination: on an edge each frame's colour pass mixes the surfaces in its own proportions,
+// and one frame's colour times the window's illumination would keep that frame's mix.
+struct WindowHistory {
+    Image sum;  // the stack's planes, the colour planes, then the albedo, normal and depth planes this frame has
+    std::vector<unsigned char> count;
+    bool used() const { return !count.empty(); }
+};
+
+// Each neighbour in turn, nearest first, the previous before the next; each reprojected
+// neighbour is summed in and let go before the next is fetched.
+WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Guides& here, const LightBounds& light,
+                             const std::vector<Pass>& terms, const std::vector<Pass>& colours, ViewLayerResult& res) {
+    WindowReport& rep = res.window;
+    for (const auto& kv : w.frames) rep.bytes += kv.second->bytes();
+    WindowHistory h;
+    if (vector.empty()) {
+        rep.warnings.push_back("no Vector pass: the frame is denoised alone (render with Passes > Data > Vector on and "
+                               "motion blur off)");
+        return h;
+    }
+    if (terms.empty()) return h;
+    const GuideBounds bounds = guide_bounds(here, w.tests.neighbourhood);
+    std::vector<int> offsets;
+    for (int d = 1; d <= w.radius; ++d) offsets.insert(offsets.end(), {-d, d});
+    std::string left_out;
+    for (int d : offsets) {
+        auto it = w.frames.find(d);
+        if (it == w.frames.end()) continue;
+        const TemporalFrame& f = *it->second;
+        const std::vector<const Image*> chain = vector_chain(vector, w, d);
+        if (chain.empty()) continue;  // a frame between is missing: none beyond it either
+        if (f.terms != terms || f.colours != colours || !same_guides(f, here)) {
+            left_out += (left_out.empty() ? "" : ", ") + std::to_string(d);
+            continue;
+        }
+        std::vector<const Image*> planes = {&f.stack};
+        if (!f.colour_planes.empty()) planes.push_back(&f.colour_planes);
+        for (const Image* g : {&f.guides.albedo, &f.guides.normal, &f.guides.depth})
+            if (!g->empty()) planes.push_back(g);
+        Reprojected r = reproject(planes, chain, d < 0 ? Towards::Previous : Towards::Next, here, bounds, f.guides, w.tests);
+        const long long changed = reject_changed_light(r, light, w.light_gamma);
+        r.counts.kept -= changed, r.counts.disagree += changed;
+        if (!h.used()) h.sum = Image(r.planes.width, r.planes.height, r.planes.channels), h.count.assign(r.valid.size(), 0);
+        add_to_sum(h.sum, h.count, r);
+        rep.neighbours.push_back({d, r.counts});
+    }
+    if (!left_out.empty())
+        rep.warnings.push_back("frames at offset " + left_out + " left out of the window: they filter other light terms, "
+                               "or have other colour or guide passes");
+    rep.used = h.used();
+    if (h.used()) {
+        double total = 0;
+        for (unsigned char n : h.count) total += 1 + n;
+        rep.mean_samples = total / double(h.count.size());
+    }
+    return h;
+}
+
+// Each pixel's mean over its own value and the history's, for planes c0.. of the sum into
+// `planes` (channels of it).
+void mean_with_history(const WindowHistory& h, int c0, Image& planes) {
+    parallel_chunks(planes.pixels(), size_t(planes.width), [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) {
+            if (!h.count[i]) continue;
+            const float n = 1.0f + float(h.count[i]);
+            for (int c = 0; c < planes.channels; ++c) {
+                float& v = planes.plane(c)[i];
+                v = (v + h.sum.plane(c0 + c)[i]) / n;
+            }
+        }
+    });
+}
+
+// The colour passes averaged over the window, in px.
+void average_colours(const WindowHistory& h, size_t stack_planes, const std::vector<Pass>& colours, PassImages& px) {
+    for (size_t j = 0; j < colours.size(); ++j) mean_with_history(h, int(stack_planes + 3 * j), px.at(colours[j]));
+}
+
+// The guides averaged over the window: less noisy edges to stop the filter at.
+void average_guides(const WindowHistory& h, size_t first_plane, Guides& g) {
+    int c0 = int(first_plane);
+    for (Image* im : {&g.albedo, &g.normal, &g.depth})
+        if (!im->empty()) mean_with_history(h, c0, *im), c0 += im->channels;
+}
+
+// The stack averaged over the window, and the filter sized to the noise that is left: each
+// term's noise figure over the square root of the frames a pixel holds (the reprojection's
+// bilinear fetches smooth the noise between pixels, so measuring it again from the averaged
+// planes would find less than is there), a measured variance over the pixel's frames.
+void average_stack(const WindowHistory& h, const WindowReport& rep, Stack& st) {
+    mean_with_history(h, 0, st.planes);
+    for (size_t j = 0; j < st.terms.size(); ++j) {
+        st.terms[j].noise /= std::sqrt(rep.mean_samples);
+        if (st.variances[j].empty()) continue;
+        float* v = st.variances[j].data();
+        for (size_t i = 0; i < h.count.size(); ++i) v[i] /= 1.0f + float(h.count[i]);
+    }
+}
+
+// The window's input as an image: colour x the averaged illumination of each term filtered,
+// plus each term kept as it is. The light stage keeps this image's light, not the frame's
+// alone: the window's samples hold more of it, and change less from frame to frame.
+Image window_input(const LoadedViewLayer& in, const TermChoice& choice, const Stack& st, const ViewLayerResult& res) {
+    std::vector<Term> terms;
+    std::vector<ConstPlanes3> illumination;
+    for (size_t j = 0; j < choice.to_filter.size(); ++j) {
+        terms.push_back(res.plan.terms[choice.to_filter[j]]);
+        const int c0 = int(3 * j);
+        illumination.push_back({st.planes.plane(c0), st.planes.plane(c0 + 1), st.planes.plane(c0 + 2)});
+    }
+    std::vector<Image> kept;
+    kept.reserve(choice.as_is.size());
+    for (size_t k : choice.as_is) {
+        kept.push_back(term_illumination(res.plan.terms[k], in.px));
+        terms.push_back(res.plan.terms[k]);
+        illumination.push_back({kept.back().plane(0), kept.back().plane(1), kept.back().plane(2)});
+    }
+    Image out = recombine(terms, illumination, in.px, in.width, in.height);
+    repair_nonfinite(out);
+    return out;
+}
+
+// The light this frame's fireflies lost to the clip: its source, less its stack recombined
+// (before the window; light_return gives a frame's clipped light back the same way). Added to
+// the window's input, whose neighbours' stacks are clipped too, it keeps the expected light:
+// each frame's output keeps what was clipped in it.
+Image fireflies_clipped(const LoadedViewLayer& in, const TermChoice& choice, const Stack& st, const ViewLayerResult& res) {
+    Image own = window_input(in, choice, st, res);
+    const Image& source = in.px.at(res.plan.source);
+    for (int c = 0; c < 3; ++c)
+        for (size_t i = 0; i < own.pixels(); ++i) own.plane(c)[i] = source.plane(c)[i] - own.plane(c)[i];
+    repair_nonfinite(own);
+    return own;
+}
+
 // The filter on the whole stack (consumed); non-finite results repaired.
 StackResult filter_terms(const FilterSettings& s, Stack& st, const SharedGuides& guides, const ProgressSink& progress) {
     if (st.terms.empty()) return {};
@@ -293,7 +498,7 @@ void recombine_terms(const LoadedViewLayer& in, const TermChoice& choice, const 
 }  // namespace
 
 ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, bool keep_estimates,
-                                   const ProgressSink& progress) {
+                                   const ProgressSink& progress, const FrameWindow* window) {
     ViewLayerResult res;
     StageTimer timer{res};
     res.passes = std::move(in.passes);
@@ -301,11 +506,23 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     res.passes_used = std::move(in.passes_used);
     res.load_ms = in.load_ms;
 
-    SharedGuides guides = take_guides(in, s);
+    // A window averages the guides before they are shared, once the terms it sums are known.
+    const Image vector = take_vector(in);
+    Guides raw = take_guide_passes(in, window != nullptr);
+    SharedGuides guides = window ? SharedGuides() : share_guides(in, raw, s);
     const PassStats stats = repair_passes(in, res);
     check_recombination(in, res);
     const TermChoice choice = choose_terms(in, stats, res);
     release_unused_passes(in, choice, res);
+    WindowHistory history;
+    const std::vector<Pass> colours = window ? stack_colours(choice, res) : std::vector<Pass>();
+    if (window) {
+        const bool lent = !vector.empty() && !window->frames.empty();  // else nothing to test
+        const LightBounds light = lent ? light_bounds(this_light(in, choice, res), window->light_radius) : LightBounds();
+        history = gather_history(*window, vector, raw, light, stack_terms(choice, res), colours, res);
+        if (history.used()) average_guides(history, 3 * (choice.to_filter.size() + colours.size()), raw);
+        guides = share_guides(in, raw, s);
+    }
     guides.light_passes = res.plan.decomposition == Decomposition::LightPasses;
     note_albedo_term(s, guides, choice, res);
     progress.report(0.05);
@@ -314,6 +531,18 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     Stack stack = build_stack(in, s, guides, choice, res);
     timer.stage("stack");
 
+    Image light_of;  // the image whose light the output keeps: the window's input, else the frame's
+    if (history.used()) {  // the colours after the stack: its illumination is this frame's own
+        const Image clipped = fireflies_clipped(in, choice, stack, res);
+        average_stack(history, res.window, stack);
+        average_colours(history, 3 * choice.to_filter.size(), colours, in.px);
+        for (size_t j = 0; j < choice.to_filter.size(); ++j) res.terms[choice.to_filter[j]].noise = stack.terms[j].noise;
+        light_of = window_input(in, choice, stack, res);
+        for (int c = 0; c < 3; ++c)
+            for (size_t i = 0; i < light_of.pixels(); ++i) light_of.plane(c)[i] += clipped.plane(c)[i];
+    }
+    if (window) timer.stage("window");
+
     const StackResult filtered = filter_terms(s, stack, guides, progress.sub(0.1, 0.95));
     timer.stage("filter");
 
@@ -321,16 +550,43 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     res.noisy = std::move(in.px.at(res.plan.source));
     timer.stage("recombine");
 
-    res.light = return_light(res.denoised, res.noisy, s.light_radius);
+    res.light = return_light(res.denoised, light_of.empty() ? res.noisy : light_of, s.light_radius);
     timer.stage("light");
     progress.report(1.0);
     timer.finish();
     return res;
 }
 
+TemporalFrame temporal_frame(LoadedViewLayer in, const FilterSettings& s) {
+    ViewLayerResult res;
+    res.passes = std::move(in.passes);
+    res.plan = std::move(in.plan);
+    TemporalFrame f;
+    f.vector = take_vector(in);
+    Guides g = take_guide_passes(in, true);
+    f.guides = g;
+    SharedGuides guides = share_guides(in, g, s);
+    const PassStats stats = repair_passes(in, res);
+    check_recombination(in, res);
+    const TermChoice choice = choose_terms(in, stats, res);
+    release_unused_passes(in, choice, res);
+    guides.light_passes = res.plan.decomposition == Decomposition::LightPasses;
+    Stack stack = build_stack(in, s, guides, choice, res);
+    f.terms = stack_terms(choice, res);
+    f.stack = std::move(stack.planes);
+    f.colours = stack_colours(choice, res);
+    if (!f.colours.empty()) f.colour_planes = Image::uninitialized(in.width, in.height, int(3 * f.colours.size()));
+    for (size_t j = 0; j < f.colours.size(); ++j)
+        for (int c = 0; c < 3; ++c) {
+            const Image& im = in.px.at(f.colours[j]);
+            std::copy(im.plane(c), im.plane(c) + im.pixels(), f.colour_planes.plane(int(3 * j) + c));
+        }
+    return f;
+}
+
 ViewLayerResult denoise_view_layer(const ExrFile& file, const ViewLayerPasses& layer, const FilterSettings& s,
-                                   bool keep_estimates, const ProgressSink& progress) {
-    return process_view_layer(load_view_layer(file, layer), s, keep_estimates, progress);
+                                   bool keep_estimates, const ProgressSink& progress, const FrameWindow* window) {
+    return process_view_layer(load_view_layer(file, layer, window != nullptr), s, keep_estimates, progress, window);
 }
 
 }  // namespace lf

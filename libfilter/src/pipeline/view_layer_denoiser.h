@@ -6,6 +6,7 @@
 //   plan check the light passes must add up to Combined, else the albedo plan
 //   terms      which terms carry signal, which to filter and which to keep as they are
 //   stack      each term's demodulated illumination, fireflies suppressed, noise measured
+//   window     with neighbour frames: their stacks reprojected and averaged in, noise measured anew
 //   filter     the filter on the whole stack at once (filters/run_filter.h)
 //   recombine  colour x filtered illumination, summed over the terms
 //   light      the low frequencies of what the filters took (input - output) go back
@@ -21,6 +22,7 @@
 #include "filters/settings.h"
 #include "pipeline/fireflies.h"
 #include "pipeline/light_return.h"
+#include "pipeline/temporal_frame.h"
 #include "pipeline/view_layer_loader.h"
 
 namespace lf {
@@ -61,19 +63,30 @@ struct ViewLayerResult {
     /// half renders), "estimated" (from each pixel's neighbourhood); for the bilateral family,
     /// "halves: per term" (each term's noise figure measured from them) or "".
     std::string variance;
+    WindowReport window;                  // a window of frames (process_view_layer's `window`)
     double load_ms = 0.0, filter_ms = 0.0;
     /// filter_ms by stage, in order: prepare (guides, repair, recombination check, terms),
-    /// stack (illumination, fireflies, noise), filter, recombine, light.
+    /// stack (illumination, fireflies, noise), window (with neighbour frames), filter,
+    /// recombine, light.
     std::vector<std::pair<std::string, double>> stage_ms;
 };
 
 /// The stages above, on a loaded view layer (consumed). `keep_estimates` keeps each term's
-/// filtered illumination.
+/// filtered illumination. With `window` (its frames made by temporal_frame, with the same
+/// settings), each term's illumination is averaged over this frame's and its neighbours'
+/// samples, reprojected through the Vector passes, before the filter; the filter is sized to
+/// the noise left, and the light stage keeps the window's light. Without a Vector pass, or
+/// where a neighbour's terms differ, the frame is denoised alone (res.window.note says why).
 ViewLayerResult process_view_layer(LoadedViewLayer loaded, const FilterSettings& s, bool keep_estimates,
-                                   const ProgressSink& progress = {});
+                                   const ProgressSink& progress = {}, const FrameWindow* window = nullptr);
+
+/// What this frame lends its neighbours' windows: the stages up to the stack, on a view layer
+/// loaded with its Vector pass (consumed).
+TemporalFrame temporal_frame(LoadedViewLayer loaded, const FilterSettings& s);
 
 /// load_view_layer, then process_view_layer.
 ViewLayerResult denoise_view_layer(const ExrFile& file, const ViewLayerPasses& layer, const FilterSettings& s,
-                                   bool keep_estimates, const ProgressSink& progress = {});
+                                   bool keep_estimates, const ProgressSink& progress = {},
+                                   const FrameWindow* window = nullptr);
 
 }  // namespace lf

@@ -65,7 +65,7 @@ Image load_pass(const ExrFile& file, const ViewLayerPasses& layer, Pass p, int c
     return read_channels(file, pass_indices(layer, p, channels));
 }
 
-LoadedViewLayer load_view_layer(const ExrFile& file, const ViewLayerPasses& lp) {
+LoadedViewLayer load_view_layer(const ExrFile& file, const ViewLayerPasses& lp, bool vector) {
     LoadedViewLayer res;
     res.passes = lp;
     res.width = file.width;
@@ -78,12 +78,13 @@ LoadedViewLayer load_view_layer(const ExrFile& file, const ViewLayerPasses& lp) 
 
     // Every pass the plan touches, in one read of the file, straight into each pass's own
     // planes: no second copy of the decoded channels.
-    const std::vector<Pass> wanted = passes_to_read(res.plan, lp);
+    std::vector<Pass> wanted = passes_to_read(res.plan, lp);
+    if (vector && lp.has(Pass::Vector)) wanted.push_back(Pass::Vector);
     std::vector<int> idx;
     std::vector<float*> planes;
     PassImages& px = res.px;
     for (Pass p : wanted) {
-        const int n = p == res.plan.source ? 4 : int(std::string(pass_channels(p)).size() >= 3 ? 3 : 1);
+        const int n = p == res.plan.source || p == Pass::Vector ? 4 : int(std::string(pass_channels(p)).size() >= 3 ? 3 : 1);
         auto i = pass_indices(lp, p, n);
         idx.insert(idx.end(), i.begin(), i.end());
         Image& im = px[p] = Image(file.width, file.height, n);

@@ -30,10 +30,11 @@ struct LoadedViewLayer {
     double load_ms = 0.0;
 };
 
-/// Plans `layer` and decodes the passes the plan uses, straight into their planes. From two
-/// halves, the planes hold the whole render, and half_diff the halves' differences; halves
-/// with the same samples (no difference in any light pass) are refused.
-LoadedViewLayer load_view_layer(const ExrFile& file, const ViewLayerPasses& layer);
+/// Plans `layer` and decodes the passes the plan uses, straight into their planes, and with
+/// `vector` the Vector pass (4 planes) where the layer has one. From two halves, the planes
+/// hold the whole render, and half_diff the halves' differences; halves with the same samples
+/// (no difference in any light pass) are refused.
+LoadedViewLayer load_view_layer(const ExrFile& file, const ViewLayerPasses& layer, bool vector = false);
 
 /// A view layer made of planar images: Combined (RGBA) and, where not empty, Denoising
 /// Albedo, Normal and Depth. Its plan is albedo demodulation where there is an albedo, else

@@ -82,6 +82,19 @@ double relmse(const Image& x, const Image& ref, double trim) {
     return keep ? sum / double(keep) : 0.0;
 }
 
+double relmse_of_change(const Image& x0, const Image& x1, const Image& r0, const Image& r1) {
+    check(x0, r0), check(x1, r1), check(x0, x1);
+    double sum = 0;
+    for (int c = 0; c < 3; ++c)
+        for (size_t i = 0; i < x0.pixels(); ++i) {
+            const double a = r0.plane(c)[i], b = r1.plane(c)[i], m = 0.5 * (a + b);
+            const double d = (double(x1.plane(c)[i]) - x0.plane(c)[i]) - (b - a);
+            sum += d * d / (m * m + 0.01);
+        }
+    const double n = 3.0 * double(x0.pixels());
+    return n > 0 ? sum / n : 0.0;
+}
+
 namespace {
 // The mean of the first 3 channels' finite values, in double.
 double mean_rgb(const Image& im) {

@@ -17,6 +17,11 @@ double bias(const Image& x, const Image& base);
 /// relMSE of the means of block x block tiles: the low-frequency error, which pixel noise
 /// hardly reaches (a filter that trades noise for blotches or dark regions shows here).
 double relmse_low_frequency(const Image& x, const Image& ref, int block = 8);
+/// Flicker: the relMSE of the change from one frame to the next against the reference's
+/// change, the mean over pixels and RGB of ((x1 - x0) - (r1 - r0))^2 / (((r0 + r1) / 2)^2 +
+/// 0.01). 0 where a sequence changes as its reference does; noise or blotches that move from
+/// frame to frame raise it. Non-finite changes count as infinite.
+double relmse_of_change(const Image& x0, const Image& x1, const Image& r0, const Image& r1);
 /// PSNR in dB of sRGB-encoded values clamped to [0,1].
 double psnr(const Image& x, const Image& ref);
 /// Mean SSIM (Wang et al. 2004: 11x11 Gaussian window, s = 1.5, K1 = 0.01, K2 = 0.03) over RGB,

@@ -1,0 +1,59 @@
+// What one frame of a sequence lends the frames around it in a window of frames
+// (temporal_window.h): the demodulated illumination of the light terms it filters, the guides
+// that test a reprojected sample, and its Vector pass. Not its file: its colour passes, its
+// source and every other pass stay out, so that a window of 2k+1 frames holds what it uses.
+#pragma once
+
+#include <cstddef>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/image.h"
+#include "cycles/pass_names.h"
+#include "pipeline/guides.h"
+#include "pipeline/reprojection.h"
+
+namespace lf {
+
+struct TemporalFrame {
+    std::vector<Pass> terms;  // the light passes of the terms filtered, in stack order
+    Image stack;              // their illumination, fireflies suppressed: RGB triple j is terms[j]
+    std::vector<Pass> colours;  // their colour passes, each once, in the order of the terms
+    Image colour_planes;        // RGB triple j is colours[j]
+    Guides guides;            // sanitised (guides.h)
+    Image vector;             // the Vector pass, 4 planes; empty: the frame has none
+
+    size_t bytes() const {
+        return (stack.data.size() + colour_planes.data.size() + guides.albedo.data.size() + guides.normal.data.size() +
+                guides.depth.data.size() + vector.data.size()) * sizeof(float);
+    }
+};
+
+/// The frames around this one that a window may use, by offset from it (-k..-1, 1..k; never
+/// 0). A frame missing from the sequence is absent; the window goes no further that way.
+struct FrameWindow {
+    std::map<int, std::shared_ptr<const TemporalFrame>> frames;
+    int radius = 2;  // k: frames t-k .. t+k
+    ReprojectionTests tests;
+    // reject_changed_light: a neighbour's light this far from this frame's, in standard
+    // deviations of a difference of means over (2 light_radius + 1)^2 pixels, is another light.
+    float light_gamma = 2.0f;
+    int light_radius = 2;
+};
+
+/// What the window did for one view layer, for the report.
+struct WindowReport {
+    struct Neighbour {
+        int offset = 0;
+        ReprojectionCounts counts;
+    };
+    bool used = false;
+    std::vector<std::string> warnings;  // why not, or what was left out
+    std::vector<Neighbour> neighbours;  // in the order they were added
+    double mean_samples = 1.0;       // frames per pixel, over the image
+    size_t bytes = 0;                // what the neighbours lent held (TemporalFrame::bytes)
+};
+
+}  // namespace lf

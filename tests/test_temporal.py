@@ -1,0 +1,150 @@
+#!/usr/bin/env python3
+"""cycles-filter --temporal window on real Blender animations: frames rendered with the
+Vector pass and a seed per frame (samples/render.py --frames).
+
+usage: test_temporal.py CYCLES_FILTER FIXTURES_DIR SCRATCH_DIR
+
+The fixtures: static_0001-0005 (the Cornell box, nothing moving, 64 px, 4 spp) and
+static_ref_0003 (256 spp); moving_0001-0003 (a cube sliding, the camera panning, 64 px,
+4 spp) and moving_ref_0002 (256 spp).
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+import unittest
+
+from cli_case import fx, out, run
+
+
+def score(path, reference):
+    """relMSE of a file's Combined against a reference (cycles-filter --compare --json)."""
+    r = run("--compare", path, "--reference", reference, "--json")
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)["metrics"]["relmse"]
+
+
+def same_pixels(a, b):
+    """idiff: every channel of a and b equal to the bit."""
+    r = subprocess.run(["idiff", "-a", "-fail", "0", "-warn", "0", a, b], capture_output=True, text=True)
+    return r.returncode == 0
+
+
+def copy_frames(stem, frames, folder):
+    """Fixture frames `stem`_NNNN.exr copied into a scratch folder; the pattern there."""
+    os.makedirs(folder, exist_ok=True)
+    for f in frames:
+        shutil.copy(fx(f"{stem}_{f:04d}.exr"), os.path.join(folder, f"{stem}_{f:04d}.exr"))
+    return os.path.join(folder, f"{stem}_####.exr")
+
+
+class Window(unittest.TestCase):
+    def test_a_still_scene_converges_as_the_window_grows(self):
+        errors = []
+        for k in (0, 1, 2):
+            target = out(f"still_k{k}/o_####.exr")
+            r = run(fx("static_####.exr"), "-o", target, "-q", "--temporal", "window", "--window", str(k))
+            self.assertEqual(r.returncode, 0, r.stderr)
+            errors.append(score(out(f"still_k{k}/o_0003.exr"), fx("static_ref_0003.exr")))
+        self.assertLess(errors[1], 0.8 * errors[0], errors)
+        self.assertLess(errors[2], errors[1], errors)
+
+    def test_the_moving_sample_against_frame_by_frame(self):
+        r = run(fx("moving_####.exr"), "-o", out("moving_w/o_####.exr"), "-q", "--temporal", "window", "--json")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        reports = [json.loads(x) for x in r.stdout.replace("}\n{", "}\x00{").split("\x00")]
+        window = reports[1]["layers"][0]["window"]  # frame 2: frames 1 and 3 either side
+        self.assertTrue(window["used"])
+        self.assertEqual([n["offset"] for n in window["frames"]], [-1, 1])
+        for n in window["frames"]:  # the cube uncovers and covers: rejected, and counted
+            self.assertGreater(n["rejected"]["other_surface"], 0)
+            self.assertGreater(n["kept"], 0.7 * 64 * 64)
+        self.assertGreater(window["mean_samples"], 2.0)
+        r = run(fx("moving_####.exr"), "-o", out("moving_off/o_####.exr"), "-q", "--temporal", "off")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        ref = fx("moving_ref_0002.exr")
+        alone, windowed = score(out("moving_off/o_0002.exr"), ref), score(out("moving_w/o_0002.exr"), ref)
+        self.assertLess(windowed, 0.95 * alone, (windowed, alone))
+
+    def test_flicker_is_reported_against_a_reference_sequence(self):
+        # The reference pattern has frame 2 only: frames 1 and 3 have no reference and are
+        # not scored, frame 2 has no scored frame before it, so no flicker.
+        r = run(fx("moving_####.exr"), "-o", out("scored/o_####.exr"), "-q", "--json",
+                "--reference", fx("moving_ref_####.exr"))
+        self.assertEqual(r.returncode, 1)  # the missing reference frames are errors, named
+        self.assertIn("moving_ref_0001.exr", r.stderr)
+        # Two frames of one reference: the flicker between them is 0 for the reference.
+        pattern = copy_frames("static", [2, 3], out("flicker"))
+        for f in (2, 3):
+            shutil.copy(fx("static_ref_0003.exr"), out(f"flicker/ref_{f:04d}.exr"))
+        r = run(pattern, "-o", out("flicker_out/o_####.exr"), "-q", "--temporal", "off",
+                "--reference", out("flicker/ref_####.exr"))
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("flicker", r.stdout)
+        self.assertIn("sequence: 2 frames scored", r.stdout)
+
+    def test_a_missing_vector_pass_falls_back_with_a_warning(self):
+        folder = out("novector")
+        os.makedirs(folder)
+        for f in (1, 2, 3):  # renders without a Vector pass, as frames
+            shutil.copy(fx("box_4spp.exr"), os.path.join(folder, f"b_{f:04d}.exr"))
+        pattern = os.path.join(folder, "b_####.exr")
+        r = run(pattern, "-o", out("novector_w/o_####.exr"), "-q", "--temporal", "window")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("no Vector pass: the frame is denoised alone", r.stderr)
+        r = run(pattern, "-o", out("novector_off/o_####.exr"), "-q", "--temporal", "off")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        for f in (1, 2, 3):
+            self.assertTrue(same_pixels(out(f"novector_w/o_{f:04d}.exr"), out(f"novector_off/o_{f:04d}.exr")))
+
+    def test_a_truncated_neighbour_is_left_out_and_named(self):
+        pattern = copy_frames("moving", [1, 2, 3], out("truncated"))
+        broken = out("truncated/moving_0003.exr")
+        with open(broken, "r+b") as f:
+            f.truncate(os.path.getsize(broken) // 2)
+        r = run(pattern, "-o", out("truncated_out/o_####.exr"), "-q", "--temporal", "window")
+        self.assertEqual(r.returncode, 1)  # frame 3 itself cannot be denoised
+        self.assertIn("moving_0003.exr", r.stderr)
+        self.assertIn("left out of the window", r.stderr)
+        for f in (1, 2):  # the frames around it are, without it
+            self.assertTrue(os.path.exists(out(f"truncated_out/o_{f:04d}.exr")))
+        self.assertFalse(os.path.exists(out("truncated_out/o_0003.exr")))
+
+    def test_shards_read_their_neighbours_and_resume_writes_what_is_missing(self):
+        pattern = copy_frames("moving", [1, 2, 3], out("shards"))
+        inputs = {f: os.stat(out(f"shards/moving_{f:04d}.exr")).st_mtime_ns for f in (1, 2, 3)}
+        whole = out("shards_whole/o_####.exr")
+        r = run(pattern, "-o", whole, "-q", "--temporal", "window")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        target = out("shards_out/o_####.exr")
+        r = run(pattern, "-o", target, "-q", "--temporal", "window", "--shard", "2/2")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        written = sorted(os.listdir(out("shards_out")))
+        self.assertEqual(written, ["o_0002.exr", "o_0003.exr"])  # the second of two shares of three
+        # The shard's frames are the whole run's: frame 1, outside the shard, was read.
+        for name in written:
+            self.assertTrue(same_pixels(out(f"shards_out/{name}"), out(f"shards_whole/{name}")), name)
+        # Resume writes exactly the frame missing, and leaves those there as they are.
+        before = {name: os.stat(out(f"shards_out/{name}")).st_mtime_ns for name in written}
+        r = run(pattern, "-o", target, "-q", "--temporal", "window", "--resume")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(r.stdout.count("up to date"), 2, r.stdout)
+        self.assertIn("moving_0001.exr ->", r.stdout)
+        for name, t in before.items():
+            self.assertEqual(os.stat(out(f"shards_out/{name}")).st_mtime_ns, t)
+        self.assertEqual(sorted(os.listdir(out("shards_out"))), ["o_0001.exr", "o_0002.exr", "o_0003.exr"])
+        for f in (1, 2, 3):
+            self.assertTrue(same_pixels(out(f"shards_out/o_{f:04d}.exr"), out(f"shards_whole/o_{f:04d}.exr")))
+        # A window's output is not up to date for a run without one.
+        r = run(pattern, "-o", target, "-q", "--temporal", "off", "--resume")
+        self.assertEqual(r.stdout.count("up to date"), 0, r.stdout)
+        # The inputs, neighbours included, were never written.
+        for f, t in inputs.items():
+            self.assertEqual(os.stat(out(f"shards/moving_{f:04d}.exr")).st_mtime_ns, t)
+
+
+if __name__ == "__main__":
+    shutil.rmtree(out(""), ignore_errors=True)
+    os.makedirs(out(""), exist_ok=True)
+    unittest.main(argv=[sys.argv[0], "-v"])
