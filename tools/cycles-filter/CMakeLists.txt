@@ -4,6 +4,7 @@ add_executable(cycles-filter
   denoise_command.cpp
   frame_sequence.cpp
   jobs.cpp
+  open_frames.cpp
   params_command.cpp
   filter_options.cpp
   bench/bench_command.cpp

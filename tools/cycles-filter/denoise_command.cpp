@@ -17,6 +17,7 @@
 #include "frame_sequence.h"
 #include "jobs.h"
 #include "metrics_json.h"
+#include "open_frames.h"
 #include "progress_bar.h"
 
 namespace fs = std::filesystem;
@@ -95,36 +96,6 @@ bool up_to_date(const std::string& output, const std::string& record) {
     }
 }
 
-// The frames a window around the current one reads, open for as long as a window needs them:
-// each keeps what it lends (its light terms, guides and vectors) for the next frame's window.
-class OpenFrames {
-public:
-    /// The pass sets of `window` (offset, job), opened where not open yet; those no longer in
-    /// a window are closed. A frame that cannot be opened is left out, with a warning.
-    std::map<int, lf::PassSet> window(const DenoiseOptions& o, const std::vector<std::pair<int, const Job*>>& window,
-                                      std::vector<std::string>& warnings) {
-        std::map<std::string, lf::PassSet> keep;
-        std::map<int, lf::PassSet> out;
-        for (const auto& [offset, job] : window) {
-            auto it = open_.find(job->input);
-            try {
-                lf::PassSet p = it != open_.end() ? it->second
-                                : job->half_b.empty() ? lf::PassSet(job->input, o.max_pixels)
-                                                      : lf::PassSet::halves(job->input, job->half_b, o.max_pixels);
-                keep[job->input] = p;
-                out[offset] = p;
-            } catch (const lf::Exception& e) {
-                warnings.push_back(std::string("frame at offset ") + std::to_string(offset) + " left out of the window: " + e.what());
-            }
-        }
-        open_ = std::move(keep);
-        return out;
-    }
-
-private:
-    std::map<std::string, lf::PassSet> open_;
-};
-
 // k, the frames each side of a frame in its window: --window, else the library's default.
 int window_radius(const DenoiseOptions& o) {
     for (const auto& [name, value] : o.params)
@@ -181,7 +152,7 @@ json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& lab
     // longer than filtering it (1080p atrous: 1.1 s for a first run, 0.3 s for the next).
     f.set("keep_buffers", o.inputs.size() > 1 ? 1 : 0);
     f.setPassSet(in);
-    for (const auto& [offset, p] : neighbours) f.setNeighbour(offset, p);
+    set_neighbours(f, neighbours);
     ProgressBar bar;
     bar.enabled = !o.quiet && isatty(STDERR_FILENO);
     bar.label = label + fs::path(input).filename().string();
@@ -493,9 +464,11 @@ int denoise_main(int argc, char** argv) {
         const std::string label = list.jobs.size() > 1 ? "[" + std::to_string(k + 1) + "/" + std::to_string(list.jobs.size()) + "] " : "";
         try {
             std::vector<std::string> window_warnings;
-            const std::map<int, lf::PassSet> neighbours =
-                window ? open.window(o, window_of(list.all, list.first + k, window_radius(o)), window_warnings)
-                       : std::map<int, lf::PassSet>();
+            std::vector<std::pair<int, FrameFile>> frames;
+            if (window)
+                for (const auto& [offset, j] : window_of(list.all, list.first + k, window_radius(o)))
+                    frames.emplace_back(offset, FrameFile{j->input, j->half_b});
+            const std::map<int, lf::PassSet> neighbours = open.window(frames, o.max_pixels, window_warnings);
             json r = denoise_one(o, job, label, sequence ? &shape : nullptr, neighbours, window_warnings, &scored);
             summary.add(r);
             if (o.json) std::cout << r.dump(2) << std::endl;

@@ -45,9 +45,21 @@ void measure_all(const BenchRun& run, Journal& journal) {
     ProgressLine bar;
     for (const auto& s : run.scenes) {
         bar.total += s.renders.size();  // the raw renders
-        for (const auto& f : run.filters) bar.total += s.renders.size() * sweep(f, run.quick).size() + s.halves.size();
+        for (const auto& f : run.filters)
+            bar.total += s.renders.size() * sweep(f, run.quick).size() + s.halves.size() + 2 * s.sequences.size();
     }
     for (const auto& scene : run.scenes) {
+        for (const auto& seq : scene.sequences)  // each filter's default, frame by frame and with a window
+            for (const auto& f : run.filters)
+                for (bool window : {false, true}) {
+                    const Setting st = sweep(f, true).front();
+                    const std::string label = sequence_label(st.label, window);
+                    bar.show(scene.name + " " + std::to_string(seq.first) + " spp " + f + " " + label);
+                    if (!journal.find(scene.name, seq.first, f, label))
+                        journal.add(measure_sequence(scene, seq.first, st, window, run.threads));
+                    ++bar.done;
+                }
+        if (scene.renders.empty()) continue;
         lf::PassSet ref(scene.reference.string());
         for (const auto& [spp, path] : scene.renders) {
             const std::string at = scene.name + " " + std::to_string(spp) + " spp ";
@@ -78,8 +90,11 @@ void measure_all(const BenchRun& run, Journal& journal) {
 // The scenes of DIR, cut to one scene and two spp with --quick.
 std::vector<Scene> scenes_of(const std::string& dir, bool quick) {
     std::vector<Scene> scenes = find_scenes(dir);
-    if (quick && !scenes.empty()) {
+    if (quick) {  // the first scene with a ladder
+        while (!scenes.empty() && scenes.front().renders.empty()) scenes.erase(scenes.begin());
+        if (scenes.empty()) return scenes;
         scenes.resize(1);
+        scenes[0].sequences.clear();
         while (scenes[0].renders.size() > 2) scenes[0].renders.erase(std::prev(scenes[0].renders.end()));
     }
     return scenes;
@@ -102,7 +117,9 @@ int bench_main(int argc, char** argv) {
                  "DIR holds one folder per scene: DIR/<scene>/<scene>_<N>spp.exr for a ladder of sample\n"
                  "counts, and DIR/<scene>/reference.exr (multilayer with Combined, or plain RGB).\n"
                  "Two halves of a budget, DIR/<scene>/<scene>_<N>spp_A.exr and _B.exr (samples/render.py\n"
-                 "--halves), are denoised too, each filter's default against the N-spp render.\n"
+                 "--halves), are denoised too, each filter's default against the N-spp render. An animation,\n"
+                 "DIR/<scene>/<scene>_<N>spp_####.exr with reference_####.exr (samples/render.py --frames),\n"
+                 "is denoised frame by frame and with a window of frames: per-frame error and flicker.\n"
                  "samples/render_ladder.sh makes such a folder. Interrupted runs resume where they stopped.",
                  "cycles-filter bench"};
     app.add_option("DIR", dir, "folder of scenes")->required()->check(CLI::ExistingDirectory);
@@ -149,8 +166,8 @@ int bench_main(int argc, char** argv) {
         std::fprintf(stderr, "cycles-filter bench: %s\n", e.what());
         return 1;
     }
-    std::printf("bench: %zu measurements, %zu flags; wrote %s/{bench.json,bench.md,report.html}\n", run.rows.size(),
-                run.flags.size(), out.c_str());
+    std::printf("bench: %zu measurements, %zu on animations, %zu flags; wrote %s/{bench.json,bench.md,report.html}\n",
+                run.rows.size(), run.sequence_rows.size(), run.flags.size(), out.c_str());
     if (!png_ok) std::fprintf(stderr, "bench: warning: rsvg-convert failed or is missing; PNGs not written (the SVGs are)\n");
     return 0;
 }

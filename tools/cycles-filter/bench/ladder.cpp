@@ -24,6 +24,10 @@ std::vector<Setting> sweep(const std::string& f, bool quick) {
 
 std::string halves_label(const std::string& setting) { return setting + ", halves"; }
 
+std::string sequence_label(const std::string& setting, bool window) {
+    return setting + (window ? ", window of frames" : ", frame by frame");
+}
+
 double parse_time(const std::string& t) {
     double total = 0;
     std::stringstream ss(t);
@@ -47,6 +51,7 @@ std::vector<Scene> find_scenes(const fs::path& dir) {
         s.reference = e.path() / "reference.exr";
         const std::string name = std::regex_replace(s.name, std::regex(R"([.^$|()\[\]{}*+?\\])"), R"(\$&)");
         const std::regex re(name + R"(_(\d+)spp\.exr)"), half_a(name + R"(_(\d+)spp_A\.exr)");
+        const std::regex frame(name + R"(_(\d+)spp_(\d+)\.exr)"), reference_frame(R"(reference_(\d+)\.exr)");
         for (const auto& f : fs::directory_iterator(e.path())) {
             std::smatch m;
             const std::string fn = f.path().filename().string();
@@ -54,10 +59,14 @@ std::vector<Scene> find_scenes(const fs::path& dir) {
             fs::path b = f.path();
             b.replace_filename(fn.substr(0, fn.size() > 6 ? fn.size() - 6 : 0) + "_B.exr");
             if (std::regex_match(fn, m, half_a) && fs::exists(b)) s.halves[std::stoi(m[1])] = {f.path(), b};
+            if (std::regex_match(fn, m, frame)) s.sequences[std::stoi(m[1])][std::stoi(m[2])] = f.path();
+            if (std::regex_match(fn, m, reference_frame)) s.reference_frames[std::stoi(m[1])] = f.path();
         }
         for (auto it = s.halves.begin(); it != s.halves.end();)  // compared with the render of their budget
             it = s.renders.count(it->first) ? std::next(it) : s.halves.erase(it);
-        if (!s.renders.empty() && fs::exists(s.reference)) out.push_back(std::move(s));
+        if (s.reference_frames.empty()) s.sequences.clear();
+        if (!fs::exists(s.reference)) s.renders.clear(), s.halves.clear();
+        if (!s.renders.empty() || !s.sequences.empty()) out.push_back(std::move(s));
     }
     std::sort(out.begin(), out.end(), [](auto& a, auto& b) { return a.name < b.name; });
     return out;

@@ -17,13 +17,21 @@ struct Scene {
     /// of N spp is there too
     std::map<int, std::pair<std::filesystem::path, std::filesystem::path>> halves;
     std::filesystem::path reference;
+    /// spp -> an animation's frames at that spp (<scene>_<N>spp_####.exr), by frame number
+    std::map<int, std::map<int, std::filesystem::path>> sequences;
+    /// the animation's reference frames (reference_####.exr), by frame number
+    std::map<int, std::filesystem::path> reference_frames;
 };
+
+/// The label of a sequence measurement: the setting, frame by frame or with a window.
+std::string sequence_label(const std::string& setting, bool window);
 
 /// The label of a setting run on two halves: "<setting>, halves".
 std::string halves_label(const std::string& setting);
 
-/// DIR/<scene>/<scene>_<N>spp.exr with DIR/<scene>/reference.exr, sorted by scene name; and
-/// the halves of the same budgets, <scene>_<N>spp_A.exr and _B.exr.
+/// DIR/<scene>/<scene>_<N>spp.exr with DIR/<scene>/reference.exr, sorted by scene name; the
+/// halves of the same budgets, <scene>_<N>spp_A.exr and _B.exr; and animations,
+/// <scene>_<N>spp_####.exr with reference_####.exr (a scene may have only those).
 std::vector<Scene> find_scenes(const std::filesystem::path& dir);
 
 /// One setting of a filter: its label and the parameters it sets (name -> value).

@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <functional>
+#include <map>
 #include <vector>
 
 #include "bench/journal.h"
 #include "metrics_json.h"
+#include "open_frames.h"
 
+namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace cli::bench {
@@ -71,6 +74,75 @@ json measure_halves(const Scene& scene, int spp, const lf::PassSet& reference, c
     const auto& [a, b] = scene.halves.at(spp);
     return measure(scene, spp, reference, st, threads, render_s, halves_label(st.label),
                    [&] { return lf::PassSet::halves(a.string(), b.string()); });
+}
+
+json measure_sequence(const Scene& scene, int spp, const Setting& st, bool window, int threads) {
+    const std::map<int, fs::path>& frames = scene.sequences.at(spp);
+    OpenFrames open;
+    const int radius = lf::Filter(st.filter).getInt("window");
+    std::vector<LFMetrics> scored;
+    std::vector<double> flicker, input_flicker, times;
+    lf::PassSet previous, previous_ref;
+    int previous_frame = -1;
+    for (const auto& [frame, path] : frames) {
+        std::vector<std::pair<int, FrameFile>> around;
+        for (int step : {-1, 1})
+            for (int d = 1; window && d <= radius && frames.count(frame + step * d); ++d)
+                around.emplace_back(step * d, FrameFile{frames.at(frame + step * d).string(), ""});
+        std::vector<std::string> warnings;
+        const std::map<int, lf::PassSet> neighbours = open.window(around, 1ll << 28, warnings);
+        lf::PassSet in(path.string());
+        lf::Filter flt(st.filter);
+        for (const auto& [name, v] : st.params.items()) {
+            if (v.is_number_integer()) flt.set(name.c_str(), v.get<int>());
+            else flt.set(name.c_str(), v.get<double>());
+        }
+        flt.set("threads", threads);
+        flt.setPassSet(in);
+        set_neighbours(flt, neighbours);
+        flt.commit();
+        flt.execute();
+        times.push_back(json::parse(flt.report())["timings_ms"]["filter"].get<double>());
+        auto ref = scene.reference_frames.find(frame);
+        if (ref == scene.reference_frames.end()) continue;
+        lf::PassSet reference(ref->second.string());
+        scored.push_back(in.compare(reference, 0, "denoised"));
+        if (previous_frame == frame - 1) {
+            flicker.push_back(in.compareChange(previous, previous_ref, reference, 0, "denoised"));
+            input_flicker.push_back(in.compareChange(previous, previous_ref, reference, 0, "noisy"));
+        }
+        previous = in, previous_ref = reference, previous_frame = frame;
+    }
+    auto mean = [](const std::vector<double>& v) {
+        double s = 0;
+        for (double x : v) s += x;
+        return v.empty() ? -1.0 : s / double(v.size());
+    };
+    auto mean_of = [&](double LFMetrics::*field) {
+        std::vector<double> v;
+        for (const LFMetrics& m : scored) v.push_back(m.*field);
+        return mean(v);
+    };
+    const std::string label = sequence_label(st.label, window);
+    return {{"key", Journal::key(scene.name, spp, st.filter, label)},
+            {"sequence", true},
+            {"scene", scene.name},
+            {"spp", spp},
+            {"filter", st.filter},
+            {"setting", label},
+            {"params", st.params},
+            {"frames", frames.size()},
+            {"frames_scored", scored.size()},
+            {"filter_ms", mean(times)},
+            {"flicker", mean(flicker)},
+            {"input_flicker", mean(input_flicker)},
+            {"metrics",
+             {{"relmse", mean_of(&LFMetrics::relmse)},
+              {"relmse_trim", mean_of(&LFMetrics::relmseTrim)},
+              {"psnr", mean_of(&LFMetrics::psnr)},
+              {"ssim", mean_of(&LFMetrics::ssim)},
+              {"bias", mean_of(&LFMetrics::bias)},
+              {"relmse_lowfreq", mean_of(&LFMetrics::relmseLowFreq)}}}};
 }
 
 void denoise_with_defaults(lf::PassSet& in, const std::string& filter, int threads) {

@@ -31,11 +31,18 @@ unsigned BenchRun::threads_used() const { return threads ? unsigned(threads) : s
 void collect_rows(BenchRun& run) {
     std::set<std::string> wanted(run.filters.begin(), run.filters.end());
     wanted.insert("raw");
-    for (const auto& scene : run.scenes)
+    for (const auto& scene : run.scenes) {
         for (const auto& [spp, path] : scene.renders)
             for (const auto& [k, j] : run.journal->all())
-                if (j["scene"] == scene.name && j["spp"] == spp && wanted.count(j["filter"].get<std::string>()))
+                if (j["scene"] == scene.name && j["spp"] == spp && wanted.count(j["filter"].get<std::string>()) &&
+                    !j.value("sequence", false))
                     run.rows.push_back(j);
+        for (const auto& seq : scene.sequences)
+            for (const auto& [k, j] : run.journal->all())
+                if (j["scene"] == scene.name && j["spp"] == seq.first && wanted.count(j["filter"].get<std::string>()) &&
+                    j.value("sequence", false))
+                    run.sequence_rows.push_back(j);
+    }
 }
 
 void flag_inconsistencies(BenchRun& run) {
@@ -82,8 +89,33 @@ void write_bench_json(const BenchRun& run) {
     const unsigned hw = std::thread::hardware_concurrency();
     json bench = {{"machine", {{"cpu", cpu_model()}, {"threads", run.threads_used()}, {"hardware_threads", hw}}},
                   {"library_version", lfGetVersionString()}, {"quick", run.quick}, {"filters", run.filters},
-                  {"measurements", run.rows}, {"flags", run.flags}};
+                  {"measurements", run.rows}, {"sequences", run.sequence_rows}, {"flags", run.flags}};
     std::ofstream(run.out / "bench.json") << bench.dump(2) << "\n";
+}
+
+// bench.md's comparison of each filter's default on an animation, frame by frame against a
+// window of frames: the means over the frames of their error against their reference frames,
+// the flicker, and the filter time per frame; "" if no scene has an animation.
+std::string sequence_table(const BenchRun& run) {
+    if (run.sequence_rows.empty()) return "";
+    std::ostringstream md;
+    char buf[512];
+    md << "\n## Animations: frame by frame and with a window of frames, default settings\n\n"
+       << "Means over the frames scored against their reference frames; flicker: the relMSE of the change from\n"
+       << "one frame to the next against the reference's change (the noisy input's in brackets).\n\n"
+       << "| scene | spp | filter | setting | frames | relMSE | relMSE −0.1% | SSIM | bias | low-freq relMSE | flicker | "
+          "filter ms/frame |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    for (const auto& j : run.sequence_rows) {
+        const auto& m = j["metrics"];
+        std::snprintf(buf, sizeof buf, "| %s | %d | %s | %s | %d/%d | %.5f | %.5f | %.4f | %+.2f%% | %.5f | %.5f (%.5f) | %.1f |\n",
+                      j["scene"].get<std::string>().c_str(), j["spp"].get<int>(), j["filter"].get<std::string>().c_str(),
+                      j["setting"].get<std::string>().c_str(), j["frames_scored"].get<int>(), j["frames"].get<int>(),
+                      m["relmse"].get<double>(), m["relmse_trim"].get<double>(), m["ssim"].get<double>(),
+                      100.0 * m["bias"].get<double>(), m["relmse_lowfreq"].get<double>(), j["flicker"].get<double>(),
+                      j["input_flicker"].get<double>(), j["filter_ms"].get<double>());
+        md << buf;
+    }
+    return md.str();
 }
 
 // bench.md's comparison of each filter's default on two halves against the same on the
@@ -126,6 +158,35 @@ std::string halves_table(const BenchRun& run) {
     return md.str();
 }
 
+// bench.md's summary: per filter and spp, the mean relMSE and filter time over the scenes'
+// ladders, default setting.
+void write_summary(const BenchRun& run, size_t ladders, const std::set<int>& all_spp, std::ostringstream& md) {
+    char buf[512];
+    md << "\n## Summary: mean relMSE / mean filter time over " << ladders << " scene(s), default setting\n\n| filter |";
+    for (int spp : all_spp) md << " " << spp << " spp |";
+    md << "\n| --- |";
+    for (size_t i = 0; i < all_spp.size(); ++i) md << " --- |";
+    md << "\n";
+    std::vector<std::string> rows_f = {"raw"};
+    rows_f.insert(rows_f.end(), run.filters.begin(), run.filters.end());
+    for (const auto& f : rows_f) {
+        md << "| " << f << " |";
+        const std::string label = f == "raw" ? "" : run.default_label(f);
+        for (int spp : all_spp) {
+            double e = 0, t = 0;
+            int n = 0;
+            for (const auto& scene : run.scenes)
+                if (const json* j = run.journal->find(scene.name, spp, f, label)) {
+                    e += (*j)["metrics"]["relmse"].get<double>(), t += (*j)["filter_ms"].get<double>(), ++n;
+                }
+            if (n) std::snprintf(buf, sizeof buf, " %.5f / %.0f ms |", e / n, t / n);
+            else std::snprintf(buf, sizeof buf, " – |");
+            md << buf;
+        }
+        md << "\n";
+    }
+}
+
 void write_bench_md(const BenchRun& run) {
     // bench.md: per scene, then the summary.
     std::ostringstream md;
@@ -135,7 +196,10 @@ void write_bench_md(const BenchRun& run) {
        << "equal-time column names the raw render of the ladder whose render time is at most render + filter\n"
        << "time, and whether the denoised render beats it.\n";
     std::set<int> all_spp;
+    size_t ladders = 0;
     for (const auto& scene : run.scenes) {
+        if (scene.renders.empty()) continue;  // an animation only: its own table below
+        ++ladders;
         md << "\n## " << scene.name
            << "\n\n| spp | filter | setting | relMSE | relMSE −0.1% | PSNR | SSIM | bias | low-freq relMSE | filter ms | render s | equal time |\n"
            << "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
@@ -165,30 +229,9 @@ void write_bench_md(const BenchRun& run) {
             }
         }
     }
-    md << "\n## Summary: mean relMSE / mean filter time over " << run.scenes.size() << " scene(s), default setting\n\n| filter |";
-    for (int spp : all_spp) md << " " << spp << " spp |";
-    md << "\n| --- |";
-    for (size_t i = 0; i < all_spp.size(); ++i) md << " --- |";
-    md << "\n";
-    std::vector<std::string> rows_f = {"raw"};
-    rows_f.insert(rows_f.end(), run.filters.begin(), run.filters.end());
-    for (const auto& f : rows_f) {
-        md << "| " << f << " |";
-        const std::string label = f == "raw" ? "" : run.default_label(f);
-        for (int spp : all_spp) {
-            double e = 0, t = 0;
-            int n = 0;
-            for (const auto& scene : run.scenes)
-                if (const json* j = run.journal->find(scene.name, spp, f, label)) {
-                    e += (*j)["metrics"]["relmse"].get<double>(), t += (*j)["filter_ms"].get<double>(), ++n;
-                }
-            if (n) std::snprintf(buf, sizeof buf, " %.5f / %.0f ms |", e / n, t / n);
-            else std::snprintf(buf, sizeof buf, " – |");
-            md << buf;
-        }
-        md << "\n";
-    }
+    if (ladders) write_summary(run, ladders, all_spp, md);
     md << halves_table(run);
+    md << sequence_table(run);
     if (!run.flags.empty()) {
         md << "\n## Flags\n\n";
         for (const auto& fl : run.flags)
@@ -214,6 +257,7 @@ bool write_report_html(const BenchRun& run) {
     bool png_ok = true;
     try {
         for (const auto& scene : run.scenes) {
+            if (scene.renders.empty()) continue;  // an animation only: in bench.md's table
             std::vector<PlotSeries> series;
             PlotSeries raw{"raw renders", "#000", {}, true};
             for (const auto& [spp, path] : scene.renders)
