@@ -150,7 +150,7 @@ json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& lab
     f.set("view_layer", o.layer);
     // A sequence reuses one frame's planes for the next: faulting them in anew per frame took
     // longer than filtering it (1080p atrous: 1.1 s for a first run, 0.3 s for the next).
-    f.set("keep_buffers", o.inputs.size() > 1 ? 1 : 0);
+    f.set("keep_buffers", several_outputs(o) ? 1 : 0);
     f.setPassSet(in);
     set_neighbours(f, neighbours);
     ProgressBar bar;
