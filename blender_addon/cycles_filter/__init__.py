@@ -252,7 +252,8 @@ def on_render_write(scene, *args):
 
 @persistent
 def on_render_end(scene, *args):
-    """The frames a window still holds: the last k of an animation, or a still."""
+    """The frames a window still holds when the render ends: the last k of the animation
+    (all of them if it was cancelled first)."""
     w = _window[0]
     if w is None:
         return

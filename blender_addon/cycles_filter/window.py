@@ -32,8 +32,8 @@ class FrameWindow:
         return out
 
     def add(self, frame, path):
-        """Records a written frame; returns the frames now ready: those whose k frames after
-        them are written (or that lie at the start of nothing more to come, see finish)."""
+        """Records a written frame; returns the frames now ready: the one whose k frames
+        after it are written. The last k are left for finish()."""
         self.written[frame] = path
         ready = frame - self.radius
         return [ready] if ready in self.written and ready not in self.done else []

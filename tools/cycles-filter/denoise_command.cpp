@@ -468,7 +468,7 @@ int denoise_main(int argc, char** argv) {
             if (window)
                 for (const auto& [offset, j] : window_of(list.all, list.first + k, window_radius(o)))
                     frames.emplace_back(offset, FrameFile{j->input, j->half_b});
-            const std::map<int, lf::PassSet> neighbours = open.window(frames, o.max_pixels, window_warnings);
+            const std::map<int, lf::PassSet> neighbours = open.window(job.input, frames, o.max_pixels, window_warnings);
             json r = denoise_one(o, job, label, sequence ? &shape : nullptr, neighbours, window_warnings, &scored);
             summary.add(r);
             if (o.json) std::cout << r.dump(2) << std::endl;

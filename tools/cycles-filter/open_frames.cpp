@@ -2,10 +2,11 @@
 
 namespace cli {
 
-std::map<int, lf::PassSet> OpenFrames::window(const std::vector<std::pair<int, FrameFile>>& window, long long max_pixels,
-                                              std::vector<std::string>& warnings) {
+std::map<int, lf::PassSet> OpenFrames::window(const std::string& here, const std::vector<std::pair<int, FrameFile>>& window,
+                                              long long max_pixels, std::vector<std::string>& warnings) {
     std::map<std::string, lf::PassSet> keep;
     std::map<int, lf::PassSet> out;
+    if (open_.count(here) && !window.empty()) keep[here] = open_.at(here);
     for (const auto& [offset, frame] : window) {
         auto it = open_.find(frame.input);
         try {

@@ -19,11 +19,12 @@ struct FrameFile {
 
 class OpenFrames {
 public:
-    /// The pass sets of `window` (offset -> frame), opened where not open yet; those no
-    /// longer in a window are closed. A frame that cannot be opened is left out, and a
-    /// warning naming it is added to `warnings`.
-    std::map<int, lf::PassSet> window(const std::vector<std::pair<int, FrameFile>>& window, long long max_pixels,
-                                      std::vector<std::string>& warnings);
+    /// The pass sets of `window` (offset -> frame) around the frame `here`, opened where
+    /// not open yet; those in no later window are closed (`here` stays open if it is: the
+    /// next frames' windows need what it lends). A frame that cannot be opened is left out,
+    /// and a warning naming it is added to `warnings`.
+    std::map<int, lf::PassSet> window(const std::string& here, const std::vector<std::pair<int, FrameFile>>& window,
+                                      long long max_pixels, std::vector<std::string>& warnings);
 
 private:
     std::map<std::string, lf::PassSet> open_;

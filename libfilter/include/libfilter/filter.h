@@ -216,7 +216,8 @@ LF_API void lfExecuteFilter(LFFilter filter);
    passes_used, layers (path, terms, warnings, light: returned, held_back and balance as
    fractions of the input's light, window: the frames a window of frames used and what the
    reprojection kept and rejected of each) and timings_ms {load, filter} (each layer's also
-   filter_stages: prepare, stack, window, filter, recombine, light). */
+   filter_stages: prepare, stack, window, filter, recombine, light; with neighbours also
+   neighbours: the part of filter that made what they lend, read from their files). */
 LF_API const char* lfGetFilterReport(LFFilter filter);
 
 #ifdef __cplusplus

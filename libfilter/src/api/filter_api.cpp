@@ -190,8 +190,7 @@ lf::FrameWindow frame_window(LFFilterImpl* f, const lf::FilterSettings& s, size_
 }
 
 void execute_pass_set(LFFilterImpl* f, const lf::ProgressSink& progress, json& rep) {
-    LFPassSetImpl* ps = f->pass_set;
-    std::lock_guard<std::mutex> lock(ps->mutex);
+    LFPassSetImpl* ps = f->pass_set;  // its file and layers do not change once read
     const std::string want = std::get<std::string>(f->params.at("view_layer"));
     const bool keep = f->int_param("passes") != 0;
     const lf::FilterSettings s = f->settings();
@@ -199,16 +198,25 @@ void execute_pass_set(LFFilterImpl* f, const lf::ProgressSink& progress, json& r
     for (size_t i = 0; i < ps->layers.size(); ++i)
         if (want.empty() || ps->layers[i].layer == want || ps->layers[i].display_name() == want) todo.push_back(i);
     if (todo.empty()) throw io_error(ps->file.path + ": no Combined pass (no Cycles layers found)");
-    double load = 0, filt = 0;
+    // The neighbours lend their frames before this pass set is locked: two filters running at
+    // once on frames that are each other's neighbours never hold one lock while waiting for
+    // the other.
+    std::vector<std::optional<lf::FrameWindow>> windows(todo.size());
+    std::vector<std::vector<std::string>> window_warnings(todo.size());
+    const auto t0 = std::chrono::steady_clock::now();
+    if (!f->neighbours.empty() && s.window > 0)
+        for (size_t k = 0; k < todo.size(); ++k) windows[k] = frame_window(f, s, todo[k], window_warnings[k]);
+    const double lend = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    std::lock_guard<std::mutex> lock(ps->mutex);
+    double load = 0, filt = lend;
     std::set<std::string> used;
     json layers = json::array();
     for (size_t k = 0; k < todo.size(); ++k) {
         const lf::ProgressSink part = progress.sub(double(k) / todo.size(), double(k + 1) / todo.size());
-        std::vector<std::string> window_warnings;
-        std::optional<lf::FrameWindow> window;
-        if (!f->neighbours.empty() && s.window > 0) window = frame_window(f, s, todo[k], window_warnings);
-        lf::ViewLayerResult r = lf::denoise_view_layer(ps->file, ps->layers[todo[k]], s, keep, part, window ? &*window : nullptr);
-        r.window.warnings.insert(r.window.warnings.begin(), window_warnings.begin(), window_warnings.end());
+        lf::ViewLayerResult r = lf::denoise_view_layer(ps->file, ps->layers[todo[k]], s, keep, part,
+                                                       windows[k] ? &*windows[k] : nullptr);
+        r.window.warnings.insert(r.window.warnings.begin(), window_warnings[k].begin(), window_warnings[k].end());
+        windows[k].reset();
         load += r.load_ms;
         filt += r.filter_ms;
         used.insert(r.passes_used.begin(), r.passes_used.end());
@@ -220,6 +228,7 @@ void execute_pass_set(LFFilterImpl* f, const lf::ProgressSink& progress, json& r
     rep["passes_used"] = std::vector<std::string>(used.begin(), used.end());
     rep["layers"] = layers;
     rep["timings_ms"] = {{"load", load}, {"filter", filt}};
+    if (!f->neighbours.empty()) rep["timings_ms"]["neighbours"] = lend;  // in filter: the neighbours' frames lent
 }
 
 }  // namespace

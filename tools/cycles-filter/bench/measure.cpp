@@ -90,7 +90,7 @@ json measure_sequence(const Scene& scene, int spp, const Setting& st, bool windo
             for (int d = 1; window && d <= radius && frames.count(frame + step * d); ++d)
                 around.emplace_back(step * d, FrameFile{frames.at(frame + step * d).string(), ""});
         std::vector<std::string> warnings;
-        const std::map<int, lf::PassSet> neighbours = open.window(around, 1ll << 28, warnings);
+        const std::map<int, lf::PassSet> neighbours = open.window(path.string(), around, 1ll << 28, warnings);
         lf::PassSet in(path.string());
         lf::Filter flt(st.filter);
         for (const auto& [name, v] : st.params.items()) {
