@@ -55,7 +55,8 @@ LightBounds light_bounds(const Image& stack, int radius) {
 long long reject_changed_light(Reprojected& r, const LightBounds& bounds, float gamma) {
     const int W = r.planes.width, H = r.planes.height;
     const size_t N = r.valid.size();
-    const float area = float((2 * bounds.radius + 1) * (2 * bounds.radius + 1));
+    const int rad = bounds.radius;
+    auto span = [rad](int at, int size) { return std::min(size - 1, at + rad) - std::max(0, at - rad) + 1; };
     Buffer kept(N);
     for (size_t i = 0; i < N; ++i) kept[i] = r.valid[i];
     const Buffer kept_share = box_mean(kept, W, H, bounds.radius);
@@ -68,7 +69,8 @@ long long reject_changed_light(Reprojected& r, const LightBounds& bounds, float 
         const Buffer& sd = bounds.sd[size_t(k)];
         parallel_chunks(N, size_t(W), [&](size_t b, size_t e) {
             for (size_t i = b; i < e; ++i) {
-                const float n = kept_share[i] * area;  // the neighbour's samples around the pixel
+                const int x = int(i % size_t(W)), y = int(i / size_t(W));
+                const float n = kept_share[i] * float(span(x, W) * span(y, H));  // the neighbour's samples around it
                 if (!r.valid[i] || n < 2.0f) continue;
                 const float there = sum_share[i] / kept_share[i];
                 const float there_var = std::max(0.0f, sq_share[i] / kept_share[i] - there * there);
