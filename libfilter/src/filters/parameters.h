@@ -105,8 +105,8 @@ inline constexpr ParamSpec kParams[] = {
     // A window of frames: every filter.
     {ParamId::Window, "window", ParamType::Int, kEveryFilter, 2, 0, 8, kNone, ParamRole::Filter,
      "k: with neighbour frames given (lfSetFilterNeighbour; the CLI's sequences), each light term is "
-     "averaged over frames t-k .. t+k, reprojected through their Vector passes where the guides agree, "
-     "before the filter; 0 denoises each frame alone"},
+     "averaged over frames t-k .. t+k, reprojected through their Vector passes where the guides and the "
+     "light agree, before the filter; 0 denoises each frame alone"},
     // The cross-bilateral family.
     {ParamId::Radius, "radius", ParamType::Int, kBilateralFamily, 6, 0, 64, kNone, ParamRole::Filter,
      "half width of the window, pixels"},
