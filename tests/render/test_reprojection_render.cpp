@@ -1,6 +1,7 @@
 // Reprojection on a real Blender animation (samples/scenes.py "moving": a cube sliding in the
 // Cornell box while the camera pans), and the Vector pass's convention it relies on.
 #include <gtest/gtest.h>
+#include <tbb/task_arena.h>
 
 #include <cmath>
 #include <memory>
@@ -165,6 +166,22 @@ TEST(WindowOnARender, UncoveredPixelsAreNoWorseThanFrameByFrame) {
     EXPECT_LE(ghost, 1.05 * own) << "uncovered: window " << ghost << ", frame by frame " << own;
     EXPECT_LT(relmse(windowed.denoised, ref.combined, everywhere), relmse(alone.denoised, ref.combined, everywhere));
     EXPECT_NEAR(windowed.light.balance, 0.0, 1e-3);  // the window's light kept
+}
+
+TEST(WindowOnARender, TheSameForAnyThreadCount) {
+    const FilterSettings s;
+    auto run = [&] {
+        FrameWindow w;
+        w.frames[-1] = std::make_shared<const TemporalFrame>(temporal_frame(loaded("moving_0001.exr"), s));
+        w.frames[1] = std::make_shared<const TemporalFrame>(temporal_frame(loaded("moving_0003.exr"), s));
+        return process_view_layer(loaded("moving_0002.exr"), s, false, {}, &w);
+    };
+    ViewLayerResult one;
+    tbb::task_arena(1).execute([&] { one = run(); });
+    const ViewLayerResult all = run();
+    ASSERT_TRUE(all.window.used);
+    EXPECT_EQ(one.denoised.data, all.denoised.data);
+    EXPECT_EQ(one.window.neighbours[0].counts.kept, all.window.neighbours[0].counts.kept);
 }
 
 TEST(WindowOnARender, WithoutAVectorPassTheFrameIsAlone) {

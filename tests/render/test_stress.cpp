@@ -73,3 +73,32 @@ TEST(Stress, ErrorsStayOnTheirThread) {
     for (auto& th : pool) th.join();
     EXPECT_EQ(wrong.load(), 0);
 }
+
+TEST(Stress, NeighbouringFramesDenoisedAtOnce) {
+    // Two filters at once, each on one frame with the other frame as its neighbour: each pass
+    // set is the one's own and the other's neighbour, and a frame lends what it lends while it
+    // is denoised itself. Both finish: neither holds its own lock while it waits for the other.
+    LFPassSet frames[2] = {lfReadPassSet(fixture("moving_0001.exr").c_str(), 0),
+                           lfReadPassSet(fixture("moving_0002.exr").c_str(), 0)};
+    ASSERT_TRUE(frames[0] && frames[1]);
+    auto denoise = [&](int k, LFPassSet own, LFPassSet other) {
+        LFFilter f = lfNewFilter("auto");
+        lfSetFilterPassSet(f, own);
+        lfSetFilterNeighbour(f, k == 0 ? 1 : -1, other);
+        lfSetFilterInt(f, "threads", workers(k));
+        lfCommitFilter(f);
+        lfExecuteFilter(f);
+        const char* msg = nullptr;
+        const bool ok = lfGetError(&msg) == LF_ERROR_NONE;
+        lfReleaseFilter(f);
+        return ok;
+    };
+    for (int round = 0; round < 3; ++round) {
+        std::atomic<int> failures{0};
+        std::thread a([&] { failures += !denoise(0, frames[0], frames[1]); });
+        std::thread b([&] { failures += !denoise(1, frames[1], frames[0]); });
+        a.join(), b.join();
+        EXPECT_EQ(failures.load(), 0);
+    }
+    for (LFPassSet p : frames) lfReleasePassSet(p);
+}
