@@ -29,6 +29,21 @@ json measure_raw(const Scene& scene, int spp, const lf::PassSet& reference) {
 
 namespace {
 
+// Runs setting `st` on `in` (with `neighbours`, a window of frames); its filter time in ms.
+double run_setting(const Setting& st, int threads, lf::PassSet& in, const std::map<int, lf::PassSet>& neighbours = {}) {
+    lf::Filter flt(st.filter);
+    for (const auto& [name, v] : st.params.items()) {
+        if (v.is_number_integer()) flt.set(name.c_str(), v.get<int>());
+        else flt.set(name.c_str(), v.get<double>());
+    }
+    flt.set("threads", threads);
+    flt.setPassSet(in);
+    set_neighbours(flt, neighbours);
+    flt.commit();
+    flt.execute();
+    return json::parse(flt.report())["timings_ms"]["filter"].get<double>();
+}
+
 // A setting's measurement on the pass sets `open` gives (a fresh one per run), under `label`.
 json measure(const Scene& scene, int spp, const lf::PassSet& reference, const Setting& st, int threads,
              const json& render_s, const std::string& label, const std::function<lf::PassSet()>& open) {
@@ -36,16 +51,7 @@ json measure(const Scene& scene, int spp, const lf::PassSet& reference, const Se
     LFMetrics m{};
     for (int run = 0; run < 3; ++run) {
         lf::PassSet in = open();
-        lf::Filter flt(st.filter);
-        for (const auto& [name, v] : st.params.items()) {
-            if (v.is_number_integer()) flt.set(name.c_str(), v.get<int>());
-            else flt.set(name.c_str(), v.get<double>());
-        }
-        flt.set("threads", threads);
-        flt.setPassSet(in);
-        flt.commit();
-        flt.execute();
-        times.push_back(json::parse(flt.report())["timings_ms"]["filter"].get<double>());
+        times.push_back(run_setting(st, threads, in));
         if (run == 0) m = in.compare(reference, 0, "denoised");
     }
     std::sort(times.begin(), times.end());
@@ -92,17 +98,7 @@ json measure_sequence(const Scene& scene, int spp, const Setting& st, bool windo
         std::vector<std::string> warnings;
         const std::map<int, lf::PassSet> neighbours = open.window(path.string(), around, 1ll << 28, warnings);
         lf::PassSet in(path.string());
-        lf::Filter flt(st.filter);
-        for (const auto& [name, v] : st.params.items()) {
-            if (v.is_number_integer()) flt.set(name.c_str(), v.get<int>());
-            else flt.set(name.c_str(), v.get<double>());
-        }
-        flt.set("threads", threads);
-        flt.setPassSet(in);
-        set_neighbours(flt, neighbours);
-        flt.commit();
-        flt.execute();
-        times.push_back(json::parse(flt.report())["timings_ms"]["filter"].get<double>());
+        times.push_back(run_setting(st, threads, in, neighbours));
         auto ref = scene.reference_frames.find(frame);
         if (ref == scene.reference_frames.end()) continue;
         lf::PassSet reference(ref->second.string());
@@ -146,11 +142,7 @@ json measure_sequence(const Scene& scene, int spp, const Setting& st, bool windo
 }
 
 void denoise_with_defaults(lf::PassSet& in, const std::string& filter, int threads) {
-    lf::Filter flt(filter);
-    flt.set("threads", threads);
-    flt.setPassSet(in);
-    flt.commit();
-    flt.execute();
+    run_setting({filter, "defaults", json::object()}, threads, in);
 }
 
 }  // namespace cli::bench
