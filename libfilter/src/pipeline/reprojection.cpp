@@ -68,29 +68,33 @@ bool same_surface(const Guides& here, const GuideBounds& bounds, const Guides& t
 }
 
 // The least and greatest of plane `p` over each pixel's (2r+1)^2 neighbourhood, rows then
-// columns; `skip_zero` leaves zeros out (misses of a depth plane) where anything else is there.
+// columns, tap by tap across a whole row; `skip_zero` leaves zeros out (misses of a depth
+// plane) where anything else is there.
 void plane_bounds(const float* p, int W, int H, int r, bool skip_zero, float* lo, float* hi) {
     const float inf = std::numeric_limits<float>::infinity();
-    std::vector<float> row_lo(size_t(W) * H), row_hi(size_t(W) * H);
+    Buffer row_lo(size_t(W) * H), row_hi(size_t(W) * H);
     tbb::parallel_for(0, H, [&](int y) {
-        for (int x = 0; x < W; ++x) {
-            float a = inf, z = -inf;
-            for (int k = std::max(0, x - r); k <= std::min(W - 1, x + r); ++k) {
-                const float v = p[size_t(y) * W + k];
-                if (skip_zero && v == 0.0f) continue;
-                a = std::min(a, v), z = std::max(z, v);
+        const float* in = p + size_t(y) * W;
+        float* a = row_lo.data() + size_t(y) * W;
+        float* z = row_hi.data() + size_t(y) * W;
+        std::fill(a, a + W, inf), std::fill(z, z + W, -inf);
+        for (int k = -r; k <= r; ++k)
+            for (int x = std::max(0, -k); x < std::min(W, W - k); ++x) {
+                const float v = in[x + k];
+                const bool skip = skip_zero && v == 0.0f;
+                a[x] = std::min(a[x], skip ? inf : v), z[x] = std::max(z[x], skip ? -inf : v);
             }
-            row_lo[size_t(y) * W + x] = a, row_hi[size_t(y) * W + x] = z;
-        }
     });
     tbb::parallel_for(0, H, [&](int y) {
-        for (int x = 0; x < W; ++x) {
-            float a = inf, z = -inf;
-            for (int k = std::max(0, y - r); k <= std::min(H - 1, y + r); ++k)
-                a = std::min(a, row_lo[size_t(k) * W + x]), z = std::max(z, row_hi[size_t(k) * W + x]);
-            const size_t i = size_t(y) * W + x;
-            lo[i] = a == inf ? 0.0f : a, hi[i] = z == -inf ? 0.0f : z;
+        float* a = lo + size_t(y) * W;
+        float* z = hi + size_t(y) * W;
+        std::fill(a, a + W, inf), std::fill(z, z + W, -inf);
+        for (int k = std::max(0, y - r); k <= std::min(H - 1, y + r); ++k) {
+            const float* ra = row_lo.data() + size_t(k) * W;
+            const float* rz = row_hi.data() + size_t(k) * W;
+            for (int x = 0; x < W; ++x) a[x] = std::min(a[x], ra[x]), z[x] = std::max(z[x], rz[x]);
         }
+        for (int x = 0; x < W; ++x) a[x] = a[x] == inf ? 0.0f : a[x], z[x] = z[x] == -inf ? 0.0f : z[x];
     });
 }
 
