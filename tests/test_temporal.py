@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""cycles-filter --temporal window on real Blender animations: frames rendered with the
+"""cycles-filter --temporal window and online on real Blender animations: frames rendered with the
 Vector pass and a seed per frame (samples/render.py --frames).
 
 usage: test_temporal.py CYCLES_FILTER FIXTURES_DIR SCRATCH_DIR
@@ -142,6 +142,72 @@ class Window(unittest.TestCase):
         # The inputs, neighbours included, were never written.
         for f, t in inputs.items():
             self.assertEqual(os.stat(out(f"shards/moving_{f:04d}.exr")).st_mtime_ns, t)
+
+
+def reports(stdout):
+    """The JSON objects cycles-filter --json printed, one per frame."""
+    return [json.loads(x) for x in stdout.replace("}\n{", "}\x00{").split("\x00")]
+
+
+class Online(unittest.TestCase):
+    def test_a_still_scene_converges_as_the_history_grows(self):
+        r = run(fx("static_####.exr"), "-o", out("online_still/o_####.exr"), "-q", "--temporal", "online",
+                "--history", "8", "--json")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        windows = [rep["layers"][0]["window"] for rep in reports(r.stdout)]
+        self.assertEqual([w["history"] for w in windows], [8] * 5)
+        self.assertFalse(windows[0]["used"])  # the first frame has no history
+        self.assertEqual(windows[0]["frames"], [])
+        means = [w["mean_samples"] for w in windows[1:]]
+        for w in windows[1:]:  # only ever the frame before, once
+            self.assertEqual([n["offset"] for n in w["frames"]], [-1])
+        for a, b in zip(means, means[1:]):  # the history holds one frame more each frame
+            self.assertGreater(b, a + 0.5, means)
+        r = run(fx("static_####.exr"), "-o", out("online_still_off/o_####.exr"), "-q", "--temporal", "off")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        ref = fx("static_ref_0003.exr")
+        alone, online = score(out("online_still_off/o_0003.exr"), ref), score(out("online_still/o_0003.exr"), ref)
+        self.assertLess(online, 0.8 * alone, (online, alone))
+
+    def test_history_is_for_online_only(self):
+        r = run(fx("moving_####.exr"), "-o", out("online_usage/o_####.exr"), "--temporal", "window",
+                "--history", "4")
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("--history is the length of --temporal online's history", r.stderr)
+        self.assertFalse(os.path.exists(out("online_usage")))
+        r = run(fx("moving_####.exr"), "-o", out("online_usage/o_####.exr"), "-q", "--history", "4", "--json",
+                "--frames", "1-2")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(reports(r.stdout)[1]["layers"][0]["window"]["history"], 4)  # --history alone: online
+
+    def test_the_default_history_and_the_settings_record(self):
+        r = run(fx("moving_####.exr"), "-o", out("online_moving/o_####.exr"), "-q", "--temporal", "online", "--json")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        w = reports(r.stdout)[2]["layers"][0]["window"]
+        self.assertEqual(w["history"], 2)
+        self.assertGreater(w["frames"][0]["rejected"]["other_surface"], 0)  # the cube moved
+        self.assertGreater(w["mean_samples"], 1.5)
+        # An online output is up to date for the same run, not for a window's.
+        r = run(fx("moving_####.exr"), "-o", out("online_moving/o_####.exr"), "-q", "--temporal", "online", "--resume")
+        self.assertEqual(r.stdout.count("up to date"), 3, r.stdout)
+        r = run(fx("moving_####.exr"), "-o", out("online_moving/o_####.exr"), "-q", "--resume")
+        self.assertEqual(r.stdout.count("up to date"), 0, r.stdout)
+
+    def test_a_shard_starts_from_the_frame_before_it(self):
+        pattern = copy_frames("static", [1, 2, 3], out("online_shards"))
+        r = run(pattern, "-o", out("online_shard/o_####.exr"), "-q", "--temporal", "online", "--shard", "2/2",
+                "--json")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(sorted(os.listdir(out("online_shard"))), ["o_0002.exr", "o_0003.exr"])
+        first = reports(r.stdout)[0]["layers"][0]["window"]  # frame 2: frame 1's own samples, read
+        self.assertTrue(first["used"])
+        self.assertEqual([n["offset"] for n in first["frames"]], [-1])
+        r = run(pattern, "-o", out("online_whole/o_####.exr"), "-q", "--temporal", "online")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        # Frame 2 is the whole run's (its history is frame 1 alone either way); frame 3's
+        # history holds frames 1 and 2 in both runs too.
+        for f in (2, 3):
+            self.assertTrue(same_pixels(out(f"online_shard/o_{f:04d}.exr"), out(f"online_whole/o_{f:04d}.exr")))
 
 
 if __name__ == "__main__":

@@ -183,6 +183,50 @@ TEST(Api, NeighboursOfAWindowOfFrames) {
     lfGetError(nullptr);
 }
 
+// Online: each frame's pass set keeps the history its filter made, and the next frame's filter
+// averages with it; a pass set denoised with other settings lends its own samples only.
+TEST(Api, OnlineHistoryPassesFromFrameToFrame) {
+    std::vector<LFPassSet> frames;
+    for (int k = 1; k <= 3; ++k) frames.push_back(lfReadPassSet(fixture(("static_000" + std::to_string(k) + ".exr").c_str()).c_str(), 0));
+    for (LFPassSet p : frames) ASSERT_NE(p, nullptr);
+    auto run = [&](size_t k, int history) {
+        LFFilter f = lfNewFilter("auto");
+        lfSetFilterPassSet(f, frames[k]);
+        if (k > 0) lfSetFilterNeighbour(f, -1, frames[k - 1]);
+        lfSetFilterNeighbour(f, 1, frames[(k + 1) % frames.size()]);  // online reads the frame before only
+        lfSetFilterInt(f, "history", history);
+        lfCommitFilter(f);
+        lfExecuteFilter(f);
+        expect_no_error();
+        const auto w = nlohmann::json::parse(lfGetFilterReport(f))["layers"][0]["window"];
+        lfReleaseFilter(f);
+        return w;
+    };
+    const auto first = run(0, 4);
+    EXPECT_FALSE(first["used"].get<bool>());
+    EXPECT_EQ(first["history"].get<int>(), 4);
+    const auto second = run(1, 4), third = run(2, 4);
+    ASSERT_EQ(second["frames"].size(), 1u);
+    EXPECT_EQ(second["frames"][0]["offset"].get<int>(), -1);
+    EXPECT_GT(second["frames"][0]["kept"].get<double>(), 0.9 * 64 * 64);  // nothing moves
+    // Frame 2's history is frame 1 (2 frames a pixel); frame 3's holds frames 1 and 2.
+    EXPECT_GT(second["mean_samples"].get<double>(), 1.8);
+    EXPECT_LT(second["mean_samples"].get<double>(), 2.0 + 1e-6);
+    EXPECT_GT(third["mean_samples"].get<double>(), second["mean_samples"].get<double>() + 0.7);
+    // History 2 caps it: once full, a = 1/2, and the mean is worth (2 - a) / a = 3 frames at most.
+    run(0, 2);
+    run(1, 2);
+    const auto capped = run(2, 2);
+    EXPECT_LT(capped["mean_samples"].get<double>(), third["mean_samples"].get<double>());
+    EXPECT_GT(capped["mean_samples"].get<double>(), second["mean_samples"].get<double>());
+    // Frame 2's history was made with history 2: with history 4, frame 3's history is frame
+    // 2's own samples.
+    const auto fresh = run(2, 4);
+    EXPECT_NEAR(fresh["mean_samples"].get<double>(), second["mean_samples"].get<double>(), 0.05);
+    for (LFPassSet p : frames) lfReleasePassSet(p);
+    lfGetError(nullptr);
+}
+
 TEST(Api, NoSuchLayer) {
     LFPassSet ps = lfReadPassSet(fixture("two_layers.exr").c_str(), 0);
     ASSERT_NE(ps, nullptr);

@@ -168,6 +168,59 @@ TEST(WindowOnARender, UncoveredPixelsAreNoWorseThanFrameByFrame) {
     EXPECT_NEAR(windowed.light.balance, 0.0, 1e-3);  // the window's light kept
 }
 
+// Online: frame 1 denoised with a history of its own (none before it), then frame 2 with that
+// history, against frame 2 alone; the same ghosts' place as above.
+ViewLayerResult online_frame_two(const FilterSettings& s) {
+    FrameWindow w;
+    w.history = 2;
+    const ViewLayerResult first = process_view_layer(loaded("moving_0001.exr"), s, false, {}, &w);
+    EXPECT_FALSE(first.window.used);
+    EXPECT_TRUE(first.history && first.history->history.empty());  // its own samples: n = 1 everywhere
+    w.frames[-1] = first.history;
+    return process_view_layer(loaded("moving_0002.exr"), s, false, {}, &w);
+}
+
+TEST(OnlineOnARender, UncoveredPixelsAreNoWorseThanFrameByFrame) {
+    const FilterSettings s;
+    const ViewLayerResult online = online_frame_two(s);
+    const ViewLayerResult alone = process_view_layer(loaded("moving_0002.exr"), s, false);
+    ASSERT_TRUE(online.window.used);
+    ASSERT_EQ(online.window.neighbours.size(), 1u);
+    EXPECT_EQ(online.window.neighbours[0].offset, -1);
+    // Frame 2's history for frame 3: two frames where frame 1's samples were kept, else one.
+    ASSERT_TRUE(online.history);
+    const Image& length = online.history->history;
+    ASSERT_EQ(length.channels, 2);
+    long long two = 0;
+    for (size_t i = 0; i < length.pixels(); ++i) {
+        const float n = length.plane(0)[i];
+        EXPECT_TRUE(n == 1.0f || n == 2.0f) << n;
+        two += n == 2.0f;
+        EXPECT_NEAR(length.plane(1)[i], n == 2.0f ? 0.5f : 1.0f, 1e-6f);  // the mean's variance, in frames
+    }
+    EXPECT_EQ(two, online.window.neighbours[0].counts.kept);
+
+    const Frame one = frame(1), here = frame(2), ref = frame(2, "moving_ref_");
+    const Reprojected from_one = reproject(one.albedo, here.vector, Towards::Previous, here.guides, one.guides);
+    auto uncovered = [&](size_t i) { return from_one.valid[i] == 0; };
+    const double ghost = relmse(online.denoised, ref.combined, uncovered);
+    const double own = relmse(alone.denoised, ref.combined, uncovered);
+    RecordProperty("uncovered_relmse_online", std::to_string(ghost));
+    RecordProperty("uncovered_relmse_alone", std::to_string(own));
+    EXPECT_LE(ghost, 1.05 * own) << "uncovered: online " << ghost << ", frame by frame " << own;
+    EXPECT_NEAR(online.light.balance, 0.0, 1e-3);
+}
+
+TEST(OnlineOnARender, TheSameForAnyThreadCount) {
+    const FilterSettings s;
+    ViewLayerResult one;
+    tbb::task_arena(1).execute([&] { one = online_frame_two(s); });
+    const ViewLayerResult all = online_frame_two(s);
+    ASSERT_TRUE(all.window.used);
+    EXPECT_EQ(one.denoised.data, all.denoised.data);
+    EXPECT_EQ(one.history->stack.data, all.history->stack.data);
+}
+
 TEST(WindowOnARender, TheSameForAnyThreadCount) {
     const FilterSettings s;
     auto run = [&] {

@@ -1,6 +1,7 @@
 // Reprojection through a Vector pass, on synthetic frames whose motion is known.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -69,6 +70,38 @@ TEST(Reprojection, FollowsTheVectorsToThePreviousAndNextFrame) {
     const float* p = there.plane(0);  // (8.5, 9.5): columns 8 and 9 of rows 9 and 10
     const float four = 0.25f * (p[9 * W + 8] + p[9 * W + 9] + p[10 * W + 8] + p[10 * W + 9]);
     EXPECT_NEAR(n.planes.plane(0)[i], four, 1e-5f);
+}
+
+// An online history is fetched again every frame. Moved half a pixel right and back ten
+// times, bilinear fetches blur a wave of 8 px period to a fifth of its contrast (cos(pi/8)^20);
+// Catmull-Rom keeps more than half, and never leaves the range of the pixels it reads.
+TEST(Reprojection, CatmullRomKeepsAHistoryFetchedFrameAfterFrame) {
+    Image board(W, H, 1);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) board.plane(0)[size_t(y) * W + x] = 0.5f + 0.5f * std::sin(float(M_PI) * float(x) / 4);
+    const Guides g = flat_depth(5.0f);
+    const GuideBounds bounds = guide_bounds(g, 1);
+    auto contrast = [&](Resample how) {
+        Image im = board;
+        for (int k = 0; k < 20; ++k) {  // (X, Y) = (+-0.5, 0): from half a pixel right, then left
+            const Image v = vectors(k % 2 ? -0.5f : 0.5f, 0, 0, 0);
+            Reprojected r = reproject({&im}, {&v}, Towards::Previous, g, bounds, g, {}, {how});
+            for (size_t i = 0; i < im.pixels(); ++i)
+                if (r.valid[i]) im.plane(0)[i] = r.planes.plane(0)[i];
+        }
+        float lo = 1, hi = 0;
+        for (int y = 4; y < H - 4; ++y)
+            for (int x = 4; x < W - 4; ++x) {
+                const float v = im.plane(0)[size_t(y) * W + x];
+                EXPECT_GE(v, 0.0f);
+                EXPECT_LE(v, 1.0f);
+                lo = std::min(lo, v), hi = std::max(hi, v);
+            }
+        return hi - lo;
+    };
+    const float bilinear = contrast(Resample::Bilinear), sharp = contrast(Resample::CatmullRom);
+    EXPECT_LT(bilinear, 0.3f);
+    EXPECT_GT(sharp, 0.5f);
 }
 
 TEST(Reprojection, RejectsBadVectorsAndOtherSurfaces) {

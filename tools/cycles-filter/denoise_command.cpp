@@ -45,7 +45,8 @@ Examples:
   cycles-filter render.exr -o out.exr --reference ref.exr --json
   cycles-filter frames/*.exr -o denoised/            (a frame sequence into a folder)
   cycles-filter render_####.exr --frames 1-48 -o out_####.exr --resume --shard 2/4
-      (each frame with the 2 either side of it, through the Vector pass: --window K, --temporal off)
+      (each frame with the 2 either side of it, through the Vector pass: --window K, --temporal off;
+       --temporal online: each frame with the history of the frames before it, faster)
   cycles-filter r_####.exr -o o_####.exr --reference ref_####.exr   (per frame error, flicker)
   cycles-filter --halves frame_A.exr frame_B.exr -o frame.denoised.exr
   cycles-filter render.exr -o out.exr --png out.png --png-noisy in.png --view Filmic
@@ -115,9 +116,11 @@ std::string reference_of(const DenoiseOptions& o, const Job& job) {
     return job.frame >= 0 && has_frame_pattern(o.reference) ? frame_path(o.reference, job.frame) : o.reference;
 }
 
+// Denoises and writes one job; `denoised`, where given, receives its pass set (online: it keeps
+// the history the next frame averages with).
 json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& label, FrameShape* shape,
                  const std::map<int, lf::PassSet>& neighbours = {}, const std::vector<std::string>& window_warnings = {},
-                 ScoredFrame* previous = nullptr) {
+                 ScoredFrame* previous = nullptr, lf::PassSet* denoised = nullptr) {
     using clock = std::chrono::steady_clock;
     const std::string &input = job.input, &output = job.output;
     for (const std::string& from : {input, job.half_b})
@@ -216,6 +219,7 @@ json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& lab
     }
     if (!o.png.empty()) in.writePreview(o.png, layer, "denoised", o.view.c_str());
     if (!o.png_noisy.empty()) in.writePreview(o.png_noisy, layer, "noisy", o.view.c_str());
+    if (denoised) *denoised = in;
     return rep;
 }
 
@@ -275,7 +279,8 @@ void print_text(const json& r, std::set<std::string>& said) {
         if (!l.contains("window")) continue;
         const auto& w = l["window"];
         if (w["used"].get<bool>()) {
-            std::printf("    window     %.2f frames per pixel:", w["mean_samples"].get<double>());
+            std::printf("    %-10s %.2f frames per pixel:", w.contains("history") ? "online" : "window",
+                        w["mean_samples"].get<double>());
             for (const auto& n : w["frames"]) {
                 const auto& rj = n["rejected"];
                 const long long rejected = rj["vector"].get<long long>() + rj["outside"].get<long long>() +
@@ -342,6 +347,41 @@ bool uses_window(const DenoiseOptions& o) {
     return (o.temporal == "window" || (o.temporal.empty() && frames)) && window_radius(o) > 0;
 }
 
+bool uses_online(const DenoiseOptions& o) { return o.temporal == "online"; }
+
+std::string temporal_mode(const DenoiseOptions& o) { return uses_online(o) ? "online" : uses_window(o) ? "window" : "off"; }
+
+namespace {
+
+// --history N alone means --temporal online; --temporal online alone, a history of
+// kOnlineHistory. Returns why not where --history is given to another --temporal.
+std::string set_history(DenoiseOptions& o) {
+    const bool given = std::any_of(o.params.begin(), o.params.end(), [](const auto& p) { return p.first == "history"; });
+    if (given && o.temporal.empty()) o.temporal = "online";
+    if (given && !uses_online(o)) return "--history is the length of --temporal online's history, not of --temporal " + o.temporal;
+    if (!given && uses_online(o)) o.params.emplace_back("history", std::to_string(kOnlineHistory));
+    return {};
+}
+
+// The neighbours of job k online: the previous frame, as `last` holds it where it was denoised
+// just before (with its history), else opened from its file (a shard's first frame: its own
+// samples are the history).
+std::map<int, lf::PassSet> online_neighbour(const JobList& list, size_t k, const std::pair<std::string, lf::PassSet>& last,
+                                            OpenFrames& open, long long max_pixels, std::vector<std::string>& warnings) {
+    std::vector<std::pair<int, FrameFile>> frames;
+    for (const auto& [offset, j] : window_of(list.all, list.first + k, 1)) {
+        if (offset != -1) continue;
+        if (!last.first.empty() && last.first == j->input) {
+            open.window(list.jobs[k].input, {}, max_pixels, warnings);
+            return {{-1, last.second}};
+        }
+        frames.emplace_back(-1, FrameFile{j->input, j->half_b});
+    }
+    return open.window(list.jobs[k].input, frames, max_pixels, warnings);
+}
+
+}  // namespace
+
 int denoise_main(int argc, char** argv) {
     DenoiseOptions o;
     CLI::App app{kDescription, "cycles-filter"};
@@ -361,8 +401,10 @@ int denoise_main(int argc, char** argv) {
     app.add_flag("--resume", o.resume, "skip frames whose output exists, made from the same input with the same settings");
     app.add_option("--temporal", o.temporal,
                    "off: each frame alone; window: each frame with its neighbours (--window K each side), "
-                   "reprojected through the Vector pass (default for a '#' frame pattern)")
-        ->check(CLI::IsMember({"off", "window"}));
+                   "reprojected through the Vector pass (default for a '#' frame pattern); online: each frame "
+                   "with the history of those before it (--history N frames, " + std::to_string(kOnlineHistory) +
+                       " unless given), one reprojection a frame")
+        ->check(CLI::IsMember({"off", "window", "online"}));
     app.add_flag("--compare", o.compare, "score each INPUT's Combined against --reference as it is, without denoising (no -o)");
     app.add_option("--filter", o.filter, "filter type: " + filter_type_list() + " (cycles-filter params: what each does)")
         ->capture_default_str();
@@ -403,6 +445,10 @@ int denoise_main(int argc, char** argv) {
         return 0;
     } catch (const CLI::ParseError& e) {
         std::fprintf(stderr, "cycles-filter: %s\nRun 'cycles-filter --help' for usage.\n", e.what());
+        return 2;
+    }
+    if (const std::string why = set_history(o); !why.empty()) {
+        std::fprintf(stderr, "cycles-filter: %s\nRun 'cycles-filter --help' for usage.\n", why.c_str());
         return 2;
     }
     if (o.compare) {
@@ -458,7 +504,8 @@ int denoise_main(int argc, char** argv) {
     ScoredFrame scored;
     SequenceScore summary;
     std::set<std::string> said;
-    const bool window = uses_window(o);
+    const bool window = uses_window(o), online = uses_online(o);
+    std::pair<std::string, lf::PassSet> last;  // online: the input denoised last, and its pass set
     for (size_t k = 0; k < list.jobs.size(); ++k) {
         const Job& job = list.jobs[k];
         const std::string label = list.jobs.size() > 1 ? "[" + std::to_string(k + 1) + "/" + std::to_string(list.jobs.size()) + "] " : "";
@@ -468,8 +515,14 @@ int denoise_main(int argc, char** argv) {
             if (window)
                 for (const auto& [offset, j] : window_of(list.all, list.first + k, window_radius(o)))
                     frames.emplace_back(offset, FrameFile{j->input, j->half_b});
-            const std::map<int, lf::PassSet> neighbours = open.window(job.input, frames, o.max_pixels, window_warnings);
-            json r = denoise_one(o, job, label, sequence ? &shape : nullptr, neighbours, window_warnings, &scored);
+            const std::map<int, lf::PassSet> neighbours =
+                online ? online_neighbour(list, k, last, open, o.max_pixels, window_warnings)
+                       : open.window(job.input, frames, o.max_pixels, window_warnings);
+            last = {};
+            lf::PassSet done;
+            json r = denoise_one(o, job, label, sequence ? &shape : nullptr, neighbours, window_warnings, &scored,
+                                 online ? &done : nullptr);
+            if (online && !r.contains("skipped")) last = {job.input, done};
             summary.add(r);
             if (o.json) std::cout << r.dump(2) << std::endl;
             else if (r.contains("skipped")) std::printf("%s: %s\n", job.output.c_str(), r["skipped"].get<std::string>().c_str());

@@ -18,12 +18,19 @@ struct DenoiseOptions {
     std::string frames, shard;  // --frames 1-48 for '#' patterns; --shard I/N
     bool skip_missing = false, resume = false;
     bool halves = false;  // INPUT is two half renders A B (Cycles' sample_offset 0 and N/2)
-    std::string temporal;  // --temporal off|window; empty: window for a '#' pattern, off otherwise
+    std::string temporal;  // --temporal off|window|online; empty: window for a '#' pattern, off otherwise
     std::vector<std::pair<std::string, std::string>> params;  // filter parameters given, as text
 };
 
 /// Whether the run denoises a window of frames: --temporal, by default for a '#' pattern.
 bool uses_window(const DenoiseOptions& o);
+/// Whether the run denoises each frame online, with the previous frame's history: --temporal online.
+bool uses_online(const DenoiseOptions& o);
+/// How the run treats a sequence's frames: "window", "online" or "off".
+std::string temporal_mode(const DenoiseOptions& o);
+
+/// --temporal online's history without --history: the longest, in frames.
+constexpr int kOnlineHistory = 2;
 
 /// Parses the command line and runs; returns the exit status (0, 1 input/output, 2 usage).
 int denoise_main(int argc, char** argv);

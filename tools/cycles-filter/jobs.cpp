@@ -112,7 +112,7 @@ std::string settings_record(const DenoiseOptions& o, const std::string& input, c
                         {"passes", o.passes},
                         {"compression", o.compression},
                         {"zip_level", o.zip_level},
-                        {"temporal", uses_window(o) ? "window" : "off"},
+                        {"temporal", temporal_mode(o)},
                         {"input", {{"bytes", ec ? 0 : bytes}, {"modified", ec ? 0 : when}}}};
     if (!half_b.empty()) {
         const auto b_bytes = fs::file_size(half_b, ec);

@@ -175,14 +175,22 @@ std::shared_ptr<const lf::TemporalFrame> lent_frame(LFPassSetImpl* n, const LFPa
     }
 }
 
+// Online: the history pass set `ps` keeps of view layer `layer` for the next frame's filter
+// (under ps's lock), in place of what it lent or kept with other settings.
+void keep_history(LFPassSetImpl& ps, size_t layer, const std::string& key, std::shared_ptr<const lf::TemporalFrame> h) {
+    if (ps.temporal_key != key) ps.temporal.clear(), ps.temporal_key = key;
+    ps.temporal[layer] = std::move(h);
+}
+
 // The window of frames of view layer `layer`: the neighbours within the window parameter.
 lf::FrameWindow frame_window(LFFilterImpl* f, const lf::FilterSettings& s, size_t layer, std::vector<std::string>& warnings) {
     lf::FrameWindow w;
     w.radius = s.window;
+    w.history = s.history;
     if (!f->pass_set->layers[layer].has(lf::Pass::Vector)) return w;  // nothing to reproject by: none read
     const std::string key = temporal_key(*f);
     for (const auto& [offset, n] : f->neighbours) {
-        if (std::abs(offset) > w.radius) continue;
+        if (w.history > 0 ? offset != -1 : std::abs(offset) > w.radius) continue;
         auto lent = lent_frame(n, *f->pass_set, f->pass_set->layers[layer].layer, key, s, offset, warnings);
         if (lent) w.frames[offset] = lent;
     }
@@ -204,7 +212,7 @@ void execute_pass_set(LFFilterImpl* f, const lf::ProgressSink& progress, json& r
     std::vector<std::optional<lf::FrameWindow>> windows(todo.size());
     std::vector<std::vector<std::string>> window_warnings(todo.size());
     const auto t0 = std::chrono::steady_clock::now();
-    if (!f->neighbours.empty() && s.window > 0)
+    if (s.history > 0 || (!f->neighbours.empty() && s.window > 0))  // online keeps a history even for a first frame
         for (size_t k = 0; k < todo.size(); ++k) windows[k] = frame_window(f, s, todo[k], window_warnings[k]);
     const double lend = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     std::lock_guard<std::mutex> lock(ps->mutex);
@@ -217,6 +225,7 @@ void execute_pass_set(LFFilterImpl* f, const lf::ProgressSink& progress, json& r
                                                        windows[k] ? &*windows[k] : nullptr);
         r.window.warnings.insert(r.window.warnings.begin(), window_warnings[k].begin(), window_warnings[k].end());
         windows[k].reset();
+        if (r.history) keep_history(*ps, todo[k], temporal_key(*f), std::move(r.history));
         load += r.load_ms;
         filt += r.filter_ms;
         used.insert(r.passes_used.begin(), r.passes_used.end());

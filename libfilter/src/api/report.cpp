@@ -31,7 +31,7 @@ nlohmann::json view_layer_report(const std::string& name, const ViewLayerResult&
                          {"timings_ms", {{"load", r.load_ms}, {"filter", r.filter_ms}, {"filter_stages", stages}}}};
     if (r.recombination_error >= 0) jl["recombination_error"] = r.recombination_error;
     if (!r.variance.empty()) jl["variance"] = r.variance;
-    if (r.window.used || !r.window.warnings.empty()) {
+    if (r.window.used || r.window.history > 0 || !r.window.warnings.empty()) {
         nlohmann::json frames = nlohmann::json::array();
         for (const auto& n : r.window.neighbours)
             frames.push_back({{"offset", n.offset},
@@ -40,6 +40,7 @@ nlohmann::json view_layer_report(const std::string& name, const ViewLayerResult&
                                             {"other_surface", n.counts.disagree}}}});
         jl["window"] = {{"used", r.window.used}, {"frames", frames}, {"mean_samples", r.window.mean_samples},
                         {"neighbours_bytes", r.window.bytes}, {"warnings", r.window.warnings}};
+        if (r.window.history > 0) jl["window"]["history"] = r.window.history;  // online
     }
     if (r.light.input_total != 0.0)
         jl["light"] = {{"returned", r.light.returned / r.light.input_total},

@@ -58,7 +58,7 @@ enum class ParamId {
     Threads, Passes, KeepBuffers, ViewLayer, Fireflies, FireflyK, LightRadius,
     Radius, SigmaSpatial, SigmaColor, Slices,
     Levels, SigmaLuminance, VarianceCap, Strength,
-    SigmaAlbedo, SigmaNormal, SigmaDepth, Window,
+    SigmaAlbedo, SigmaNormal, SigmaDepth, Window, History,
 };
 
 /// One parameter as one filter family takes it. A name may have several specs, one per
@@ -107,6 +107,12 @@ inline constexpr ParamSpec kParams[] = {
      "k: with neighbour frames given (lfSetFilterNeighbour; the CLI's sequences), each light term is "
      "averaged over frames t-k .. t+k, reprojected through their Vector passes where the guides and the "
      "light agree, before the filter; 0 denoises each frame alone"},
+    {ParamId::History, "history", ParamType::Int, kEveryFilter, 0, 0, 255, kNone, ParamRole::Filter,
+     "online instead of a window, over at most this many frames: with the previous frame given "
+     "(lfSetFilterNeighbour at -1), each light term is an exponential moving average of this frame and "
+     "that frame's history (kept by its pass set when it was denoised with the same settings; else its "
+     "own samples), reprojected through this frame's Vector pass where the guides and the light agree "
+     "(Schied et al. 2017); one reprojection per frame, and frames after this one are not read. 0: off"},
     // The cross-bilateral family.
     {ParamId::Radius, "radius", ParamType::Int, kBilateralFamily, 6, 0, 64, kNone, ParamRole::Filter,
      "half width of the window, pixels"},

@@ -26,6 +26,7 @@ void apply_param(FilterSettings& s, const ParamSpec& spec, const ParamValue& val
         case ParamId::FireflyK: s.fireflies.k = f(); return;
         case ParamId::LightRadius: s.light_radius = i(); return;
         case ParamId::Window: s.window = i(); return;
+        case ParamId::History: s.history = i(); return;
         case ParamId::Radius: s.bilateral.radius = i(); return;
         case ParamId::SigmaSpatial: s.bilateral.sigma_spatial = f(); return;
         case ParamId::SigmaColor: s.bilateral.sigmas.color = f(); return;

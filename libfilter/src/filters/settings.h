@@ -30,6 +30,9 @@ struct FilterSettings {
     int light_radius = int(param_default(ParamId::LightRadius, FilterKind::Auto));
     /// Frames each side of this one in a window of frames, where neighbours are given.
     int window = int(param_default(ParamId::Window, FilterKind::Auto));
+    /// > 0: online, an exponential moving average with the previous frame's history over at
+    /// most this many frames, in place of the window.
+    int history = int(param_default(ParamId::History, FilterKind::Auto));
 
     /// The filter kind `type` names; throws Error(InvalidArgument) for an unknown name.
     FilterKind kind() const;

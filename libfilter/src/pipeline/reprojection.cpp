@@ -7,6 +7,8 @@
 #include <limits>
 #include <utility>
 
+#include "simd/vec.h"
+
 namespace lf {
 namespace {
 
@@ -30,6 +32,61 @@ bool taps(float x, float y, int W, int H, Bilinear& b) {
     b = {size_t(y0) * W + x0, size_t(y0) * W + x1, size_t(y1) * W + x0, size_t(y1) * W + x1,
          (1 - ax) * (1 - ay), ax * (1 - ay), (1 - ax) * ay, ax * ay};
     return true;
+}
+
+// The 4x4 taps of a Catmull-Rom fetch at (x, y) (rows and columns clamped to the image), for a
+// history fetched frame after frame: a bilinear fetch blurs it a little more each time.
+struct CatmullRom {
+    size_t row[4], col[4];
+    float wy[4], wx[4];
+    bool inside;  // all 16 taps in the image: rows row[0] + j W, columns col[0] + i
+
+    // The fetch, clamped to the range of its 16 taps: the kernel's negative lobes would ring
+    // past an edge (and could make light negative). Column sums first, then across them, in
+    // the same order on both paths.
+    float at(const float* p, size_t W) const {
+        float s[4], lo, hi;
+        if (inside) {  // the four rows' taps as vectors of 4
+            using V = Vf<4>;
+            const float* q = p + row[0] + col[0];
+            const V r0 = vload<4>(q), r1 = vload<4>(q + W), r2 = vload<4>(q + 2 * W), r3 = vload<4>(q + 3 * W);
+            const V sum = r0 * wy[0] + r1 * wy[1] + r2 * wy[2] + r3 * wy[3];
+            const V mn0 = r0 < r1 ? r0 : r1, mn1 = r2 < r3 ? r2 : r3, mn = mn0 < mn1 ? mn0 : mn1;
+            const V mx0 = r0 > r1 ? r0 : r1, mx1 = r2 > r3 ? r2 : r3, mx = mx0 > mx1 ? mx0 : mx1;
+            vstore(s, sum);
+            lo = std::min(std::min(mn[0], mn[1]), std::min(mn[2], mn[3]));
+            hi = std::max(std::max(mx[0], mx[1]), std::max(mx[2], mx[3]));
+        } else {
+            lo = hi = p[row[0] + col[0]];
+            for (int i = 0; i < 4; ++i) {
+                const float t0 = p[row[0] + col[i]], t1 = p[row[1] + col[i]], t2 = p[row[2] + col[i]], t3 = p[row[3] + col[i]];
+                s[i] = t0 * wy[0] + t1 * wy[1] + t2 * wy[2] + t3 * wy[3];
+                lo = std::min(lo, std::min(std::min(t0, t1), std::min(t2, t3)));
+                hi = std::max(hi, std::max(std::max(t0, t1), std::max(t2, t3)));
+            }
+        }
+        return std::clamp(s[0] * wx[0] + s[1] * wx[1] + s[2] * wx[2] + s[3] * wx[3], lo, hi);
+    }
+};
+
+void catmull_rom_weights(float t, float w[4]) {
+    w[0] = t * (-0.5f + t * (1.0f - 0.5f * t));
+    w[1] = 1.0f + t * t * (-2.5f + 1.5f * t);
+    w[2] = t * (0.5f + t * (2.0f - 1.5f * t));
+    w[3] = t * t * (-0.5f + 0.5f * t);
+}
+
+CatmullRom catmull_rom_taps(float x, float y, int W, int H) {
+    CatmullRom c;
+    const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+    c.inside = x0 >= 1 && y0 >= 1 && x0 + 2 < W && y0 + 2 < H;
+    for (int k = 0; k < 4; ++k) {
+        c.col[k] = size_t(std::clamp(x0 - 1 + k, 0, W - 1));
+        c.row[k] = size_t(std::clamp(y0 - 1 + k, 0, H - 1)) * size_t(W);
+    }
+    catmull_rom_weights(x - float(x0), c.wx);
+    catmull_rom_weights(y - float(y0), c.wy);
+    return c;
 }
 
 // Whether value v lies in [lo - tol, hi + tol].
@@ -128,11 +185,16 @@ GuideBounds guide_bounds(const Guides& g, int radius) {
 
 Reprojected reproject(const std::vector<const Image*>& there, const std::vector<const Image*>& chain, Towards towards,
                       const Guides& here, const GuideBounds& bounds, const Guides& there_guides,
-                      const ReprojectionTests& tests) {
+                      const ReprojectionTests& tests, const std::vector<Resample>& resample) {
     const int W = there.front()->width, H = there.front()->height;
     std::vector<const float*> in;  // every plane fetched, in order
-    for (const Image* im : there)
-        for (int c = 0; c < im->channels; ++c) in.push_back(im->plane(c));
+    std::vector<unsigned char> sharp_plane;  // 1: fetched Catmull-Rom
+    for (size_t k = 0; k < there.size(); ++k)
+        for (int c = 0; c < there[k]->channels; ++c) {
+            in.push_back(there[k]->plane(c));
+            sharp_plane.push_back(k < resample.size() && resample[k] == Resample::CatmullRom);
+        }
+    const bool any_sharp = std::find(sharp_plane.begin(), sharp_plane.end(), 1) != sharp_plane.end();
     Reprojected out;
     out.planes = Image::uninitialized(W, H, int(in.size()));
     out.valid.assign(size_t(W) * H, 0);
@@ -141,6 +203,7 @@ Reprojected reproject(const std::vector<const Image*>& there, const std::vector<
     tbb::parallel_for(0, H, [&](int y) {
         ReprojectionCounts& n = rows[size_t(y)];
         std::vector<Bilinear> row(static_cast<size_t>(W));  // each pixel's taps; the planes are fetched after, plane by plane
+        std::vector<CatmullRom> sharp(any_sharp ? size_t(W) : 0);
         for (int x = 0; x < W; ++x) {
             const size_t i = size_t(y) * W + x;
             float px = float(x), py = float(y);
@@ -162,6 +225,7 @@ Reprojected reproject(const std::vector<const Image*>& there, const std::vector<
                 ++n.disagree;
             } else {
                 row[size_t(x)] = b;
+                if (!sharp.empty()) sharp[size_t(x)] = catmull_rom_taps(px, py, W, H);
                 out.valid[i] = 1;
                 ++n.kept;
             }
@@ -169,7 +233,11 @@ Reprojected reproject(const std::vector<const Image*>& there, const std::vector<
         const size_t r0 = size_t(y) * W;
         for (size_t c = 0; c < in.size(); ++c) {
             float* o = out.planes.plane(int(c)) + r0;
-            for (int x = 0; x < W; ++x) o[x] = out.valid[r0 + size_t(x)] ? row[size_t(x)].at(in[c]) : 0.0f;
+            if (!sharp_plane[c])
+                for (int x = 0; x < W; ++x) o[x] = out.valid[r0 + size_t(x)] ? row[size_t(x)].at(in[c]) : 0.0f;
+            else
+                for (int x = 0; x < W; ++x)
+                    o[x] = out.valid[r0 + size_t(x)] ? sharp[size_t(x)].at(in[c], size_t(W)) : 0.0f;
         }
     });
     for (const ReprojectionCounts& r : rows) {  // in row order

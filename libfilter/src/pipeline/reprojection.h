@@ -84,11 +84,21 @@ Reprojected reproject(const Image& there, const Image& vector, Towards towards, 
 Reprojected reproject(const Image& there, const std::vector<const Image*>& chain, Towards towards,
                       const Guides& here, const Guides& there_guides, const ReprojectionTests& tests = {});
 
+/// How the planes are fetched at a reprojected position. The guides are tested bilinearly
+/// either way.
+enum class Resample {
+    Bilinear,
+    /// Catmull-Rom (4x4 taps), clamped to the range of its taps: for a history that
+    /// is fetched again every frame, which a bilinear fetch blurs a little more each time.
+    CatmullRom,
+};
+
 /// The same for the planes of several images of the neighbour at once (one fetch, their
 /// planes in order in the result), with this frame's bounds computed once by the caller
-/// (guide_bounds with tests.neighbourhood) for all its neighbours.
+/// (guide_bounds with tests.neighbourhood) for all its neighbours. `resample[k]` is how
+/// image k is fetched (bilinear where not given).
 Reprojected reproject(const std::vector<const Image*>& there, const std::vector<const Image*>& chain, Towards towards,
                       const Guides& here, const GuideBounds& here_bounds, const Guides& there_guides,
-                      const ReprojectionTests& tests = {});
+                      const ReprojectionTests& tests = {}, const std::vector<Resample>& resample = {});
 
 }  // namespace lf

@@ -1,7 +1,11 @@
 // What one frame of a sequence lends the frames around it in a window of frames
 // (temporal_window.h): the demodulated illumination of the light terms it filters, the guides
-// that test a reprojected sample, and its Vector pass. Not its file: its colour passes, its
-// source and every other pass stay out, so that a window of 2k+1 frames holds what it uses.
+// that test a reprojected sample, and its Vector pass. Not its file: its source and every
+// other pass stay out, so that a window of 2k+1 frames holds what it uses.
+//
+// Online (FrameWindow::history > 0), a frame lends the next one its history instead: the
+// same planes, each an exponential moving average over the frames before it (Schied et al.
+// 2017, "Spatiotemporal Variance-Guided Filtering"), with each pixel's history length.
 #pragma once
 
 #include <cstddef>
@@ -24,10 +28,14 @@ struct TemporalFrame {
     Image colour_planes;        // RGB triple j is colours[j]
     Guides guides;            // sanitised (guides.h)
     Image vector;             // the Vector pass, 4 planes; empty: the frame has none
+    /// An online history: plane 0, the frames each pixel's values average (n, at most the
+    /// history length); plane 1, the variance of that average in units of one frame's
+    /// (EMA with a = 1/n: f' = (1 - a)^2 f + a^2). Empty: the frame's own samples (n = f = 1).
+    Image history;
 
     size_t bytes() const {
         return (stack.data.size() + colour_planes.data.size() + guides.albedo.data.size() + guides.normal.data.size() +
-                guides.depth.data.size() + vector.data.size()) * sizeof(float);
+                guides.depth.data.size() + vector.data.size() + history.data.size()) * sizeof(float);
     }
 };
 
@@ -41,6 +49,10 @@ struct FrameWindow {
     // deviations of a difference of means over (2 light_radius + 1)^2 pixels, is another light.
     float light_gamma = 2.0f;
     int light_radius = 2;
+    /// > 0: online, not a window: frames[-1] is the previous frame's history, and each pixel
+    /// averages it with this frame's samples as an exponential moving average over at most
+    /// this many frames. The output's history is kept for the next frame.
+    int history = 0;
 };
 
 /// What the window did for one view layer, for the report.
@@ -50,9 +62,10 @@ struct WindowReport {
         ReprojectionCounts counts;
     };
     bool used = false;
+    int history = 0;                    // online: the longest history (FrameWindow::history); 0: a window
     std::vector<std::string> warnings;  // why not, or what was left out
     std::vector<Neighbour> neighbours;  // in the order they were added
-    double mean_samples = 1.0;       // frames per pixel, over the image
+    double mean_samples = 1.0;       // frames per pixel, over the image (online: the effective frames, 1 / f)
     size_t bytes = 0;                // what the neighbours lent held (TemporalFrame::bytes)
 };
 

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <memory>
 
 #include "core/parallel.h"
 #include "filters/albedo_policy.h"
@@ -309,9 +310,26 @@ Image this_light(const LoadedViewLayer& in, const TermChoice& choice, const View
 // and one frame's colour times the window's illumination would keep that frame's mix.
 struct WindowHistory {
     Image sum;  // the stack's planes, the colour planes, then the albedo, normal and depth planes this frame has
-    std::vector<unsigned char> count;
-    bool used() const { return !count.empty(); }
+    std::vector<unsigned char> count;  // a window: the neighbours summed in at each pixel
+    Buffer weight;  // per pixel, the weight of the sum; this frame's own samples weigh 1
+    Buffer frames;  // per pixel, the frames its mean is worth: 1 over its variance in units of one frame's
+    Buffer length;  // online: the frames each pixel's mean now holds (the next frame's history)
+    bool used() const { return !weight.empty(); }
 };
+
+// The window's weights from its counts: every sample weighs 1.
+void finish_counts(WindowHistory& h) {
+    h.weight.resize(h.count.size());
+    h.frames.resize(h.count.size());
+    for (size_t i = 0; i < h.count.size(); ++i) h.weight[i] = float(h.count[i]), h.frames[i] = 1.0f + float(h.count[i]);
+}
+
+// The mean of the frames each pixel's mean is worth, for the report.
+double mean_frames(const WindowHistory& h) {
+    double total = 0;
+    for (float f : h.frames) total += f;
+    return total / double(h.frames.size());
+}
 
 // Each neighbour in turn, nearest first, the previous before the next; each reprojected
 // neighbour is summed in and let go before the next is fetched.
@@ -347,33 +365,100 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
         Reprojected r = reproject(planes, chain, d < 0 ? Towards::Previous : Towards::Next, here, bounds, f.guides, w.tests);
         const long long changed = reject_changed_light(r, light, w.light_gamma);
         r.counts.kept -= changed, r.counts.disagree += changed;
-        if (!h.used()) h.sum = Image(r.planes.width, r.planes.height, r.planes.channels), h.count.assign(r.valid.size(), 0);
+        if (h.count.empty()) h.sum = Image(r.planes.width, r.planes.height, r.planes.channels), h.count.assign(r.valid.size(), 0);
         add_to_sum(h.sum, h.count, r);
         rep.neighbours.push_back({d, r.counts});
     }
     if (!left_out.empty())
         rep.warnings.push_back("frames at offset " + left_out + " left out of the window: they filter other light terms, "
                                "or have other colour or guide passes");
+    if (!h.count.empty()) finish_counts(h);
     rep.used = h.used();
-    if (h.used()) {
-        double total = 0;
-        for (unsigned char n : h.count) total += 1 + n;
-        rep.mean_samples = total / double(h.count.size());
+    if (h.used()) rep.mean_samples = mean_frames(h);
+    return h;
+}
+
+// The previous frame's history, reprojected where the guides and the light agree, as the
+// weight of an exponential moving average (Schied et al. 2017): a pixel whose history holds
+// n_prev frames now holds n = min(n_prev + 1, w.history), its own samples weighing a = 1/n and
+// the history 1 - a. Until the history is full that is the plain mean of its frames.
+void blend_history(Reprojected r, bool has_history, int max_length, WindowHistory& h) {
+    const int C = r.planes.channels - (has_history ? 2 : 0);
+    const size_t N = r.valid.size();
+    h.weight.assign(N, 0.0f), h.frames.assign(N, 1.0f), h.length.assign(N, 1.0f);
+    // Chunk by chunk: which pixels count (kept, every plane finite), their weights, then the
+    // planes scaled by them in place, one plane at a time.
+    parallel_chunks(N, size_t(r.planes.width), [&](size_t b, size_t e) {
+        std::vector<unsigned char> ok(r.valid.begin() + long(b), r.valid.begin() + long(e));
+        for (int c = 0; c < r.planes.channels; ++c) {
+            const float* v = r.planes.plane(c);
+            for (size_t i = b; i < e; ++i) ok[i - b] &= std::isfinite(v[i]) ? 1 : 0;
+        }
+        for (size_t i = b; i < e; ++i) {
+            if (!ok[i - b]) continue;
+            const float n_prev = has_history ? std::max(1.0f, r.planes.plane(C)[i]) : 1.0f;
+            const float f_prev = has_history ? std::clamp(r.planes.plane(C + 1)[i], 0.0f, 1.0f) : 1.0f;
+            const float n = std::min(n_prev + 1.0f, float(max_length)), a = 1.0f / n;
+            h.weight[i] = n - 1.0f;
+            h.frames[i] = 1.0f / ((1 - a) * (1 - a) * f_prev + a * a);
+            h.length[i] = n;
+        }
+        for (int c = 0; c < C; ++c) {
+            float* v = r.planes.plane(c);
+            for (size_t i = b; i < e; ++i) v[i] = ok[i - b] ? h.weight[i] * v[i] : 0.0f;
+        }
+    });
+    h.sum = std::move(r.planes);
+    h.sum.channels = C;  // the history's two planes after them are not read again
+}
+
+// Online: the previous frame's history (frames[-1]) blended in, one reprojection per frame.
+WindowHistory gather_online(const FrameWindow& w, const Image& vector, const Guides& here, const LightBounds& light,
+                            const std::vector<Pass>& terms, const std::vector<Pass>& colours, ViewLayerResult& res) {
+    WindowReport& rep = res.window;
+    rep.history = w.history;
+    WindowHistory h;
+    auto it = w.frames.find(-1);
+    if (it == w.frames.end() || terms.empty()) return h;
+    const TemporalFrame& f = *it->second;
+    rep.bytes = f.bytes();
+    if (vector.empty()) {
+        rep.warnings.push_back("no Vector pass: the frame is denoised alone (render with Passes > Data > Vector on and "
+                               "motion blur off)");
+        return h;
     }
+    if (f.terms != terms || f.colours != colours || !same_guides(f, here)) {
+        rep.warnings.push_back("the previous frame's history left out: it filters other light terms, or has other "
+                               "colour or guide passes");
+        return h;
+    }
+    // The light (illumination and colours) fetched sharp: it is fetched again every frame.
+    std::vector<const Image*> planes = {&f.stack};
+    if (!f.colour_planes.empty()) planes.push_back(&f.colour_planes);
+    const std::vector<Resample> how(planes.size(), Resample::CatmullRom);
+    for (const Image* g : {&f.guides.albedo, &f.guides.normal, &f.guides.depth})
+        if (!g->empty()) planes.push_back(g);
+    if (!f.history.empty()) planes.push_back(&f.history);
+    Reprojected r = reproject(planes, {&vector}, Towards::Previous, here, guide_bounds(here, w.tests.neighbourhood),
+                              f.guides, w.tests, how);
+    const long long changed = reject_changed_light(r, light, w.light_gamma);
+    r.counts.kept -= changed, r.counts.disagree += changed;
+    rep.neighbours.push_back({-1, r.counts});
+    blend_history(std::move(r), !f.history.empty(), w.history, h);
+    rep.used = true;
+    rep.mean_samples = mean_frames(h);
     return h;
 }
 
 // Each pixel's mean over its own value and the history's, for planes c0.. of the sum into
 // `planes` (channels of it).
 void mean_with_history(const WindowHistory& h, int c0, Image& planes) {
-    parallel_chunks(planes.pixels(), size_t(planes.width), [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) {
-            if (!h.count[i]) continue;
-            const float n = 1.0f + float(h.count[i]);
-            for (int c = 0; c < planes.channels; ++c) {
-                float& v = planes.plane(c)[i];
-                v = (v + h.sum.plane(c0 + c)[i]) / n;
-            }
+    parallel_chunks(planes.pixels(), size_t(planes.width), [&](size_t b, size_t e) {  // plane by plane along memory
+        for (int c = 0; c < planes.channels; ++c) {
+            float* v = planes.plane(c);
+            const float* sum = h.sum.plane(c0 + c);
+            for (size_t i = b; i < e; ++i)
+                if (h.weight[i] > 0.0f) v[i] = (v[i] + sum[i]) / (1.0f + h.weight[i]);
         }
     });
 }
@@ -391,17 +476,41 @@ void average_guides(const WindowHistory& h, size_t first_plane, Guides& g) {
 }
 
 // The stack averaged over the window, and the filter sized to the noise that is left: each
-// term's noise figure over the square root of the frames a pixel holds (the reprojection's
-// bilinear fetches smooth the noise between pixels, so measuring it again from the averaged
-// planes would find less than is there), a measured variance over the pixel's frames.
+// term's noise figure over the square root of the frames a pixel's mean is worth (the
+// reprojection's bilinear fetches smooth the noise between pixels, so measuring it again from
+// the averaged planes would find less than is there), a measured variance over them.
 void average_stack(const WindowHistory& h, const WindowReport& rep, Stack& st) {
     mean_with_history(h, 0, st.planes);
     for (size_t j = 0; j < st.terms.size(); ++j) {
         st.terms[j].noise /= std::sqrt(rep.mean_samples);
         if (st.variances[j].empty()) continue;
         float* v = st.variances[j].data();
-        for (size_t i = 0; i < h.count.size(); ++i) v[i] /= 1.0f + float(h.count[i]);
+        for (size_t i = 0; i < h.frames.size(); ++i) v[i] /= h.frames[i];
     }
+}
+
+// Online: what this frame hands the next one, its averaged planes and each pixel's history
+// (consumes `guides`, this frame's averaged guides).
+std::shared_ptr<const TemporalFrame> next_history(Guides guides, const Stack& st, const std::vector<Pass>& colours,
+                                                  const PassImages& px, const WindowHistory& h, const TermChoice& choice,
+                                                  const ViewLayerResult& res) {
+    auto f = std::make_shared<TemporalFrame>();
+    f->terms = stack_terms(choice, res);
+    f->stack = st.planes;
+    f->colours = colours;
+    if (!colours.empty()) f->colour_planes = Image::uninitialized(st.planes.width, st.planes.height, int(3 * colours.size()));
+    for (size_t j = 0; j < colours.size(); ++j)
+        for (int c = 0; c < 3; ++c) {
+            const Image& im = px.at(colours[j]);
+            std::copy(im.plane(c), im.plane(c) + im.pixels(), f->colour_planes.plane(int(3 * j) + c));
+        }
+    f->guides = std::move(guides);
+    if (h.used()) {
+        f->history = Image::uninitialized(st.planes.width, st.planes.height, 2);
+        std::copy(h.length.begin(), h.length.end(), f->history.plane(0));
+        for (size_t i = 0; i < h.frames.size(); ++i) f->history.plane(1)[i] = 1.0f / h.frames[i];
+    }
+    return f;
 }
 
 // The window's input as an image: colour x the averaged illumination of each term filtered,
@@ -515,12 +624,16 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     const TermChoice choice = choose_terms(in, stats, res);
     release_unused_passes(in, choice, res);
     WindowHistory history;
+    const bool online = window && window->history > 0;
+    Guides history_guides;  // online: the guides the next frame tests its samples against
     const std::vector<Pass> colours = window ? stack_colours(choice, res) : std::vector<Pass>();
     if (window) {
         const bool lent = !vector.empty() && !window->frames.empty();  // else nothing to test
         const LightBounds light = lent ? light_bounds(this_light(in, choice, res), window->light_radius) : LightBounds();
-        history = gather_history(*window, vector, raw, light, stack_terms(choice, res), colours, res);
+        history = online ? gather_online(*window, vector, raw, light, stack_terms(choice, res), colours, res)
+                         : gather_history(*window, vector, raw, light, stack_terms(choice, res), colours, res);
         if (history.used()) average_guides(history, 3 * (choice.to_filter.size() + colours.size()), raw);
+        if (online) history_guides = raw;
         guides = share_guides(in, raw, s);
     }
     guides.light_passes = res.plan.decomposition == Decomposition::LightPasses;
@@ -541,6 +654,7 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
         for (int c = 0; c < 3; ++c)
             for (size_t i = 0; i < light_of.pixels(); ++i) light_of.plane(c)[i] += clipped.plane(c)[i];
     }
+    if (online) res.history = next_history(std::move(history_guides), stack, colours, in.px, history, choice, res);
     if (window) timer.stage("window");
 
     const StackResult filtered = filter_terms(s, stack, guides, progress.sub(0.1, 0.95));

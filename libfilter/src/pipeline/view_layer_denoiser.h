@@ -6,12 +6,14 @@
 //   plan check the light passes must add up to Combined, else the albedo plan
 //   terms      which terms carry signal, which to filter and which to keep as they are
 //   stack      each term's demodulated illumination, fireflies suppressed, noise measured
-//   window     with neighbour frames: their stacks reprojected and averaged in, noise measured anew
+//   window     with neighbour frames: their stacks reprojected and averaged in (online: the
+//              previous frame's history), noise measured anew
 //   filter     the filter on the whole stack at once (filters/run_filter.h)
 //   recombine  colour x filtered illumination, summed over the terms
 //   light      the low frequencies of what the filters took (input - output) go back
 #pragma once
 
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -64,6 +66,7 @@ struct ViewLayerResult {
     /// "halves: per term" (each term's noise figure measured from them) or "".
     std::string variance;
     WindowReport window;                  // a window of frames (process_view_layer's `window`)
+    std::shared_ptr<const TemporalFrame> history;  // online: what the next frame averages with
     double load_ms = 0.0, filter_ms = 0.0;
     /// filter_ms by stage, in order: prepare (guides, repair, recombination check, terms),
     /// stack (illumination, fireflies, noise), window (with neighbour frames), filter,
@@ -76,7 +79,9 @@ struct ViewLayerResult {
 /// settings), each term's illumination is averaged over this frame's and its neighbours'
 /// samples, reprojected through the Vector passes, before the filter; the filter is sized to
 /// the noise left, and the light stage keeps the window's light. Without a Vector pass, or
-/// where a neighbour's terms differ, the frame is denoised alone (res.window.note says why).
+/// where a neighbour's terms differ, the frame is denoised alone (res.window.warnings say
+/// why). Online (window->history > 0), frames[-1] is the previous frame's history, and
+/// res.history is this frame's, for the next.
 ViewLayerResult process_view_layer(LoadedViewLayer loaded, const FilterSettings& s, bool keep_estimates,
                                    const ProgressSink& progress = {}, const FrameWindow* window = nullptr);
 
