@@ -6,12 +6,18 @@
 // of one frame (the variance measured from them), beside BM_Filter on the whole render.
 // LF_BENCH_LANES=8 (or 4) runs the kernels of an AVX2 (or baseline x86-64) machine here.
 // Render the workload with benchmarks/render_input.sh glass_1080p.exr.
+// LF_BENCH_FRAMES=render_####.exr (frames 1-5 of an animation with the Vector pass, such as
+// samples/render.py --scene moving --frames 1-5) times BM_Temporal: `auto` on frame 3 alone,
+// online (frame 2's history, made from frames 1 and 2), and with the window of frames 1-5;
+// and BM_LendFrame: what a frame lends a window, made once per frame of a sequence.
 #include <benchmark/benchmark.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -83,6 +89,98 @@ BENCHMARK(BM_FilterHalves)
     ->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); })
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+
+// Frame k of LF_BENCH_FRAMES, loaded with its Vector pass.
+lf::LoadedViewLayer frame(int k) {
+    const char* env = std::getenv("LF_BENCH_FRAMES");
+    std::string path = env ? env : "";
+    const size_t hash = path.find("####");
+    if (hash == std::string::npos) return {};
+    char digits[8];
+    std::snprintf(digits, sizeof digits, "%04d", k);
+    path.replace(hash, 4, digits);
+    const lf::ExrFile f = lf::open_exr(path);
+    return lf::load_view_layer(f, f.layers().at(0), true);
+}
+
+// Frame 3 and what each temporal mode gives it: the window's frames 1, 2, 4, 5 as they lend
+// themselves, and frame 2's online history (frame 1's made first, as a sequence does).
+struct TemporalWorkload {
+    lf::LoadedViewLayer here;
+    lf::FrameWindow window, online;
+};
+const TemporalWorkload& temporal_workload() {
+    static const TemporalWorkload w = [] {
+        TemporalWorkload t;
+        t.here = frame(3);
+        if (t.here.px.empty()) return t;
+        const lf::FilterSettings s;
+        for (int k : {1, 2, 4, 5}) t.window.frames[k - 3] = std::make_shared<const lf::TemporalFrame>(lf::temporal_frame(frame(k), s));
+        t.online.history = 2;
+        t.online.frames[-1] = lf::process_view_layer(frame(1), s, false, {}, &t.online).history;
+        t.online.frames[-1] = lf::process_view_layer(frame(2), s, false, {}, &t.online).history;
+        return t;
+    }();
+    return w;
+}
+
+void BM_Temporal(benchmark::State& state) {
+    const TemporalWorkload& w = temporal_workload();
+    if (w.here.px.empty()) {
+        state.SkipWithError("set LF_BENCH_FRAMES=render_####.exr");
+        return;
+    }
+    const char* modes[] = {"alone", "online", "window"};
+    const lf::FrameWindow* window[] = {nullptr, &w.online, &w.window};
+    const int mode = int(state.range(0));
+    const lf::FilterSettings s;
+    tbb::task_arena arena(2);
+    std::map<std::string, double> stage_ms;
+    for (auto _ : state) {
+        state.PauseTiming();
+        lf::LoadedViewLayer copy = w.here;
+        if (mode == 0) copy.px.erase(lf::Pass::Vector);  // as a frame alone is loaded
+        state.ResumeTiming();
+        lf::ViewLayerResult r;
+        arena.execute([&] { r = lf::process_view_layer(std::move(copy), s, false, {}, window[mode]); });
+        benchmark::DoNotOptimize(r.denoised.data.data());
+        for (const auto& [stage, ms] : r.stage_ms) stage_ms[stage] += ms;
+        state.counters["frames_per_pixel"] = r.window.mean_samples;
+    }
+    for (const auto& [stage, ms] : stage_ms) state.counters[stage + "_ms"] = ms / double(state.iterations());
+    state.SetLabel(std::string("auto, ") + modes[mode] + ", " + std::to_string(w.here.width) + "x" +
+                   std::to_string(w.here.height));
+}
+BENCHMARK(BM_Temporal)
+    ->DenseRange(0, 2)
+    ->ArgName("mode")
+    ->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); })
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(1.0);
+
+void BM_LendFrame(benchmark::State& state) {
+    const TemporalWorkload& w = temporal_workload();
+    if (w.here.px.empty()) {
+        state.SkipWithError("set LF_BENCH_FRAMES=render_####.exr");
+        return;
+    }
+    const lf::FilterSettings s;
+    tbb::task_arena arena(2);
+    for (auto _ : state) {
+        state.PauseTiming();
+        lf::LoadedViewLayer copy = w.here;
+        state.ResumeTiming();
+        lf::TemporalFrame f;
+        arena.execute([&] { f = lf::temporal_frame(std::move(copy), s); });
+        benchmark::DoNotOptimize(f.stack.data.data());
+    }
+}
+BENCHMARK(BM_LendFrame)
+    ->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); })
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(1.0);
 
 BENCHMARK(BM_Filter)
     ->ArgsProduct({{0, 1, 2, 3, 4}, {1, 2}})
