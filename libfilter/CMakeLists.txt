@@ -14,9 +14,11 @@ add_library(filter_core STATIC
   src/cycles/exr_io.cpp
   src/cycles/half_renders.cpp
   src/cycles/output_layout.cpp
+  src/cycles/camera_note.cpp
   src/pipeline/guides.cpp
   src/pipeline/half_variance.cpp
   src/pipeline/reprojection.cpp
+  src/pipeline/camera_motion.cpp
   src/pipeline/temporal_window.cpp
   src/pipeline/features.cpp
   src/pipeline/statistics.cpp
@@ -39,6 +41,7 @@ add_library(filter_core STATIC
   src/quality/preview.cpp)
 target_include_directories(filter_core PUBLIC src ${CMAKE_CURRENT_BINARY_DIR}/include)
 target_link_libraries(filter_core PUBLIC PkgConfig::OIIO PkgConfig::OPENEXR PkgConfig::DEFLATE PkgConfig::OCIO TBB::tbb)
+target_link_libraries(filter_core PRIVATE nlohmann_json::nlohmann_json)  # the camera note
 # -O3 lets GCC vectorise the planar row loops; no -march: builds run on any x86-64.
 # No -ffast-math: results stay IEEE and identical whatever the thread count; these two only
 # let GCC if-convert and vectorise the exp and sqrt loops.

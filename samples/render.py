@@ -40,9 +40,12 @@ def parse_args():
     p.add_argument("--stereo", action="store_true", help="render left and right views")
     p.add_argument("--sample-offset", type=int, default=0,
                    help="skip this many samples of the sequence (Cycles' sample_offset)")
+    p.add_argument("--motion-blur", action="store_true",
+                   help="with --frames: motion blur on (Cycles then writes no Vector pass)")
     p.add_argument("--frames", metavar="A-B",
                    help="render frames A to B of the scene's animation, with the Vector pass (motion "
-                        "blur off); --out is a pattern such as DIR/moving_####.exr")
+                        "blur off) and each frame's camera in the header; --out is a pattern such as "
+                        "DIR/moving_####.exr")
     p.add_argument("--halves", action="store_true",
                    help="render each sample count N as halves A and B of N/2 samples each")
     return p.parse_args(argv)
@@ -100,17 +103,33 @@ def main():
         render_to(path)
 
 
+def add_on_module(name):
+    """A module of the add-on (blender_addon/cycles_filter/NAME.py) by its path, without the
+    add-on's package (which registers itself with Blender)."""
+    import importlib.util
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "blender_addon", "cycles_filter",
+                        name + ".py")
+    spec = importlib.util.spec_from_file_location("cycles_filter_" + name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def render_frames(args):
     """Frames A-B of the animation at the first --spp, with the Vector pass Cycles writes
     only without motion blur, and a seed per frame: the same seed every frame repeats one
-    noise pattern, which a window of frames cannot average away."""
+    noise pattern, which a window of frames cannot average away. Each frame's camera goes
+    into its header (the add-on's camera_note), for --motion-blur's frames without vectors."""
     first, last = (int(v) for v in args.frames.split("-"))
     if not args.out or "#" not in args.out:
         sys.exit("render.py: --frames needs --out with a '#' pattern, such as DIR/moving_####.exr")
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = first, last
-    scene.render.use_motion_blur = False
+    scene.render.use_motion_blur = args.motion_blur  # Cycles writes no Vector pass with it
     bpy.context.view_layer.use_pass_vector = True
+    camera_note = add_on_module("camera_note")  # each frame's camera, for a render without vectors
+    bpy.app.handlers.frame_change_post.append(
+        lambda scene, depsgraph=None: camera_note.write(scene, bpy.context.evaluated_depsgraph_get()))
     scene.cycles.use_animated_seed = True
     scene.cycles.samples = int(args.spp.split(",")[0])
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)

@@ -51,4 +51,5 @@ rf "moving_####.exr" 1 3 --scene moving --res 64 --spp 4
 rf "moving_ref_####.exr" 2 2 --scene moving --res 64 --spp 256
 rf "static_####.exr" 1 5 --scene box --res 64 --spp 4
 rf "static_ref_####.exr" 3 3 --scene box --res 64 --spp 256
+rf "moving_blur_####.exr" 1 3 --scene moving --res 64 --spp 4 --motion-blur
 echo "fixtures in $out"

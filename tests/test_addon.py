@@ -121,6 +121,29 @@ class Addon(unittest.TestCase):
         self.assertLess(out.index("Saved: '" + w("win_0002.exr")), out.index(f"denoised {w('win_0001.exr')}"))
         self.assertNotIn("error", out)
 
+    def test_a_window_under_motion_blur_reprojects_by_the_cameras(self):
+        # Motion blur on: Blender's Vector pass holds zeros, so each frame's camera goes into its
+        # header, and the window reprojects by the cameras (the camera turns here).
+        expr = ("import bpy; s = bpy.context.scene; s.frame_end = 3; s.cycles_filter.window = 1; "
+                "s.render.use_motion_blur = True; c = s.camera; c.rotation_euler[2] += 0.0; "
+                "c.keyframe_insert('rotation_euler', frame=1); c.rotation_euler[2] += 0.05; "
+                "c.keyframe_insert('rotation_euler', frame=3)")
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("blur_####"), "--python-expr", expr, "-a")
+        out = r.stdout + r.stderr
+        self.assertEqual(r.returncode, 0, out)
+        self.assertIn("frames are reprojected by their cameras", out)
+        notes = []
+        for f in (1, 2, 3):
+            info = subprocess.run(["iinfo", "-v", w(f"blur_000{f}.exr")], capture_output=True, text=True).stdout
+            note = next(l for l in info.splitlines() if l.strip().startswith("Note:"))
+            self.assertIn("cycles_filter.camera", note)
+            self.assertIn('motion_blur\\": true', note)
+            notes.append(note)
+        self.assertEqual(len(set(notes)), 3)  # a camera per frame, as it turns
+        self.assertIn(f"denoised {w('blur_0002.exr')} -> {w('blur_0002.denoised.exr')} (auto, window: frames -1, +1, "
+                      "by the cameras)", out)
+        self.assertNotIn("error", out)
+
     def test_a_still_is_denoised_alone_and_its_passes_kept(self):
         r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("still_####"), "-f", "2")
         out = r.stdout + r.stderr

@@ -144,6 +144,30 @@ class Window(unittest.TestCase):
             self.assertEqual(os.stat(out(f"shards/moving_{f:04d}.exr")).st_mtime_ns, t)
 
 
+class ByTheCamera(unittest.TestCase):
+    """moving_blur: the moving sample rendered with motion blur on, whose Vector pass Blender
+    fills with zeros; each header carries the frame's camera (the add-on's note)."""
+
+    def test_a_window_and_online_reproject_by_the_cameras(self):
+        for mode in ("window", "online"):
+            r = run(fx("moving_blur_####.exr"), "-o", out(f"blur_{mode}/o_####.exr"), "-q", "--temporal", mode,
+                    "--json")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            w = reports(r.stdout)[1]["layers"][0]["window"]  # frame 2
+            self.assertTrue(w["used"], w)
+            self.assertEqual(w["motion"], "camera")
+            self.assertTrue(any("reprojected by the cameras" in m for m in w["warnings"]), w["warnings"])
+            for n in w["frames"]:  # the world around the box has no depth, so no motion by the cameras
+                self.assertGreater(n["rejected"]["vector"], 0, n)
+                self.assertGreater(n["kept"], 0.6 * (n["kept"] + n["rejected"]["other_surface"]), n)
+                self.assertGreater(n["rejected"]["other_surface"], 0, n)  # the cube does not stand still
+            self.assertEqual([n["offset"] for n in w["frames"]], [-1, 1] if mode == "window" else [-1])
+        # The frames rendered without motion blur reproject by their vectors.
+        r = run(fx("moving_####.exr"), "-o", out("blur_vectors/o_####.exr"), "-q", "--temporal", "window", "--json")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(reports(r.stdout)[1]["layers"][0]["window"]["motion"], "vector")
+
+
 def reports(stdout):
     """The JSON objects cycles-filter --json printed, one per frame."""
     return [json.loads(x) for x in stdout.replace("}\n{", "}\x00{").split("\x00")]

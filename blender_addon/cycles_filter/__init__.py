@@ -41,7 +41,7 @@ import time
 import bpy
 from bpy.app.handlers import persistent
 
-from . import binding, halves, scene_passes, window
+from . import binding, camera_note, halves, scene_passes, window
 
 FILTERS = [
     ("auto", "Auto", "Per light layer, a filter sized to the noise measured in it"),
@@ -147,6 +147,8 @@ def denoise_in_window(scene, src, neighbours):
     used = [l.get("window", {}) for l in report.get("layers", [])]
     frames = sorted({n["offset"] for w in used for n in w.get("frames", [])})
     what = f"frames {', '.join(f'{d:+d}' for d in frames)}" if frames else "alone"
+    if frames and any(w.get("motion") == "camera" for w in used):
+        what += ", by the cameras"
     log_report(f"denoised {src} -> {dst} ({filter_type}, window: {what})", report, t0)
     for layer in report.get("layers", []):
         for w in layer.get("window", {}).get("warnings", []):
@@ -232,6 +234,22 @@ def on_render_init(scene, *args):
             scene_passes.configure(scene, log)
     except Exception as e:  # never break the render
         log_error(f"could not configure passes: {e}")
+
+
+@persistent
+def on_frame_change(scene, *args):
+    """An animation denoised with a window under motion blur: each frame's camera into its
+    header, now that the frame is evaluated (render_pre still sees the last frame's camera).
+    Blender's Vector pass holds zeros with motion blur, and the library reprojects by the
+    cameras instead."""
+    s = scene.cycles_filter
+    if s.enabled and s.window > 0 and scene.render.use_motion_blur and window.animation_render():
+        try:
+            if not camera_note.write(scene, bpy.context.evaluated_depsgraph_get()):
+                log("warning: the render's stamp note is the scene's own: no camera written, so frames "
+                    "under motion blur are denoised alone")
+        except Exception as e:  # never break the render
+            log_error(f"could not write the camera note: {e}")
 
 
 @persistent
@@ -341,7 +359,8 @@ HANDLERS = ((bpy.app.handlers.render_init, on_render_init),
             (bpy.app.handlers.render_pre, on_render_init),
             (bpy.app.handlers.render_write, on_render_write),
             (bpy.app.handlers.render_complete, on_render_end),
-            (bpy.app.handlers.render_cancel, on_render_end))
+            (bpy.app.handlers.render_cancel, on_render_end),
+            (bpy.app.handlers.frame_change_post, on_frame_change))
 
 
 def register():

@@ -102,8 +102,9 @@ def configure_window(scene, log):
         return []
     changed = []
     if scene.render.use_motion_blur:
-        log("warning: motion blur is on, and Cycles writes no Vector pass with it: each frame is denoised "
-            "alone (turn motion blur off for the window of frames)")
+        log("warning: motion blur is on, and Cycles writes no motion into the Vector pass with it: the "
+            "frames are reprojected by their cameras (each frame's camera goes into its header note), "
+            "which is right for what stands still; turn motion blur off for moving objects")
     for vl in scene.view_layers:
         if vl.use and not vl.use_pass_vector:
             vl.use_pass_vector = True

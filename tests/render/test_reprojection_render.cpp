@@ -3,11 +3,14 @@
 #include <gtest/gtest.h>
 #include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <string>
 
+#include "cycles/camera_note.h"
 #include "cycles/exr_io.h"
+#include "pipeline/camera_motion.h"
 #include "pipeline/reprojection.h"
 #include "pipeline/temporal_window.h"
 #include "pipeline/view_layer_denoiser.h"
@@ -107,6 +110,57 @@ double relmse(const Image& x, const Image& r, Where where) {
         ++n;
     }
     return n ? e / double(3 * n) : 0.0;
+}
+
+// The sorted |a - b| of every Vector pass value at the pixels where `depth` has a hit.
+std::vector<double> vector_errors(const Image& a, const Image& b, const Image& depth) {
+    std::vector<double> err;
+    for (size_t i = 0; i < a.pixels(); ++i)
+        if (depth.plane(0)[i] != 0.0f)
+            for (int c = 0; c < 4; ++c) err.push_back(std::abs(double(a.plane(c)[i]) - b.plane(c)[i]));
+    std::sort(err.begin(), err.end());
+    return err;
+}
+
+// The camera alone (the add-on's note in each header, samples/render.py --frames) gives the
+// still surfaces the motion Cycles' Vector pass gives them: frame 2 of "moving" towards frames
+// 1 and 3. The cube slides, so its pixels differ; the rest is the box, which stands still.
+TEST(CameraMotionOnARender, MatchesTheVectorPassWhereNothingMoves) {
+    auto file = [](int n) { return open_exr(std::string(LF_FIXTURES) + "/moving_000" + std::to_string(n) + ".exr"); };
+    const ExrFile one = file(1), two = file(2), three = file(3);
+    const std::optional<Camera> c1 = camera_of(one), c2 = camera_of(two), c3 = camera_of(three);
+    ASSERT_TRUE(c1 && c2 && c3) << "the fixtures carry no camera note";
+    EXPECT_TRUE(c2->perspective());
+    EXPECT_NE(c1->world, c2->world);  // the camera moves
+    const Frame here = frame(2);
+    const Image& depth = here.guides.depth;
+    const Image v = camera_vectors(*c2, &*c1, &*c3, depth, DepthKind::RayFromNearPlane);
+    long long misses = 0;
+    for (size_t i = 0; i < v.pixels(); ++i)
+        if (depth.plane(0)[i] == 0.0f) {
+            ++misses;
+            for (int c = 0; c < 4; ++c) EXPECT_TRUE(std::isnan(v.plane(c)[i]));  // no surface, no motion
+        }
+    EXPECT_GT(misses, 0);  // the world around the box
+    const std::vector<double> err = vector_errors(v, here.vector, depth);
+    ASSERT_GT(err.size(), 4u * 2000);
+    const double median = err[err.size() / 2], p80 = err[err.size() * 8 / 10];
+    RecordProperty("median_px", std::to_string(median));
+    RecordProperty("p80_px", std::to_string(p80));
+    EXPECT_LT(median, 0.005) << "median |camera - Vector pass| " << median << " px";
+    EXPECT_LT(p80, 0.01) << "80th percentile " << p80 << " px";
+    // The same depths taken along the camera's axis, or along the ray from the camera, put
+    // the points elsewhere.
+    const double axis = vector_errors(camera_vectors(*c2, &*c1, &*c3, depth, DepthKind::AlongAxis), here.vector, depth)[err.size() / 2];
+    RecordProperty("median_px_along_axis", std::to_string(axis));
+    EXPECT_GT(axis, 10 * median);
+    // Cycles' Depth (Z) pass is the distance along the camera's axis.
+    Guides z;
+    z.depth = load_pass(two, two.layers().at(0), Pass::Depth, 1);
+    sanitize_guides(z);  // the background's 1e10 becomes a miss
+    const std::vector<double> z_err = vector_errors(camera_vectors(*c2, &*c1, &*c3, z.depth, DepthKind::AlongAxis), here.vector, z.depth);
+    RecordProperty("median_px_z_pass", std::to_string(z_err[z_err.size() / 2]));
+    EXPECT_LT(z_err[z_err.size() / 2], 0.005);
 }
 
 TEST(WindowOnARender, ThreeFramesHoldMoreSamplesThanOne) {

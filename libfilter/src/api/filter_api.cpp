@@ -4,6 +4,7 @@
 #include <tbb/task_arena.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <memory>
 #include <optional>
@@ -13,6 +14,7 @@
 #include "api/errors.h"
 #include "api/handles.h"
 #include "api/report.h"
+#include "cycles/camera_note.h"
 #include "core/buffer_pool.h"
 
 using namespace lf::api;
@@ -167,7 +169,8 @@ std::shared_ptr<const lf::TemporalFrame> lent_frame(LFPassSetImpl* n, const LFPa
     auto it = n->temporal.find(layer);
     if (it != n->temporal.end()) return it->second;
     try {
-        auto f = std::make_shared<const lf::TemporalFrame>(lf::temporal_frame(lf::load_view_layer(n->file, n->layers[layer], true), s));
+        auto f = std::make_shared<lf::TemporalFrame>(lf::temporal_frame(lf::load_view_layer(n->file, n->layers[layer], true), s));
+        f->camera = lf::camera_of(n->file);
         return n->temporal[layer] = f;
     } catch (const std::exception& e) {
         warnings.push_back(at + " left out of the window: " + e.what());
@@ -187,7 +190,9 @@ lf::FrameWindow frame_window(LFFilterImpl* f, const lf::FilterSettings& s, size_
     lf::FrameWindow w;
     w.radius = s.window;
     w.history = s.history;
-    if (!f->pass_set->layers[layer].has(lf::Pass::Vector)) return w;  // nothing to reproject by: none read
+    w.camera = lf::camera_of(f->pass_set->file);
+    const bool vectors = f->pass_set->layers[layer].has(lf::Pass::Vector) && !(w.camera && w.camera->motion_blur);
+    if (!vectors && !w.camera) return w;  // nothing to reproject by: none read
     const std::string key = temporal_key(*f);
     for (const auto& [offset, n] : f->neighbours) {
         if (w.history > 0 ? offset != -1 : std::abs(offset) > w.radius) continue;

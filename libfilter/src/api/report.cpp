@@ -41,6 +41,7 @@ nlohmann::json view_layer_report(const std::string& name, const ViewLayerResult&
         jl["window"] = {{"used", r.window.used}, {"frames", frames}, {"mean_samples", r.window.mean_samples},
                         {"neighbours_bytes", r.window.bytes}, {"warnings", r.window.warnings}};
         if (r.window.history > 0) jl["window"]["history"] = r.window.history;  // online
+        if (!r.window.motion.empty()) jl["window"]["motion"] = r.window.motion;
     }
     if (r.light.input_total != 0.0)
         jl["light"] = {{"returned", r.light.returned / r.light.input_total},

@@ -10,6 +10,9 @@ struct Guides {
     Image albedo;  // 3 channels, or empty
     Image normal;  // 3 channels, or empty; zero length where nothing was hit
     Image depth;   // 1 channel, or empty; 0 (or >= 1e9) where nothing was hit
+    /// The depth is the Denoising Depth, along each pixel's ray (camera_motion.h); false: the
+    /// Depth (Z) pass, along the camera's axis.
+    bool depth_along_ray = true;
 };
 
 /// Replaces NaN/Inf by 0 and maps "no hit" depths (1e10 of the Depth pass) to 0. The albedo

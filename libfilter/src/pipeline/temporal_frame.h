@@ -11,11 +11,13 @@
 #include <cstddef>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/image.h"
 #include "cycles/pass_names.h"
+#include "pipeline/camera_motion.h"
 #include "pipeline/guides.h"
 #include "pipeline/reprojection.h"
 
@@ -32,6 +34,8 @@ struct TemporalFrame {
     /// history length); plane 1, the variance of that average in units of one frame's
     /// (EMA with a = 1/n: f' = (1 - a)^2 f + a^2). Empty: the frame's own samples (n = f = 1).
     Image history;
+    /// The frame's camera, from its header (the add-on's note), where it has one.
+    std::optional<Camera> camera;
 
     size_t bytes() const {
         return (stack.data.size() + colour_planes.data.size() + guides.albedo.data.size() + guides.normal.data.size() +
@@ -53,6 +57,9 @@ struct FrameWindow {
     /// averages it with this frame's samples as an exponential moving average over at most
     /// this many frames. The output's history is kept for the next frame.
     int history = 0;
+    /// This frame's camera, from its header: where the frame has no Vector pass, the
+    /// neighbours with a camera too are reprojected by the cameras and this frame's depth.
+    std::optional<Camera> camera;
 };
 
 /// What the window did for one view layer, for the report.
@@ -63,6 +70,7 @@ struct WindowReport {
     };
     bool used = false;
     int history = 0;                    // online: the longest history (FrameWindow::history); 0: a window
+    std::string motion;                 // what reprojected the neighbours: "vector", "camera", or "" (none)
     std::vector<std::string> warnings;  // why not, or what was left out
     std::vector<Neighbour> neighbours;  // in the order they were added
     double mean_samples = 1.0;       // frames per pixel, over the image (online: the effective frames, 1 / f)

@@ -77,7 +77,7 @@ Guides take_guide_passes(LoadedViewLayer& in, bool copy_albedo) {
     const Pass normal = px.count(Pass::DenoisingNormal) ? Pass::DenoisingNormal : Pass::Normal;
     if (px.count(normal)) g.normal = std::move(px[normal]);
     if (px.count(Pass::DenoisingDepth)) g.depth = std::move(px[Pass::DenoisingDepth]);
-    else if (px.count(Pass::Depth)) g.depth = std::move(px[Pass::Depth]);
+    else if (px.count(Pass::Depth)) g.depth = std::move(px[Pass::Depth]), g.depth_along_ray = false;
     for (Pass p : {Pass::DenoisingNormal, Pass::Normal, Pass::DenoisingDepth, Pass::Depth}) px.erase(p);
     sanitize_guides(g, scanned_finite(in, Pass::DenoisingAlbedo), scanned_finite(in, normal));
     if (copy_albedo && !g.albedo.empty()) px[Pass::DenoisingAlbedo] = g.albedo;  // as sanitised
@@ -331,6 +331,27 @@ double mean_frames(const WindowHistory& h) {
     return total / double(h.frames.size());
 }
 
+// What reprojects the neighbours: this frame's Vector pass, else (a render with motion blur
+// on) the cameras of this frame and its neighbours with this frame's depth; "" if neither.
+std::string motion_of(const FrameWindow& w, const Image& vector, const Guides& here) {
+    if (!vector.empty()) return "vector";
+    return w.camera && w.camera->perspective() && !here.depth.empty() ? "camera" : "";
+}
+
+const char* kNoVector = "no Vector pass: the frame is denoised alone (render with Passes > Data > Vector on and "
+                        "motion blur off, or with the add-on, which writes each frame's camera for motion blur)";
+const char* kByCamera = "no Vector pass: the neighbours reprojected by the cameras in the frames' headers and this "
+                        "frame's depth (right for what stands still; a moving object's samples are left out where "
+                        "the guides tell)";
+
+// By the cameras: the motion of this frame's still surfaces straight to the frame at `offset`,
+// in the half of a Vector pass that points there.
+Image camera_step(const FrameWindow& w, const TemporalFrame& f, int offset, const Guides& here) {
+    const Camera* there = &*f.camera;
+    return camera_vectors(*w.camera, offset < 0 ? there : nullptr, offset > 0 ? there : nullptr, here.depth,
+                          here.depth_along_ray ? DepthKind::RayFromNearPlane : DepthKind::AlongAxis);
+}
+
 // Each neighbour in turn, nearest first, the previous before the next; each reprojected
 // neighbour is summed in and let go before the next is fetched.
 WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Guides& here, const LightBounds& light,
@@ -338,11 +359,12 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
     WindowReport& rep = res.window;
     for (const auto& kv : w.frames) rep.bytes += kv.second->bytes();
     WindowHistory h;
-    if (vector.empty()) {
-        rep.warnings.push_back("no Vector pass: the frame is denoised alone (render with Passes > Data > Vector on and "
-                               "motion blur off)");
+    rep.motion = motion_of(w, vector, here);
+    if (rep.motion.empty()) {
+        rep.warnings.push_back(kNoVector);
         return h;
     }
+    if (rep.motion == "camera") rep.warnings.push_back(kByCamera);
     if (terms.empty()) return h;
     const GuideBounds bounds = guide_bounds(here, w.tests.neighbourhood);
     std::vector<int> offsets;
@@ -352,8 +374,15 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
         auto it = w.frames.find(d);
         if (it == w.frames.end()) continue;
         const TemporalFrame& f = *it->second;
-        const std::vector<const Image*> chain = vector_chain(vector, w, d);
+        Image step;  // by the cameras: straight to frame d
+        if (rep.motion == "camera" && f.camera) step = camera_step(w, f, d, here);
+        const std::vector<const Image*> chain = rep.motion == "camera" ? std::vector<const Image*>{&step}
+                                                                       : vector_chain(vector, w, d);
         if (chain.empty()) continue;  // a frame between is missing: none beyond it either
+        if (step.empty() && rep.motion == "camera") {
+            left_out += (left_out.empty() ? "" : ", ") + std::to_string(d);
+            continue;
+        }
         if (f.terms != terms || f.colours != colours || !same_guides(f, here)) {
             left_out += (left_out.empty() ? "" : ", ") + std::to_string(d);
             continue;
@@ -371,7 +400,7 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
     }
     if (!left_out.empty())
         rep.warnings.push_back("frames at offset " + left_out + " left out of the window: they filter other light terms, "
-                               "or have other colour or guide passes");
+                               "have other colour or guide passes, or (by the cameras) no camera in their header");
     if (!h.count.empty()) finish_counts(h);
     rep.used = h.used();
     if (h.used()) rep.mean_samples = mean_frames(h);
@@ -422,11 +451,13 @@ WindowHistory gather_online(const FrameWindow& w, const Image& vector, const Gui
     if (it == w.frames.end() || terms.empty()) return h;
     const TemporalFrame& f = *it->second;
     rep.bytes = f.bytes();
-    if (vector.empty()) {
-        rep.warnings.push_back("no Vector pass: the frame is denoised alone (render with Passes > Data > Vector on and "
-                               "motion blur off)");
+    rep.motion = motion_of(w, vector, here);
+    if (rep.motion == "camera" && !f.camera) rep.motion.clear();
+    if (rep.motion.empty()) {
+        rep.warnings.push_back(kNoVector);
         return h;
     }
+    if (rep.motion == "camera") rep.warnings.push_back(kByCamera);
     if (f.terms != terms || f.colours != colours || !same_guides(f, here)) {
         rep.warnings.push_back("the previous frame's history left out: it filters other light terms, or has other "
                                "colour or guide passes");
@@ -439,8 +470,9 @@ WindowHistory gather_online(const FrameWindow& w, const Image& vector, const Gui
     for (const Image* g : {&f.guides.albedo, &f.guides.normal, &f.guides.depth})
         if (!g->empty()) planes.push_back(g);
     if (!f.history.empty()) planes.push_back(&f.history);
-    Reprojected r = reproject(planes, {&vector}, Towards::Previous, here, guide_bounds(here, w.tests.neighbourhood),
-                              f.guides, w.tests, how);
+    const Image step = rep.motion == "camera" ? camera_step(w, f, -1, here) : Image();
+    Reprojected r = reproject(planes, {step.empty() ? &vector : &step}, Towards::Previous, here,
+                              guide_bounds(here, w.tests.neighbourhood), f.guides, w.tests, how);
     const long long changed = reject_changed_light(r, light, w.light_gamma);
     r.counts.kept -= changed, r.counts.disagree += changed;
     rep.neighbours.push_back({-1, r.counts});
@@ -493,8 +525,9 @@ void average_stack(const WindowHistory& h, const WindowReport& rep, Stack& st) {
 // (consumes `guides`, this frame's averaged guides).
 std::shared_ptr<const TemporalFrame> next_history(Guides guides, const Stack& st, const std::vector<Pass>& colours,
                                                   const PassImages& px, const WindowHistory& h, const TermChoice& choice,
-                                                  const ViewLayerResult& res) {
+                                                  const FrameWindow& w, const ViewLayerResult& res) {
     auto f = std::make_shared<TemporalFrame>();
+    f->camera = w.camera;
     f->terms = stack_terms(choice, res);
     f->stack = st.planes;
     f->colours = colours;
@@ -616,7 +649,8 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     res.load_ms = in.load_ms;
 
     // A window averages the guides before they are shared, once the terms it sums are known.
-    const Image vector = take_vector(in);
+    Image vector = take_vector(in);
+    if (window && window->camera && window->camera->motion_blur) vector = Image();  // zeros, not motions
     Guides raw = take_guide_passes(in, window != nullptr);
     SharedGuides guides = window ? SharedGuides() : share_guides(in, raw, s);
     const PassStats stats = repair_passes(in, res);
@@ -628,7 +662,7 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     Guides history_guides;  // online: the guides the next frame tests its samples against
     const std::vector<Pass> colours = window ? stack_colours(choice, res) : std::vector<Pass>();
     if (window) {
-        const bool lent = !vector.empty() && !window->frames.empty();  // else nothing to test
+        const bool lent = !motion_of(*window, vector, raw).empty() && !window->frames.empty();  // else nothing to test
         const LightBounds light = lent ? light_bounds(this_light(in, choice, res), window->light_radius) : LightBounds();
         history = online ? gather_online(*window, vector, raw, light, stack_terms(choice, res), colours, res)
                          : gather_history(*window, vector, raw, light, stack_terms(choice, res), colours, res);
@@ -654,7 +688,7 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
         for (int c = 0; c < 3; ++c)
             for (size_t i = 0; i < light_of.pixels(); ++i) light_of.plane(c)[i] += clipped.plane(c)[i];
     }
-    if (online) res.history = next_history(std::move(history_guides), stack, colours, in.px, history, choice, res);
+    if (online) res.history = next_history(std::move(history_guides), stack, colours, in.px, history, choice, *window, res);
     if (window) timer.stage("window");
 
     const StackResult filtered = filter_terms(s, stack, guides, progress.sub(0.1, 0.95));

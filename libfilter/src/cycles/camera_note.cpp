@@ -1,0 +1,33 @@
+#include "cycles/camera_note.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <string>
+#include <utility>
+
+namespace lf {
+
+std::optional<Camera> camera_of(const ExrFile& file) {
+    const std::string prefix = kCameraNotePrefix;
+    const std::string note = file.attribute("Note");
+    if (note.rfind(prefix, 0) != 0) return std::nullopt;
+    const nlohmann::json j = nlohmann::json::parse(note.substr(prefix.size()), nullptr, false);
+    if (!j.is_object()) return std::nullopt;
+    Camera c;
+    for (const auto& [key, m] : {std::pair{"world", &c.world}, std::pair{"projection", &c.projection}}) {
+        const auto it = j.find(key);
+        if (it == j.end() || !it->is_array() || it->size() != 16) return std::nullopt;
+        for (size_t k = 0; k < 16; ++k) {
+            if (!(*it)[k].is_number()) return std::nullopt;
+            (*m)[k] = (*it)[k].get<double>();
+            if (!std::isfinite((*m)[k])) return std::nullopt;
+        }
+    }
+    const auto blur = j.find("motion_blur");
+    if (blur != j.end() && !blur->is_boolean()) return std::nullopt;
+    c.motion_blur = blur != j.end() && blur->get<bool>();
+    return c;
+}
+
+}  // namespace lf

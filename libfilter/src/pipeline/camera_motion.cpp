@@ -1,0 +1,109 @@
+#include "pipeline/camera_motion.h"
+
+#include <tbb/parallel_for.h>
+
+#include <cmath>
+#include <limits>
+#include <utility>
+
+namespace lf {
+namespace {
+
+using Matrix = std::array<double, 16>;  // row-major
+
+// m x (v, 1), the point's first three coordinates and its w.
+void transform(const Matrix& m, const double v[3], double out[4]) {
+    for (int r = 0; r < 4; ++r) out[r] = m[4 * r] * v[0] + m[4 * r + 1] * v[1] + m[4 * r + 2] * v[2] + m[4 * r + 3];
+}
+
+// The inverse of m by Gauss-Jordan elimination with partial pivoting; false if singular.
+bool invert(const Matrix& a, Matrix& inv) {
+    double m[4][8];
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) m[r][c] = a[4 * r + c], m[r][4 + c] = r == c ? 1.0 : 0.0;
+    for (int col = 0; col < 4; ++col) {
+        int pivot = col;
+        for (int r = col + 1; r < 4; ++r)
+            if (std::abs(m[r][col]) > std::abs(m[pivot][col])) pivot = r;
+        if (std::abs(m[pivot][col]) < 1e-12) return false;
+        std::swap(m[pivot], m[col]);
+        const double s = 1.0 / m[col][col];
+        for (double& v : m[col]) v *= s;
+        for (int r = 0; r < 4; ++r) {
+            if (r == col) continue;
+            const double f = m[r][col];
+            for (int c = 0; c < 8; ++c) m[r][c] -= f * m[col][c];
+        }
+    }
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) inv[4 * r + c] = m[r][4 + c];
+    return true;
+}
+
+// A camera that sees world points: world to camera, and the projection.
+struct Viewer {
+    Matrix to_camera, projection;
+    bool ok = false;
+};
+Viewer viewer_of(const Camera* c) {
+    Viewer v;
+    if (c && c->perspective() && invert(c->world, v.to_camera)) v.projection = c->projection, v.ok = true;
+    return v;
+}
+
+// Where world point p lands in pixels (x right, rows down, pixel centres at integers) of a
+// W x H image seen by v; false behind the camera.
+bool project(const Viewer& v, const double p[3], int W, int H, double& x, double& row) {
+    double c[4], clip[4];
+    transform(v.to_camera, p, c);
+    transform(v.projection, c, clip);
+    if (!(clip[3] > 1e-9)) return false;
+    x = (clip[0] / clip[3] + 1.0) * 0.5 * W - 0.5;
+    row = (1.0 - clip[1] / clip[3]) * 0.5 * H - 0.5;
+    return std::isfinite(x) && std::isfinite(row);
+}
+
+}  // namespace
+
+bool Camera::perspective() const {
+    return projection[12] == 0.0 && projection[13] == 0.0 && projection[14] == -1.0 && projection[15] == 0.0 &&
+           projection[0] != 0.0 && projection[5] != 0.0;
+}
+
+Image camera_vectors(const Camera& here, const Camera* previous, const Camera* next, const Image& depth, DepthKind kind) {
+    const int W = depth.width, H = depth.height;
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    Image out(W, H, 4, nan);
+    if (!here.perspective()) return out;
+    const Viewer before = viewer_of(previous), after = viewer_of(next);
+    const Matrix& P = here.projection;
+    const double near = P[11] / (P[10] - 1.0);  // OpenGL's P22 = (f + n) / (n - f), P23 = 2 f n / (n - f)
+    tbb::parallel_for(0, H, [&](int row) {
+        for (int x = 0; x < W; ++x) {
+            const size_t i = size_t(row) * W + x;
+            const double d = depth.plane(0)[i];
+            if (!(d > 0.0) || !std::isfinite(d)) continue;
+            // The pixel's ray in camera space, through its centre: ndc = P00 xc / -zc - P02 at z = -1.
+            const double nx = (x + 0.5) / W * 2.0 - 1.0, ny = 1.0 - (row + 0.5) / H * 2.0;
+            double ray[3] = {(nx + P[2]) / P[0], (ny + P[6]) / P[5], -1.0};
+            // The point at z = -scale: the ray starts at z = -near, and runs d further.
+            const double len = std::sqrt(ray[0] * ray[0] + ray[1] * ray[1] + 1.0);
+            const double scale = kind == DepthKind::RayFromNearPlane ? near + d / len : d;
+            const double cam[3] = {ray[0] * scale, ray[1] * scale, -scale};
+            double world[4];
+            transform(here.world, cam, world);
+            double px, prow;
+            if (before.ok && project(before, world, W, H, px, prow)) {  // (X, Y): there minus here, y up
+                out.plane(0)[i] = float(px - x);
+                out.plane(1)[i] = float(row - prow);
+            }
+            if (after.ok && project(after, world, W, H, px, prow)) {  // (Z, W): here minus there, y up
+                out.plane(2)[i] = float(x - px);
+                out.plane(3)[i] = float(prow - row);
+            }
+        }
+    });
+    return out;
+}
+
+}  // namespace lf

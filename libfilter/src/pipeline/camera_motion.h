@@ -1,0 +1,38 @@
+// Motion from the camera alone, where a render has no Vector pass (Cycles writes none with
+// motion blur on): each pixel's surface point, from its depth, seen by the camera of another
+// frame. Right for a still scene under a moving camera; a moving object's samples land on
+// what was behind it, and the guides' test rejects them (reprojection.h).
+#pragma once
+
+#include <array>
+
+#include "core/image.h"
+
+namespace lf {
+
+/// A frame's camera as Blender gives it (row-major 4x4): `world`, camera to world
+/// (Object.matrix_world); `projection`, camera to clip space (Object.calc_matrix_camera at the
+/// render's resolution), OpenGL's convention: the camera looks down -z, y up.
+struct Camera {
+    std::array<double, 16> world{}, projection{};
+    /// The frame was rendered with motion blur: Blender 3.4 then writes a Vector pass of
+    /// zeros, which is no motion and must not be read as one.
+    bool motion_blur = false;
+    /// Perspective: the projection's last row is (0, 0, -1, 0). Only these are supported.
+    bool perspective() const;
+};
+
+/// What a depth plane measures. Cycles' Denoising Depth (0 where nothing was hit) is the
+/// length of the pixel's ray from where it starts, on the near clip plane (checked against
+/// the Vector pass of a Blender 3.4 render: docs/temporal.md); its Depth (Z) pass is the
+/// distance from the camera along its axis.
+enum class DepthKind { RayFromNearPlane, AlongAxis };
+
+/// A Vector pass (4 planes, the convention of reprojection.h) for a still scene: per pixel of
+/// this frame (`here`, the size of `depth`), where its surface point lies in the frame before
+/// (`previous`: X and Y) and after (`next`: Z and W). A half whose camera is not given, and a
+/// pixel with no depth, or whose point lies behind the other camera, are NaN: not a motion.
+/// Rows run in parallel.
+Image camera_vectors(const Camera& here, const Camera* previous, const Camera* next, const Image& depth, DepthKind kind);
+
+}  // namespace lf
