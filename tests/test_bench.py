@@ -96,7 +96,7 @@ class Bench(unittest.TestCase):
         b = json.load(open(os.path.join(OUT, "bench.json")))
         self.assertEqual(len(b["measurements"]), len(lines))
 
-    def test_an_animation_frame_by_frame_and_with_a_window(self):
+    def test_an_animation_frame_by_frame_with_a_window_and_online(self):
         # The still box's frames 1-5 (a seed per frame), references for frames 2-4 (the
         # scene does not move: the same reference for each).
         anim, out = os.path.join(WORK, "anim"), os.path.join(WORK, "anim_out")
@@ -108,19 +108,22 @@ class Bench(unittest.TestCase):
         r = subprocess.run([EXE, "bench", anim, "--out", out, "--filters", "auto"], capture_output=True, text=True,
                            timeout=600)
         self.assertEqual(r.returncode, 0, r.stderr)
-        self.assertIn("2 on animations", r.stdout)
+        self.assertIn("3 on animations", r.stdout)
         b = json.load(open(os.path.join(out, "bench.json")))
         rows = {m["setting"]: m for m in b["sequences"]}
         alone, window = rows["strength 1, frame by frame"], rows["strength 1, window of frames"]
-        for m in (alone, window):
+        online = rows["strength 1, online"]
+        for m in (alone, window, online):
             self.assertEqual((m["frames"], m["frames_scored"]), (5, 3))
             self.assertGreater(m["flicker"], 0)
             self.assertLess(m["flicker"], m["input_flicker"])
         self.assertLess(window["metrics"]["relmse"], 0.8 * alone["metrics"]["relmse"])
         self.assertLess(window["flicker"], alone["flicker"])
+        self.assertLess(online["metrics"]["relmse"], alone["metrics"]["relmse"])  # a still scene: history helps
         md = open(os.path.join(out, "bench.md")).read()
-        self.assertIn("## Animations: frame by frame and with a window of frames", md)
+        self.assertIn("## Animations: frame by frame, with a window of frames and online", md)
         self.assertIn("| still | 4 | auto | strength 1, window of frames | 3/5 |", md)
+        self.assertIn("| still | 4 | auto | strength 1, online | 3/5 |", md)
 
     def test_bad_folder(self):
         r = subprocess.run([EXE, "bench", WORK, "--out", os.path.join(WORK, "x")], capture_output=True, text=True)

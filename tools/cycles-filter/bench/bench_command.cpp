@@ -12,6 +12,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
+#include <iterator>
 #include <sstream>
 
 #include "bench/journal.h"
@@ -46,17 +47,18 @@ void measure_all(const BenchRun& run, Journal& journal) {
     for (const auto& s : run.scenes) {
         bar.total += s.renders.size();  // the raw renders
         for (const auto& f : run.filters)
-            bar.total += s.renders.size() * sweep(f, run.quick).size() + s.halves.size() + 2 * s.sequences.size();
+            bar.total += s.renders.size() * sweep(f, run.quick).size() + s.halves.size() +
+                         std::size(kTemporalModes) * s.sequences.size();
     }
     for (const auto& scene : run.scenes) {
-        for (const auto& seq : scene.sequences)  // each filter's default, frame by frame and with a window
+        for (const auto& seq : scene.sequences)  // each filter's default, frame by frame, with a window and online
             for (const auto& f : run.filters)
-                for (bool window : {false, true}) {
+                for (Temporal t : kTemporalModes) {
                     const Setting st = sweep(f, true).front();
-                    const std::string label = sequence_label(st.label, window);
+                    const std::string label = sequence_label(st.label, t);
                     bar.show(scene.name + " " + std::to_string(seq.first) + " spp " + f + " " + label);
                     if (!journal.find(scene.name, seq.first, f, label))
-                        journal.add(measure_sequence(scene, seq.first, st, window, run.threads));
+                        journal.add(measure_sequence(scene, seq.first, st, t, run.threads));
                     ++bar.done;
                 }
         if (scene.renders.empty()) continue;
@@ -119,7 +121,7 @@ int bench_main(int argc, char** argv) {
                  "Two halves of a budget, DIR/<scene>/<scene>_<N>spp_A.exr and _B.exr (samples/render.py\n"
                  "--halves), are denoised too, each filter's default against the N-spp render. An animation,\n"
                  "DIR/<scene>/<scene>_<N>spp_####.exr with reference_####.exr (samples/render.py --frames),\n"
-                 "is denoised frame by frame and with a window of frames: per-frame error and flicker.\n"
+                 "is denoised frame by frame, with a window of frames and online: per-frame error and flicker.\n"
                  "samples/render_ladder.sh makes such a folder. Interrupted runs resume where they stopped.",
                  "cycles-filter bench"};
     app.add_option("DIR", dir, "folder of scenes")->required()->check(CLI::ExistingDirectory);

@@ -24,8 +24,8 @@ std::vector<Setting> sweep(const std::string& f, bool quick) {
 
 std::string halves_label(const std::string& setting) { return setting + ", halves"; }
 
-std::string sequence_label(const std::string& setting, bool window) {
-    return setting + (window ? ", window of frames" : ", frame by frame");
+std::string sequence_label(const std::string& setting, Temporal t) {
+    return setting + (t == Temporal::Window ? ", window of frames" : t == Temporal::Online ? ", online" : ", frame by frame");
 }
 
 double parse_time(const std::string& t) {

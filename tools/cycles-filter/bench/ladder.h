@@ -24,7 +24,11 @@ struct Scene {
 };
 
 /// The label of a sequence measurement: the setting, frame by frame or with a window.
-std::string sequence_label(const std::string& setting, bool window);
+/// How an animation's frames are denoised: each alone, with a window of frames, or online
+/// (with the history of the frames before).
+enum class Temporal { Off, Window, Online };
+constexpr Temporal kTemporalModes[] = {Temporal::Off, Temporal::Window, Temporal::Online};
+std::string sequence_label(const std::string& setting, Temporal t);
 
 /// The label of a setting run on two halves: "<setting>, halves".
 std::string halves_label(const std::string& setting);

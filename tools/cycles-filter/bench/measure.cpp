@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "bench/journal.h"
+#include "denoise_command.h"
 #include "metrics_json.h"
 #include "open_frames.h"
 
@@ -29,14 +30,17 @@ json measure_raw(const Scene& scene, int spp, const lf::PassSet& reference) {
 
 namespace {
 
-// Runs setting `st` on `in` (with `neighbours`, a window of frames); its filter time in ms.
-double run_setting(const Setting& st, int threads, lf::PassSet& in, const std::map<int, lf::PassSet>& neighbours = {}) {
+// Runs setting `st` on `in` (with `neighbours`, a window of frames; online with `history`);
+// its filter time in ms.
+double run_setting(const Setting& st, int threads, lf::PassSet& in, const std::map<int, lf::PassSet>& neighbours = {},
+                   int history = 0) {
     lf::Filter flt(st.filter);
     for (const auto& [name, v] : st.params.items()) {
         if (v.is_number_integer()) flt.set(name.c_str(), v.get<int>());
         else flt.set(name.c_str(), v.get<double>());
     }
     flt.set("threads", threads);
+    if (history > 0) flt.set("history", history);
     flt.setPassSet(in);
     set_neighbours(flt, neighbours);
     flt.commit();
@@ -82,23 +86,26 @@ json measure_halves(const Scene& scene, int spp, const lf::PassSet& reference, c
                    [&] { return lf::PassSet::halves(a.string(), b.string()); });
 }
 
-json measure_sequence(const Scene& scene, int spp, const Setting& st, bool window, int threads) {
+json measure_sequence(const Scene& scene, int spp, const Setting& st, Temporal t, int threads) {
     const std::map<int, fs::path>& frames = scene.sequences.at(spp);
     OpenFrames open;
     const int radius = lf::Filter(st.filter).getInt("window");
+    const bool window = t == Temporal::Window;
     std::vector<LFMetrics> scored;
     std::vector<double> flicker, input_flicker, times;
-    lf::PassSet previous, previous_ref;
-    int previous_frame = -1;
+    lf::PassSet previous, previous_ref, last;  // last: the frame denoised before, with its history online
+    int previous_frame = -1, last_frame = -1;
     for (const auto& [frame, path] : frames) {
         std::vector<std::pair<int, FrameFile>> around;
         for (int step : {-1, 1})
             for (int d = 1; window && d <= radius && frames.count(frame + step * d); ++d)
                 around.emplace_back(step * d, FrameFile{frames.at(frame + step * d).string(), ""});
         std::vector<std::string> warnings;
-        const std::map<int, lf::PassSet> neighbours = open.window(path.string(), around, 1ll << 28, warnings);
+        std::map<int, lf::PassSet> neighbours = open.window(path.string(), around, 1ll << 28, warnings);
+        if (t == Temporal::Online && last_frame == frame - 1) neighbours[-1] = last;
         lf::PassSet in(path.string());
-        times.push_back(run_setting(st, threads, in, neighbours));
+        times.push_back(run_setting(st, threads, in, neighbours, t == Temporal::Online ? kOnlineHistory : 0));
+        last = in, last_frame = frame;
         auto ref = scene.reference_frames.find(frame);
         if (ref == scene.reference_frames.end()) continue;
         lf::PassSet reference(ref->second.string());
@@ -119,7 +126,7 @@ json measure_sequence(const Scene& scene, int spp, const Setting& st, bool windo
         for (const LFMetrics& m : scored) v.push_back(m.*field);
         return mean(v);
     };
-    const std::string label = sequence_label(st.label, window);
+    const std::string label = sequence_label(st.label, t);
     return {{"key", Journal::key(scene.name, spp, st.filter, label)},
             {"sequence", true},
             {"scene", scene.name},

@@ -21,11 +21,12 @@ nlohmann::json measure_setting(const Scene& scene, int spp, const lf::PassSet& r
 nlohmann::json measure_halves(const Scene& scene, int spp, const lf::PassSet& reference, const Setting& setting,
                               int threads, const nlohmann::json& render_s);
 
-/// A filter setting on an animation's frames at `spp`, frame by frame or with a window of
-/// frames: per frame its error against its reference frame (frames without one are read as
+/// A filter setting on an animation's frames at `spp`, frame by frame, with a window of
+/// frames, or online (each frame with the history of the one before, as the CLI's --temporal
+/// online): per frame its error against its reference frame (frames without one are read as
 /// neighbours, not scored) and the flicker between consecutive scored frames
 /// (lfComparePassSetChange); the means over the frames, and the filter time per frame.
-nlohmann::json measure_sequence(const Scene& scene, int spp, const Setting& setting, bool window, int threads);
+nlohmann::json measure_sequence(const Scene& scene, int spp, const Setting& setting, Temporal t, int threads);
 
 /// Denoises a render with a filter's defaults (for the crops).
 void denoise_with_defaults(lf::PassSet& in, const std::string& filter, int threads);

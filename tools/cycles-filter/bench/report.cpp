@@ -94,13 +94,13 @@ void write_bench_json(const BenchRun& run) {
 }
 
 // bench.md's comparison of each filter's default on an animation, frame by frame against a
-// window of frames: the means over the frames of their error against their reference frames,
+// window of frames and online: the means over the frames of their error against their reference frames,
 // the flicker, and the filter time per frame; "" if no scene has an animation.
 std::string sequence_table(const BenchRun& run) {
     if (run.sequence_rows.empty()) return "";
     std::ostringstream md;
     char buf[512];
-    md << "\n## Animations: frame by frame and with a window of frames, default settings\n\n"
+    md << "\n## Animations: frame by frame, with a window of frames and online, default settings\n\n"
        << "Means over the frames scored against their reference frames; flicker: the relMSE of the change from\n"
        << "one frame to the next against the reference's change (the noisy input's in brackets).\n\n"
        << "| scene | spp | filter | setting | frames | relMSE | relMSE −0.1% | SSIM | bias | low-freq relMSE | flicker | "
