@@ -121,6 +121,21 @@ class Addon(unittest.TestCase):
         self.assertLess(out.index("Saved: '" + w("win_0002.exr")), out.index(f"denoised {w('win_0001.exr')}"))
         self.assertNotIn("error", out)
 
+    def test_an_animation_online(self):
+        # Online: each frame denoised as soon as it is written, with the history of the one
+        # before (frame 1 has none); the Vector pass and a seed per frame turned on.
+        expr = "import bpy; s = bpy.context.scene; s.frame_end = 3; s.cycles_filter.temporal = 'ONLINE'"
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("online_####"), "--python-expr", expr, "-a")
+        out = r.stdout + r.stderr
+        self.assertEqual(r.returncode, 0, out)
+        self.assertIn("ViewLayer: Vector", out)
+        for f, what in ((1, "first frame"), (2, "frame -1"), (3, "frame -1")):
+            self.assertIn(f"denoised {w(f'online_000{f}.exr')} -> {w(f'online_000{f}.denoised.exr')} (auto, online: {what})",
+                          out)
+        # Each frame is denoised before the next is rendered.
+        self.assertLess(out.index(f"denoised {w('online_0001.exr')}"), out.index("Saved: '" + w("online_0002.exr")))
+        self.assertNotIn("error", out)
+
     def test_a_window_under_motion_blur_reprojects_by_the_cameras(self):
         # Motion blur on: Blender's Vector pass holds zeros, so each frame's camera goes into its
         # header, and the window reprojects by the cameras (the camera turns here).

@@ -86,6 +86,23 @@ class CyclesFilterSettings(bpy.types.PropertyGroup):
         description="Animations (blender -b ... -a): denoise each frame with this many frames either side of "
                     "it, reprojected through the Vector pass (turned on, with a seed per frame); 0: each "
                     "frame alone")
+    temporal: bpy.props.EnumProperty(
+        name="Frames", default="WINDOW",
+        items=(("WINDOW", "Window", "each frame once the Window's frames after it are written, with those either "
+                                    "side of it"),
+               ("ONLINE", "Online", "each frame as soon as it is written, with the history of the frames before "
+                                    "it: less gain, no wait")),
+        description="Animations (blender -b ... -a): how a frame's neighbours are used")
+
+
+# Online's history, in frames: as cycles-filter --temporal online (docs/temporal.md measures it).
+ONLINE_HISTORY = 2
+
+
+def uses_frames(scene):
+    """Whether an animation render denoises each frame with others: a window or online."""
+    s = scene.cycles_filter
+    return s.enabled and (s.temporal == "ONLINE" or s.window > 0) and window.animation_render()
 
 
 def preferences():
@@ -156,6 +173,24 @@ def denoise_in_window(scene, src, neighbours):
     return dst
 
 
+def denoise_online(scene, src, previous):
+    """Denoises one frame of an animation online, with the history of the frame before
+    (`previous`, its path; None for the first); raises LibFilterError."""
+    lib, filter_type, params, dst, png, view = filter_arguments(scene, src)
+    params = dict(params, history=ONLINE_HISTORY)
+    t0 = time.perf_counter()
+    report = lib.denoise_online(src, previous, dst, filter_type, params, png, view)
+    used = [l.get("window", {}) for l in report.get("layers", [])]
+    what = "frame -1" if any(w.get("used") for w in used) else "first frame"
+    if any(w.get("motion") == "camera" for w in used):
+        what += ", by the cameras"
+    log_report(f"denoised {src} -> {dst} ({filter_type}, online: {what})", report, t0)
+    for layer in report.get("layers", []):
+        for w in layer.get("window", {}).get("warnings", []):
+            log(f"warning: {layer.get('name')}: {w}")
+    return dst
+
+
 def log_report(what, report, t0):
     """Logs a denoise: where its time went since t0, Blender's peak memory, the warnings."""
     total = (time.perf_counter() - t0) * 1000.0
@@ -208,6 +243,7 @@ def written_frame(scene):
 
 
 _window = [None]  # the animation's FrameWindow while a render with a window runs
+_online = [None]  # online: {"frame": the last frame written, "path": its file} while such a render runs
 
 
 def denoise_ready(scene, frames):
@@ -226,8 +262,10 @@ def denoise_ready(scene, frames):
 @persistent
 def on_render_init(scene, *args):
     _render_started[0] = time.time()
-    if scene.cycles_filter.enabled and scene.cycles_filter.window > 0 and window.animation_render() \
-            and _window[0] is None:
+    online = scene.cycles_filter.temporal == "ONLINE"
+    if uses_frames(scene) and online and _online[0] is None:
+        _online[0] = {"frame": None, "path": None}
+    elif uses_frames(scene) and not online and _window[0] is None:
         _window[0] = window.FrameWindow(scene.cycles_filter.window)
     try:
         if scene.cycles_filter.enabled:
@@ -242,8 +280,7 @@ def on_frame_change(scene, *args):
     header, now that the frame is evaluated (render_pre still sees the last frame's camera).
     Blender's Vector pass holds zeros with motion blur, and the library reprojects by the
     cameras instead."""
-    s = scene.cycles_filter
-    if s.enabled and s.window > 0 and scene.render.use_motion_blur and window.animation_render():
+    if uses_frames(scene) and scene.render.use_motion_blur:
         try:
             if not camera_note.write(scene, bpy.context.evaluated_depsgraph_get()):
                 log("warning: the render's stamp note is the scene's own: no camera written, so frames "
@@ -260,6 +297,15 @@ def on_render_write(scene, *args):
     if _window[0] is not None:
         denoise_ready(scene, _window[0].add(scene.frame_current, src))
         return
+    if _online[0] is not None:
+        last = _online[0]
+        previous = last["path"] if last["frame"] == scene.frame_current - 1 else None
+        _online[0] = {"frame": scene.frame_current, "path": src}
+        try:
+            denoise_online(scene, src, previous)
+        except Exception as e:
+            log_error(f"denoising {src} failed: {e} (the render is kept as Blender wrote it)")
+        return
     try:
         denoise_file(scene, src)
     except binding.LibFilterError as e:
@@ -273,12 +319,13 @@ def on_render_end(scene, *args):
     """The frames a window still holds when the render ends: the last k of the animation
     (all of them if it was cancelled first)."""
     w = _window[0]
-    if w is None:
+    if w is None and _online[0] is None:
         return
     try:
-        denoise_ready(scene, w.finish())
+        if w is not None:
+            denoise_ready(scene, w.finish())
     finally:
-        _window[0] = None
+        _window[0] = _online[0] = None
         try:  # what the window kept open goes back
             binding.load(preferences().library_path if preferences() else "").close_frames()
         except binding.LibFilterError:
@@ -347,6 +394,7 @@ class RENDER_PT_cycles_filter(bpy.types.Panel):
             col.prop(s, "strength")
         col.prop(s, "suffix")
         col.prop(s, "write_png")
+        col.prop(s, "temporal")
         col.prop(s, "window")
         row = self.layout.row()
         row.operator(CYCLES_FILTER_OT_denoise.bl_idname, text="Denoise EXR...")

@@ -65,6 +65,7 @@ class LibFilter:
         self.lib, self.path = lib, path
         self.lib.lfGetError(None)
         self._frames = {}  # path -> pass set: the frames a window of frames keeps open
+        self._last = None  # online: (path, pass set) of the frame denoised last, with its history
 
     def version(self):
         return self.lib.lfGetVersionString().decode()
@@ -134,10 +135,47 @@ class LibFilter:
         finally:
             lib.lfReleasePassSet(ps)
 
+    def denoise_online(self, src, previous, dst, filter_type="auto", params=None, png=None, view="Standard"):
+        """Denoises `src` as denoise() does, online (params should set "history"): with the
+        history of `previous`, the path of the frame before (None: none), kept from this
+        binding's own denoise of it, else read from its file (its own samples). Keeps src's
+        pass set, and the history its filter makes, for the next frame."""
+        lib = self.lib
+        ps = lib.lfReadPassSet(src.encode(), 0)
+        self.check()
+        neighbours, opened, warnings = {}, None, []
+        if previous and self._last and self._last[0] == previous:
+            neighbours[-1] = self._last[1]
+        elif previous:
+            opened = lib.lfReadPassSet(previous.encode(), 0)
+            try:
+                self.check()
+                neighbours[-1] = opened
+            except LibFilterError as e:
+                opened = None
+                warnings.append(f"the frame before left out: {e}")
+        try:
+            report = self._denoise(ps, dst, filter_type, params, png, view, neighbours)
+        except Exception:
+            lib.lfReleasePassSet(ps)
+            raise
+        finally:
+            if opened:
+                lib.lfReleasePassSet(opened)
+        self.close_frames()
+        self._last = (src, ps)
+        for layer in report.get("layers", []):
+            layer.setdefault("window", {}).setdefault("warnings", [])[:0] = warnings
+        return report
+
     def close_frames(self, keep=()):
-        """Closes the frames a window kept open, but those in `keep`."""
+        """Closes the frames a window kept open, but those in `keep`, and the frame online
+        denoising kept (unless `keep` names it)."""
         for path in [p for p in self._frames if p not in keep]:
             self.lib.lfReleasePassSet(self._frames.pop(path))
+        if self._last and self._last[0] not in keep:
+            self.lib.lfReleasePassSet(self._last[1])
+            self._last = None
 
     def _denoise(self, ps, dst, filter_type, params, png, view, neighbours=None):
         lib = self.lib

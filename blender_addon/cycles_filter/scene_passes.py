@@ -98,7 +98,8 @@ def configure_window(scene, log):
     """A window of frames needs the Vector pass, which Cycles writes only without motion
     blur, and a seed per frame (one noise pattern repeated in every frame cannot be averaged
     away). Returns what it changed; says so where motion blur leaves the frames alone."""
-    if scene.cycles_filter.window <= 0 or not window.animation_render():
+    s = scene.cycles_filter
+    if not ((s.temporal == "ONLINE" or s.window > 0) and window.animation_render()):
         return []
     changed = []
     if scene.render.use_motion_blur:
