@@ -3,10 +3,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <limits>
 
 #include <tbb/task_arena.h>
 
+#include "cycles/camera_note.h"
+#include "pipeline/camera_motion.h"
 #include "pipeline/reprojection.h"
 #include "pipeline/temporal_window.h"
 
@@ -102,6 +105,62 @@ TEST(Reprojection, CatmullRomKeepsAHistoryFetchedFrameAfterFrame) {
     const float bilinear = contrast(Resample::Bilinear), sharp = contrast(Resample::CatmullRom);
     EXPECT_LT(bilinear, 0.3f);
     EXPECT_GT(sharp, 0.5f);
+}
+
+// The camera note of a header (camera_note.h): read where it is whole, refused otherwise.
+TEST(CameraNote, ReadWhereWholeAndRefusedOtherwise) {
+    auto file_with = [](const std::string& note) {
+        ExrFile f;
+        f.specs.emplace_back();
+        f.specs[0].attribute("Note", note);
+        return f;
+    };
+    const std::string m16 = "[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]";
+    const std::string p16 = "[2,0,0,0, 0,2,0,0, 0,0,-1,-0.2, 0,0,-1,0]";
+    const std::string prefix = kCameraNotePrefix;
+    const auto c = camera_of(file_with(prefix + R"({"world": )" + m16 + R"(, "projection": )" + p16 +
+                                       R"(, "motion_blur": true})"));
+    ASSERT_TRUE(c);
+    EXPECT_EQ(c->world[0], 1.0);
+    EXPECT_EQ(c->projection[11], -0.2);
+    EXPECT_TRUE(c->motion_blur);
+    EXPECT_TRUE(c->perspective());
+    for (const std::string& bad : {
+             std::string("a note of the user's own"),
+             prefix + "{not json",
+             prefix + R"({"world": [1, 2, 3], "projection": )" + p16 + "}",
+             prefix + R"({"world": )" + m16 + "}",
+             prefix + R"({"world": )" + m16 + R"(, "projection": )" + p16 + R"(, "motion_blur": "yes"})",
+             prefix + R"({"world": ["a",0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1], "projection": )" + p16 + "}",
+         })
+        EXPECT_FALSE(camera_of(file_with(bad))) << bad;
+    EXPECT_FALSE(camera_of(ExrFile{}));
+}
+
+// A still camera sees every surface where it was: zero motion; a camera that is not given
+// gives its half of the pass as NaN.
+TEST(CameraMotion, AStillCameraGivesNoMotion) {
+    Camera c;
+    c.world = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    c.projection = {2, 0, 0, 0, 0, 2, 0, 0, 0, 0, -1.0002, -0.20002, 0, 0, -1, 0};
+    Image depth(W, H, 1, 3.0f);
+    depth.plane(0)[5] = 0.0f;  // a miss
+    const Image v = camera_vectors(c, &c, nullptr, depth, DepthKind::RayFromNearPlane);
+    for (size_t i = 0; i < v.pixels(); ++i) {
+        if (i == 5) {
+            EXPECT_TRUE(std::isnan(v.plane(0)[i]));
+            continue;
+        }
+        EXPECT_NEAR(v.plane(0)[i], 0.0f, 1e-4f);
+        EXPECT_NEAR(v.plane(1)[i], 0.0f, 1e-4f);
+        EXPECT_TRUE(std::isnan(v.plane(2)[i]) && std::isnan(v.plane(3)[i]));
+    }
+    // Moved 0.1 right, the camera sees a point 3 units away about 0.1 * 2 / 3 * W / 2 px left.
+    Camera moved = c;
+    moved.world[3] = 0.1;
+    const Image m = camera_vectors(c, &moved, nullptr, depth, DepthKind::AlongAxis);
+    const size_t centre = size_t(H / 2) * W + W / 2;
+    EXPECT_NEAR(m.plane(0)[centre], -0.1 * 2.0 / 3.0 * W / 2.0, 0.05);
 }
 
 TEST(Reprojection, RejectsBadVectorsAndOtherSurfaces) {

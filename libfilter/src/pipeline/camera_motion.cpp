@@ -52,7 +52,8 @@ Viewer viewer_of(const Camera* c) {
 }
 
 // Where world point p lands in pixels (x right, rows down, pixel centres at integers) of a
-// W x H image seen by v; false behind the camera.
+// W x H image seen by v; false behind the camera, or so far outside the image that the
+// motion would not fit a float (reprojection rejects a motion that long anyway).
 bool project(const Viewer& v, const double p[3], int W, int H, double& x, double& row) {
     double c[4], clip[4];
     transform(v.to_camera, p, c);
@@ -60,7 +61,8 @@ bool project(const Viewer& v, const double p[3], int W, int H, double& x, double
     if (!(clip[3] > 1e-9)) return false;
     x = (clip[0] / clip[3] + 1.0) * 0.5 * W - 0.5;
     row = (1.0 - clip[1] / clip[3]) * 0.5 * H - 0.5;
-    return std::isfinite(x) && std::isfinite(row);
+    constexpr double kFar = 1e7;
+    return std::abs(x) < kFar && std::abs(row) < kFar;
 }
 
 }  // namespace
