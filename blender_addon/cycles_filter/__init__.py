@@ -276,8 +276,9 @@ def on_render_init(scene, *args):
 
 @persistent
 def on_frame_change(scene, *args):
-    """An animation denoised with a window under motion blur: each frame's camera into its
-    header, now that the frame is evaluated (render_pre still sees the last frame's camera).
+    """An animation denoised with a window or online under motion blur: each frame's camera
+    into its header, now that the frame is evaluated (render_pre still sees the last frame's
+    camera).
     Blender's Vector pass holds zeros with motion blur, and the library reprojects by the
     cameras instead."""
     if uses_frames(scene) and scene.render.use_motion_blur:
