@@ -103,14 +103,19 @@ class Addon(unittest.TestCase):
             self.assertTrue(os.path.exists(w(f"anim_000{f}.denoised.exr")), r.stdout)
             self.assertIn(f"denoised {w(f'anim_000{f}.exr')}", r.stdout)
 
+    def animation(self, name, expr):
+        """An -a render of scene.blend with the add-on, as NAME_####, after `expr`; its log."""
+        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w(f"{name}_####"), "--python-expr", expr, "-a")
+        out = r.stdout + r.stderr
+        self.assertEqual(r.returncode, 0, out)
+        return out
+
     def test_animation_with_a_window_of_frames(self):
         # An -a render of frames 1-3 with a window of 1: the Vector pass and a seed per frame
         # turned on, each frame denoised once its next frame is written (the last when the
         # render ends), with the frames either side of it.
         expr = "import bpy; s = bpy.context.scene; s.frame_end = 3; s.cycles_filter.window = 1"
-        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("win_####"), "--python-expr", expr, "-a")
-        out = r.stdout + r.stderr
-        self.assertEqual(r.returncode, 0, out)
+        out = self.animation("win", expr)
         self.assertIn("ViewLayer: Vector", out)
         self.assertIn("a seed per frame", out)
         self.assertIn("ViewLayer.Vector.X", channels(w("win_0001.exr")))
@@ -125,9 +130,7 @@ class Addon(unittest.TestCase):
         # Online: each frame denoised as soon as it is written, with the history of the one
         # before (frame 1 has none); the Vector pass and a seed per frame turned on.
         expr = "import bpy; s = bpy.context.scene; s.frame_end = 3; s.cycles_filter.temporal = 'ONLINE'"
-        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("online_####"), "--python-expr", expr, "-a")
-        out = r.stdout + r.stderr
-        self.assertEqual(r.returncode, 0, out)
+        out = self.animation("online", expr)
         self.assertIn("ViewLayer: Vector", out)
         for f, what in ((1, "first frame"), (2, "frame -1"), (3, "frame -1")):
             self.assertIn(f"denoised {w(f'online_000{f}.exr')} -> {w(f'online_000{f}.denoised.exr')} (auto, online: {what})",
@@ -143,9 +146,7 @@ class Addon(unittest.TestCase):
                 "s.render.use_motion_blur = True; c = s.camera; c.rotation_euler[2] += 0.0; "
                 "c.keyframe_insert('rotation_euler', frame=1); c.rotation_euler[2] += 0.05; "
                 "c.keyframe_insert('rotation_euler', frame=3)")
-        r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("blur_####"), "--python-expr", expr, "-a")
-        out = r.stdout + r.stderr
-        self.assertEqual(r.returncode, 0, out)
+        out = self.animation("blur", expr)
         self.assertIn("frames are reprojected by their cameras", out)
         notes = []
         for f in (1, 2, 3):

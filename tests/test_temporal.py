@@ -39,6 +39,11 @@ def copy_frames(stem, frames, folder):
     return os.path.join(folder, f"{stem}_####.exr")
 
 
+def reports(stdout):
+    """The JSON objects cycles-filter --json printed, one per frame."""
+    return [json.loads(x) for x in stdout.replace("}\n{", "}\x00{").split("\x00")]
+
+
 class Window(unittest.TestCase):
     def test_a_still_scene_converges_as_the_window_grows(self):
         errors = []
@@ -53,8 +58,7 @@ class Window(unittest.TestCase):
     def test_the_moving_sample_against_frame_by_frame(self):
         r = run(fx("moving_####.exr"), "-o", out("moving_w/o_####.exr"), "-q", "--temporal", "window", "--json")
         self.assertEqual(r.returncode, 0, r.stderr)
-        reports = [json.loads(x) for x in r.stdout.replace("}\n{", "}\x00{").split("\x00")]
-        window = reports[1]["layers"][0]["window"]  # frame 2: frames 1 and 3 either side
+        window = reports(r.stdout)[1]["layers"][0]["window"]  # frame 2: frames 1 and 3 either side
         self.assertTrue(window["used"])
         self.assertEqual([n["offset"] for n in window["frames"]], [-1, 1])
         for n in window["frames"]:  # the cube uncovers and covers: rejected, and counted
@@ -166,11 +170,6 @@ class ByTheCamera(unittest.TestCase):
         r = run(fx("moving_####.exr"), "-o", out("blur_vectors/o_####.exr"), "-q", "--temporal", "window", "--json")
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(reports(r.stdout)[1]["layers"][0]["window"]["motion"], "vector")
-
-
-def reports(stdout):
-    """The JSON objects cycles-filter --json printed, one per frame."""
-    return [json.loads(x) for x in stdout.replace("}\n{", "}\x00{").split("\x00")]
 
 
 class Online(unittest.TestCase):

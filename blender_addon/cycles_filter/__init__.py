@@ -164,12 +164,7 @@ def denoise_in_window(scene, src, neighbours):
     used = [l.get("window", {}) for l in report.get("layers", [])]
     frames = sorted({n["offset"] for w in used for n in w.get("frames", [])})
     what = f"frames {', '.join(f'{d:+d}' for d in frames)}" if frames else "alone"
-    if frames and any(w.get("motion") == "camera" for w in used):
-        what += ", by the cameras"
-    log_report(f"denoised {src} -> {dst} ({filter_type}, window: {what})", report, t0)
-    for layer in report.get("layers", []):
-        for w in layer.get("window", {}).get("warnings", []):
-            log(f"warning: {layer.get('name')}: {w}")
+    log_frames(f"denoised {src} -> {dst} ({filter_type}, window: {what}", bool(frames), report, t0)
     return dst
 
 
@@ -180,15 +175,21 @@ def denoise_online(scene, src, previous):
     params = dict(params, history=ONLINE_HISTORY)
     t0 = time.perf_counter()
     report = lib.denoise_online(src, previous, dst, filter_type, params, png, view)
-    used = [l.get("window", {}) for l in report.get("layers", [])]
-    what = "frame -1" if any(w.get("used") for w in used) else "first frame"
-    if any(w.get("motion") == "camera" for w in used):
-        what += ", by the cameras"
-    log_report(f"denoised {src} -> {dst} ({filter_type}, online: {what})", report, t0)
-    for layer in report.get("layers", []):
+    used = any(l.get("window", {}).get("used") for l in report.get("layers", []))
+    log_frames(f"denoised {src} -> {dst} ({filter_type}, online: {'frame -1' if used else 'first frame'}", used,
+               report, t0)
+    return dst
+
+
+def log_frames(what, used, report, t0):
+    """Logs a denoise with other frames: `what` (its parenthesis left open), ", by the cameras"
+    where `used` frames were reprojected so, and the window's warnings."""
+    layers = report.get("layers", [])
+    by_camera = used and any(l.get("window", {}).get("motion") == "camera" for l in layers)
+    log_report(what + (", by the cameras" if by_camera else "") + ")", report, t0)
+    for layer in layers:
         for w in layer.get("window", {}).get("warnings", []):
             log(f"warning: {layer.get('name')}: {w}")
-    return dst
 
 
 def log_report(what, report, t0):

@@ -331,6 +331,31 @@ double mean_frames(const WindowHistory& h) {
     return total / double(h.frames.size());
 }
 
+// What a lent frame's reprojection fetches, in order: its stack, its colours, its guides, and
+// with `history` an online history's two planes. The first light_images(f) are its light.
+std::vector<const Image*> lent_planes(const TemporalFrame& f, bool history) {
+    std::vector<const Image*> planes = {&f.stack};
+    if (!f.colour_planes.empty()) planes.push_back(&f.colour_planes);
+    for (const Image* g : {&f.guides.albedo, &f.guides.normal, &f.guides.depth})
+        if (!g->empty()) planes.push_back(g);
+    if (history && !f.history.empty()) planes.push_back(&f.history);
+    return planes;
+}
+size_t light_images(const TemporalFrame& f) { return f.colour_planes.empty() ? 1 : 2; }
+
+// The colour passes `colours` of px as one image: RGB triple j is colours[j]; empty if none.
+Image colour_planes_of(const std::vector<Pass>& colours, const PassImages& px) {
+    if (colours.empty()) return {};
+    const Image& first = px.at(colours[0]);
+    Image out = Image::uninitialized(first.width, first.height, int(3 * colours.size()));
+    for (size_t j = 0; j < colours.size(); ++j)
+        for (int c = 0; c < 3; ++c) {
+            const Image& im = px.at(colours[j]);
+            std::copy(im.plane(c), im.plane(c) + im.pixels(), out.plane(int(3 * j) + c));
+        }
+    return out;
+}
+
 // What reprojects the neighbours: this frame's Vector pass, else (a render with motion blur
 // on) the cameras of this frame and its neighbours with this frame's depth; "" if neither.
 std::string motion_of(const FrameWindow& w, const Image& vector, const Guides& here) {
@@ -387,11 +412,7 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
             left_out += (left_out.empty() ? "" : ", ") + std::to_string(d);
             continue;
         }
-        std::vector<const Image*> planes = {&f.stack};
-        if (!f.colour_planes.empty()) planes.push_back(&f.colour_planes);
-        for (const Image* g : {&f.guides.albedo, &f.guides.normal, &f.guides.depth})
-            if (!g->empty()) planes.push_back(g);
-        Reprojected r = reproject(planes, chain, d < 0 ? Towards::Previous : Towards::Next, here, bounds, f.guides, w.tests);
+        Reprojected r = reproject(lent_planes(f, false), chain, d < 0 ? Towards::Previous : Towards::Next, here, bounds, f.guides, w.tests);
         const long long changed = reject_changed_light(r, light, w.light_gamma);
         r.counts.kept -= changed, r.counts.disagree += changed;
         if (h.count.empty()) h.sum = Image(r.planes.width, r.planes.height, r.planes.channels), h.count.assign(r.valid.size(), 0);
@@ -464,14 +485,9 @@ WindowHistory gather_online(const FrameWindow& w, const Image& vector, const Gui
         return h;
     }
     // The light (illumination and colours) fetched sharp: it is fetched again every frame.
-    std::vector<const Image*> planes = {&f.stack};
-    if (!f.colour_planes.empty()) planes.push_back(&f.colour_planes);
-    const std::vector<Resample> how(planes.size(), Resample::CatmullRom);
-    for (const Image* g : {&f.guides.albedo, &f.guides.normal, &f.guides.depth})
-        if (!g->empty()) planes.push_back(g);
-    if (!f.history.empty()) planes.push_back(&f.history);
+    const std::vector<Resample> how(light_images(f), Resample::CatmullRom);
     const Image step = rep.motion == "camera" ? camera_step(w, f, -1, here) : Image();
-    Reprojected r = reproject(planes, {step.empty() ? &vector : &step}, Towards::Previous, here,
+    Reprojected r = reproject(lent_planes(f, true), {step.empty() ? &vector : &step}, Towards::Previous, here,
                               guide_bounds(here, w.tests.neighbourhood), f.guides, w.tests, how);
     const long long changed = reject_changed_light(r, light, w.light_gamma);
     r.counts.kept -= changed, r.counts.disagree += changed;
@@ -531,12 +547,7 @@ std::shared_ptr<const TemporalFrame> next_history(Guides guides, const Stack& st
     f->terms = stack_terms(choice, res);
     f->stack = st.planes;
     f->colours = colours;
-    if (!colours.empty()) f->colour_planes = Image::uninitialized(st.planes.width, st.planes.height, int(3 * colours.size()));
-    for (size_t j = 0; j < colours.size(); ++j)
-        for (int c = 0; c < 3; ++c) {
-            const Image& im = px.at(colours[j]);
-            std::copy(im.plane(c), im.plane(c) + im.pixels(), f->colour_planes.plane(int(3 * j) + c));
-        }
+    f->colour_planes = colour_planes_of(colours, px);
     f->guides = std::move(guides);
     if (h.used()) {
         f->history = Image::uninitialized(st.planes.width, st.planes.height, 2);
@@ -723,12 +734,7 @@ TemporalFrame temporal_frame(LoadedViewLayer in, const FilterSettings& s) {
     f.terms = stack_terms(choice, res);
     f.stack = std::move(stack.planes);
     f.colours = stack_colours(choice, res);
-    if (!f.colours.empty()) f.colour_planes = Image::uninitialized(in.width, in.height, int(3 * f.colours.size()));
-    for (size_t j = 0; j < f.colours.size(); ++j)
-        for (int c = 0; c < 3; ++c) {
-            const Image& im = in.px.at(f.colours[j]);
-            std::copy(im.plane(c), im.plane(c) + im.pixels(), f.colour_planes.plane(int(3 * j) + c));
-        }
+    f.colour_planes = colour_planes_of(f.colours, in.px);
     return f;
 }
 
