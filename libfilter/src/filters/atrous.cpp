@@ -523,6 +523,7 @@ LF_INLINE void term_variance_row(const std::vector<Buffer>& l, int W, const Feat
     const size_t* rj = vt.rj;
     const int *dxs = vt.dx, *x0s = vt.x0, *x1s = vt.x1;
     const float* E_k = split && !fs.term_without_albedo(size_t(k)) ? E_full : E;
+    if (l[size_t(k)].empty()) return;  // no levels: no variance
     const float* lk = l[size_t(k)].data();
     float* v = var[size_t(k)].data() + ri;
     const float cap = size_t(k) < noise_cap.size() ? noise_cap[size_t(k)] : 0.0f;
@@ -657,7 +658,7 @@ std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, in
 
 // Each term's luminance variance: measured where `variances` gives it (copied), else
 // estimated from its neighbourhood where its levels reach (none is estimated for a term
-// that was measured).
+// that was measured). A term without a luminance plane (no levels) gets none.
 std::vector<Buffer> term_variances(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs,
                                    const std::vector<float>& cap, const std::vector<Span>& spans,
                                    const std::function<int(int)>& levels_of, const std::vector<const float*>& variances) {
@@ -674,7 +675,7 @@ std::vector<Buffer> term_variances(const std::vector<Buffer>& l, int W, int H, c
         for (int k = 0; k < L; ++k) var.emplace_back(l[size_t(k)].size());
     }
     for (int k = 0; k < L; ++k)
-        if (const float* v = measured(k))
+        if (const float* v = measured(k); v && !var[size_t(k)].empty())
             parallel_chunks(var[size_t(k)].size(), size_t(W), [&](size_t b, size_t e) { std::copy(v + b, v + e, var[size_t(k)].data() + b); });
     return var;
 }
@@ -685,12 +686,12 @@ namespace {
 
 // Each term's luminance (off its mask kOutside, so that no tap there counts), for the
 // luminance terms' scale, the variance and level 0; and the luminance term's e, from the
-// mean over the mask's pixels.
-void luminance_of_terms(const Image& color, const std::vector<const unsigned char*>& masks, std::vector<Buffer>& l,
-                    std::vector<float>& lum_eps) {
+// mean over the mask's pixels. A term of no levels, which passes through, gets none.
+void luminance_of_terms(const Image& color, const std::vector<const unsigned char*>& masks,
+                        const std::function<int(int)>& levels_of, std::vector<Buffer>& l, std::vector<float>& lum_eps) {
     for (int k = 0; k < stack_terms(color); ++k) {
         double mean = 0.0;
-        l.push_back(term_luminance(color, k, masks[size_t(k)], kOutside, mean));
+        l.push_back(levels_of(k) > 0 ? term_luminance(color, k, masks[size_t(k)], kOutside, mean) : Buffer());
         lum_eps.push_back(1e-6f * float(std::max(mean, 1e-30)));
     }
 }
@@ -793,11 +794,12 @@ void atrous_levels(const Image& input, Image* consumed, const FeatureStack& fs, 
     for (float noise : term_noise) cap.push_back(p.variance_cap > 0 && noise > 0 ? p.variance_cap * noise : 0.0f);
     std::vector<Buffer> l, l_next(static_cast<size_t>(L)), var_next;
     std::vector<float> lum_eps;
-    luminance_of_terms(color, masks, l, lum_eps);
-    const std::vector<Span> spans = mask_spans(masks, W, H);
     const std::function<int(int)> levels_of = [&](int k) { return size_t(k) < term_levels.size() ? term_levels[size_t(k)] : p.levels; };
+    luminance_of_terms(color, masks, levels_of, l, lum_eps);
+    const std::vector<Span> spans = mask_spans(masks, W, H);
     std::vector<Buffer> var = term_variances(l, W, H, fs, cap, spans, levels_of, variances);
-    for (int k = 0; k < L; ++k) var_next.emplace_back(color.pixels());  // not a copy of one: that is a serial memcpy each
+    // Not a copy of var: that is a serial memcpy each.
+    for (int k = 0; k < L; ++k) var_next.emplace_back(levels_of(k) > 0 ? color.pixels() : 0);
     const Buffer inv_z = depth_scale(ld, W, H, p.sigma_depth);
     int max_levels = 0;
     for (int k = 0; k < L; ++k) max_levels = std::max(max_levels, levels_of(k));
@@ -826,7 +828,9 @@ void atrous_levels(const Image& input, Image* consumed, const FeatureStack& fs, 
         dst = consumed ? std::move(buf[1]) : color;
         return;
     }
-    Image& out = cur == &buf[0] ? buf[0] : buf[1];
+    // A consumed input gathers into its own planes, which hold the terms that pass through
+    // already: the other stack's planes of those terms are never touched (never faulted in).
+    Image& out = consumed || cur == &buf[1] ? buf[1] : buf[0];
     gather_results(out, done_in);
     dst = std::move(out);
 }

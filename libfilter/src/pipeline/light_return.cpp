@@ -10,6 +10,10 @@
 namespace lf {
 namespace {
 
+// The planes of the return, in double, from the buffer pool: planes the filters let go of
+// serve again rather than new memory being faulted in beside them.
+using Doubles = std::vector<double, PageAllocator<double>>;
+
 // The most one pixel's returned light may change any pixel around it, as a multiple of that
 // pixel's own light.
 constexpr double kMaxGain = 8.0;
@@ -32,7 +36,7 @@ void box_line(const double* in, double* out, int n, size_t stride, int r) {
 // forms are the same. Rows in parallel, each blurred three times in a row of scratch; then
 // blocks of columns in parallel, each pass a running sum per column down the rows (rows of
 // the block are contiguous, so the passes stay in cache). Each sum has a fixed order.
-void blur3(std::vector<double>& p, int W, int H, int r) {
+void blur3(Doubles& p, int W, int H, int r) {
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
         std::vector<double> a(static_cast<size_t>(W)), b(static_cast<size_t>(W));
         for (int y = rg.begin(); y < rg.end(); ++y) {
@@ -95,11 +99,11 @@ namespace {
 // light over all the scales (each takes a third of the bound), the light being the filters'
 // output `filtered`; what it cannot return is left in res for a wider scale. Adds the light
 // returned.
-void return_at(Image& denoised, const Image& filtered, std::vector<double>& res, int radius, std::vector<double>& returned) {
+void return_at(Image& denoised, const Image& filtered, Doubles& res, int radius, std::vector<double>& returned) {
     const int W = denoised.width, H = denoised.height;
     const double peak = centre_weight(radius);
     const size_t n = denoised.pixels(), chunk = size_t(W) * 16, chunks = (n + chunk - 1) / chunk;
-    std::vector<double> light(n), r(n);  // each written in full before it is read
+    Doubles light(n), r(n);  // each written in full before it is read
     for (int c = 0; c < 3; ++c) {
         float* out = denoised.plane(c);
         const float* base = filtered.plane(c);
@@ -136,7 +140,8 @@ LightReturn return_light(Image& denoised, const Image& input, int radius) {
         // The residual at the radius, then what that could not return at twice and four
         // times it: light goes back as near to where it was taken as the bound allows.
         const size_t n = denoised.pixels(), chunks = (n + size_t(W) * 16 - 1) / (size_t(W) * 16);
-        std::vector<double> res(3 * n), returned(3 * chunks, 0.0);  // per chunk: the same sum for any thread count
+        Doubles res(3 * n);
+        std::vector<double> returned(3 * chunks, 0.0);  // per chunk: the same sum for any thread count
         for (int c = 0; c < 3; ++c)
             for (size_t i = 0; i < n; ++i) res[size_t(c) * n + i] = double(input.plane(c)[i]) - double(denoised.plane(c)[i]);
         const Image filtered = denoised;

@@ -702,10 +702,11 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     if (online) res.history = next_history(std::move(history_guides), stack, colours, in.px, history, choice, *window, res);
     if (window) timer.stage("window");
 
-    const StackResult filtered = filter_terms(s, stack, guides, progress.sub(0.1, 0.95));
+    StackResult filtered = filter_terms(s, stack, guides, progress.sub(0.1, 0.95));
     timer.stage("filter");
 
     recombine_terms(in, choice, filtered, keep_estimates, res);
+    filtered.out = Image();  // its planes serve the light stage
     res.noisy = std::move(in.px.at(res.plan.source));
     timer.stage("recombine");
 
