@@ -21,10 +21,16 @@ pkg_check_modules(OCIO REQUIRED IMPORTED_TARGET OpenColorIO)
 # OpenImageIO's CMake config names /usr/include/opencv4 (libopencv-dev) as an include path;
 # pkg-config does not, so we need no OpenCV.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_library(OIIO_UTIL_LIBRARY OpenImageIO_Util REQUIRED HINTS ${OIIO_LIBRARY_DIRS})
+add_library(OpenImageIOUtil INTERFACE)
+target_link_libraries(OpenImageIOUtil INTERFACE ${OIIO_UTIL_LIBRARY})
+target_include_directories(OpenImageIOUtil INTERFACE ${OIIO_INCLUDE_DIRS})
 # OpenEXR Core (openexr.h) decodes and encodes the chunks of scanline files on every core.
 pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
-# libdeflate: OpenEXR's ZIP chunks, written and read faster than through zlib.
+# libdeflate and ISA-L (libisal-dev): OpenEXR's ZIP chunks, read and written faster than
+# through zlib (cycles/exr_zip.h).
 pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
+pkg_check_modules(ISAL REQUIRED IMPORTED_TARGET libisal)
 find_package(TBB CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 

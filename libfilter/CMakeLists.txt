@@ -15,6 +15,7 @@ add_library(filter_core STATIC
   src/cycles/half_renders.cpp
   src/cycles/output_layout.cpp
   src/cycles/camera_note.cpp
+  src/cycles/oiio_module.cpp
   src/pipeline/guides.cpp
   src/pipeline/half_variance.cpp
   src/pipeline/reprojection.cpp
@@ -40,12 +41,26 @@ add_library(filter_core STATIC
   src/quality/metrics.cpp
   src/quality/preview.cpp)
 target_include_directories(filter_core PUBLIC src ${CMAKE_CURRENT_BINARY_DIR}/include)
-target_link_libraries(filter_core PUBLIC PkgConfig::OIIO PkgConfig::OPENEXR PkgConfig::DEFLATE PkgConfig::OCIO TBB::tbb)
+# OpenImageIO's utilities only (TypeDesc): its image library, with the codecs it loads, is
+# the module below, opened where a file needs it (cycles/oiio_module.h).
+target_link_libraries(filter_core PUBLIC OpenImageIOUtil PkgConfig::OPENEXR PkgConfig::DEFLATE PkgConfig::ISAL PkgConfig::OCIO TBB::tbb)
+target_compile_definitions(filter_core PRIVATE
+  LIBFILTER_MODULE_BUILD_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+  LIBFILTER_MODULE_INSTALL_DIR="${CMAKE_INSTALL_FULL_LIBDIR}")
+add_dependencies(filter_core filter_oiio)
 target_link_libraries(filter_core PRIVATE nlohmann_json::nlohmann_json)  # the camera note
 # -O3 lets GCC vectorise the planar row loops; no -march: builds run on any x86-64.
 # No -ffast-math: results stay IEEE and identical whatever the thread count; these two only
 # let GCC if-convert and vectorise the exp and sqrt loops.
 target_compile_options(filter_core PRIVATE $<$<CONFIG:Release>:-O3> -fno-trapping-math -fno-math-errno)
+
+# libfilter_oiio.so: tiled and multi-part EXRs and PNG previews through OpenImageIO, beside
+# libfilter.so (in the build tree too: the tests open it there).
+add_library(filter_oiio MODULE src/cycles/oiio_backend.cpp)
+target_include_directories(filter_oiio PRIVATE src)
+target_link_libraries(filter_oiio PRIVATE PkgConfig::OIIO)
+set_target_properties(filter_oiio PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+install(TARGETS filter_oiio LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 
 # The version, from project(): the one place it is written.
 configure_file(cmake/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/include/libfilter/version.h @ONLY)

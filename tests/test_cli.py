@@ -67,6 +67,23 @@ class Cli(unittest.TestCase):
         self.assertNotIn("DiffInd", rep["passes_used"])  # loads only what the path uses
         self.assertLess(rep["output"]["relmse"], rep["input"]["relmse"])
 
+    def test_openimageio_loaded_only_where_a_file_needs_it(self):
+        # The loader's own record of what it opened (LD_DEBUG=files, on stderr).
+        def opened(*args):
+            r = subprocess.run([sys.argv[1], *args], capture_output=True, text=True, timeout=600,
+                               env=dict(os.environ, LD_DEBUG="files"))
+            self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+            return "libOpenImageIO.so" in r.stderr, "libfilter_oiio.so" in r.stderr
+        self.assertEqual(opened(fx("box_4spp.exr"), "-o", out("no_oiio.exr"), "-q"), (False, False))
+        # A tiled copy of the render, and a PNG preview, go through the module.
+        tiled = out("box_4spp_tiled.exr")
+        subprocess.run(["oiiotool", fx("box_4spp.exr"), "--tile", "32", "32", "-o", tiled], check=True)
+        self.assertEqual(opened(tiled, "-o", out("tiled_out.exr"), "-q"), (True, True))
+        self.assertEqual(exr_channels(out("tiled_out.exr")), exr_channels(out("no_oiio.exr")))
+        self.assertEqual(opened(fx("box_4spp.exr"), "-o", out("png_out.exr"), "--png", out("png_out.png"), "-q"),
+                         (True, True))
+        self.assertGreater(os.path.getsize(out("png_out.png")), 0)
+
     def test_layers_and_views(self):
         r = run(fx("two_layers.exr"), "-o", out("two.exr"), "--json")
         self.assertEqual(r.returncode, 0, r.stderr)

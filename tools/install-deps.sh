@@ -3,7 +3,7 @@
 set -euo pipefail
 packages=(
   cmake g++ make pkg-config python3 nodejs
-  libopenimageio-dev openimageio-tools libopenexr-dev libdeflate-dev libopencolorio-dev libtbb-dev
+  libopenimageio-dev openimageio-tools libopenexr-dev libdeflate-dev libisal-dev libopencolorio-dev libtbb-dev
   nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev
   blender blender-data librsvg2-bin clang libclang-rt-14-dev xvfb xauth libgl1-mesa-dri
 )

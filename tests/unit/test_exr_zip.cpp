@@ -1,4 +1,4 @@
-// OpenEXR's ZIP chunk transform through libdeflate (cycles/exr_zip.h): what zip_compress
+// OpenEXR's ZIP chunk transform through ISA-L and libdeflate (cycles/exr_zip.h): what zip_compress
 // stores, zip_decompress gives back, whatever the length; incompressible chunks are stored as
 // they are; corrupt data is refused.
 #include <gtest/gtest.h>
@@ -30,7 +30,7 @@ std::vector<uint8_t> pixel_like(size_t n, unsigned seed) {
 TEST(ExrZip, RoundTripsAtEveryLengthAndLevel) {
     for (size_t n : {size_t(1), size_t(2), size_t(15), size_t(16), size_t(17), size_t(33), size_t(4097),
                      size_t(1920 * 16 * 4 * 7 + 3)})
-        for (int level : {1, 4, 12}) {
+        for (int level : {0, 1, 4, 12}) {  // 0: ISA-L
             const std::vector<uint8_t> raw = pixel_like(n, unsigned(n));
             const std::vector<uint8_t> stored = zip_compress(raw.data(), raw.size(), level);
             ASSERT_LE(stored.size(), raw.size());
@@ -46,15 +46,17 @@ TEST(ExrZip, CompressesPixelsAndStoresNoiseAsItIs) {
         const float v = 0.125f * float((i / 64) % 50);
         std::memcpy(smooth.data() + 4 * i, &v, 4);
     }
-    EXPECT_LT(zip_compress(smooth.data(), smooth.size(), 4).size(), smooth.size() / 2);
     std::mt19937 rng(7);
     std::vector<uint8_t> noise(5000);
     for (auto& b : noise) b = uint8_t(rng());
-    const std::vector<uint8_t> stored = zip_compress(noise.data(), noise.size(), 4);
-    EXPECT_EQ(stored, noise);  // the chunk is stored uncompressed
-    std::vector<uint8_t> back(noise.size());
-    ASSERT_TRUE(zip_decompress(stored.data(), stored.size(), back.data(), back.size()));
-    EXPECT_EQ(back, noise);
+    for (int level : {0, 4}) {
+        EXPECT_LT(zip_compress(smooth.data(), smooth.size(), level).size(), smooth.size() / 2);
+        const std::vector<uint8_t> stored = zip_compress(noise.data(), noise.size(), level);
+        EXPECT_EQ(stored, noise);  // the chunk is stored uncompressed
+        std::vector<uint8_t> back(noise.size());
+        ASSERT_TRUE(zip_decompress(stored.data(), stored.size(), back.data(), back.size()));
+        EXPECT_EQ(back, noise);
+    }
 }
 
 TEST(ExrZip, RefusesCorruptOrShortData) {

@@ -111,8 +111,7 @@ TEST(Reprojection, CatmullRomKeepsAHistoryFetchedFrameAfterFrame) {
 TEST(CameraNote, ReadWhereWholeAndRefusedOtherwise) {
     auto file_with = [](const std::string& note) {
         ExrFile f;
-        f.specs.emplace_back();
-        f.specs[0].attribute("Note", note);
+        f.header.emplace_back("Note", note);
         return f;
     };
     const std::string m16 = "[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]";

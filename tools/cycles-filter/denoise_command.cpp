@@ -424,7 +424,8 @@ int denoise_main(int argc, char** argv) {
         ->check(CLI::IsMember({"input", "none", "rle", "zips", "zip", "piz"}))
         ->capture_default_str();
     app.add_option("--zip-level", o.zip_level,
-                   "ZIP effort, 1 (fastest) to 12 (smallest); 0 is 4, the size of zlib's default")
+                   "ZIP effort: 0 writes fastest; 1 to 12 take longer for smaller files (4 makes them "
+                   "the size of zlib's default, about 2% smaller than 0)")
         ->check(CLI::Range(0, 12))
         ->capture_default_str();
     // Filter parameters, from the library's table: each is passed to the filter by name

@@ -103,8 +103,8 @@ LF_API const char* lfGetPassSetAttribute(LFPassSet passSet, const char* name);
 
 /* How lfWritePassSet writes. "compression" (string): "input" (the default: the input's own,
    or ZIP where that is lossy), "none", "rle", "zips", "zip" or "piz", all lossless; "none"
-   writes fastest and largest. "zipLevel" (int): 1 (fastest) to 12 (smallest) for ZIP and
-   ZIPS, 0 (the default) for 4, which makes files the size of zlib's default level.
+   writes fastest and largest. "zipLevel" (int) for ZIP and ZIPS: 0 (the default) writes
+   fastest, files a few percent larger than zlib's; 1 to 12 take longer for smaller files.
    "threads" (int): threads the pass set's own reads (for lfComparePassSet and previews)
    and its write use, 0 (the default) for every core. "settings"
    (string): text written into the output's header as "cyclesFilter.settings" (the CLI

@@ -9,6 +9,7 @@
 #include <tbb/enumerable_thread_specific.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 #include <map>
 
@@ -181,6 +182,31 @@ const std::vector<ExrChunkChannel>& ExrChunkReader::channels(int part) const {
     return impl_->parts.at(size_t(part)).channels;
 }
 
+std::vector<std::pair<std::string, std::string>> ExrChunkReader::text_attributes(int part) const {
+    std::vector<std::pair<std::string, std::string>> out;
+    int32_t count = 0;
+    check(exr_get_attribute_count(impl_->ctx, part, &count), impl_->path, "cannot read the header");
+    for (int32_t i = 0; i < count; ++i) {
+        const exr_attribute_t* a = nullptr;
+        if (exr_get_attribute_by_index(impl_->ctx, part, EXR_ATTR_LIST_FILE_ORDER, i, &a) != EXR_ERR_SUCCESS || !a)
+            continue;
+        std::string value;
+        if (a->type == EXR_ATTR_STRING && a->string)
+            value.assign(a->string->str ? a->string->str : "", size_t(std::max(0, a->string->length)));
+        else if (a->type == EXR_ATTR_INT)
+            value = std::to_string(a->i);
+        else if (a->type == EXR_ATTR_FLOAT || a->type == EXR_ATTR_DOUBLE) {
+            char buf[32];
+            std::snprintf(buf, sizeof buf, "%.9g", a->type == EXR_ATTR_FLOAT ? double(a->f) : a->d);
+            value = buf;
+        } else {
+            continue;
+        }
+        out.emplace_back(std::string(a->name, a->name_length), std::move(value));
+    }
+    return out;
+}
+
 void ExrChunkReader::decode(int part, int chunk, const std::vector<float*>& rows) const {
     const PartInfo& p = impl_->parts.at(size_t(part));
     const std::string& path = impl_->path;
@@ -229,7 +255,7 @@ struct ExrChunkWriter::Impl {
     exr_context_t ctx = nullptr;
     int part = 0;
     PartInfo info;
-    int deflate_level = 4;
+    int deflate_level = 0;  // zip_compress' level: 0 is ISA-L's fast one
     mutable tbb::enumerable_thread_specific<std::pair<bool, exr_encode_pipeline_t>> pipes;
 
     ~Impl() {

@@ -48,6 +48,9 @@ public:
     int lines_per_chunk(int part) const;
     int chunk_count(int part) const;
     const std::vector<ExrChunkChannel>& channels(int part) const;
+    /// The header attributes of `part` that read as text, in file order: strings as they are,
+    /// ints and floats printed; other types are left out.
+    std::vector<std::pair<std::string, std::string>> text_attributes(int part) const;
 
     /// Decodes chunk `chunk` of `part`, converting to float. rows[c] receives channel c; a null
     /// rows[c] skips it. rows.size() must equal channels(part).size().
@@ -68,8 +71,8 @@ class ExrChunkWriter {
 public:
     /// Starts `path` with `channels`, the size, line order and every header attribute of
     /// part `part` of `header_from`, and `compression` (Input: that part's own; a lossy one
-    /// becomes ZIP). `zip_level`: libdeflate's level (1-12) for ZIP and ZIPS; 0 is 4, which
-    /// makes files the size of zlib's default level.
+    /// becomes ZIP). `zip_level` for ZIP and ZIPS: 0, the fastest (exr_zip.h); 1-12,
+    /// libdeflate's levels, from fast to smallest.
     /// `extra`: string attributes to set, replacing the input's of the same name.
     ExrChunkWriter(const std::string& path, const ExrChunkReader& header_from, int part,
                    const std::vector<ExrChunkChannel>& channels, ExrCompression compression, int zip_level = 0,

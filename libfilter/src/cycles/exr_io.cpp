@@ -3,8 +3,8 @@
 #include "core/error.h"
 #include "core/parallel.h"
 #include "cycles/half_renders.h"
+#include "cycles/oiio_module.h"
 
-#include <OpenImageIO/filesystem.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -31,19 +31,12 @@ std::string without_path(const Error& e, const std::string& path) {
     return why.rfind(path + ": ", 0) == 0 ? why.substr(path.size() + 2) : why;
 }
 
-std::string oiio_message(const std::string& m) {
-    std::string s = m;
-    while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
-    std::replace(s.begin(), s.end(), '\n', ' ');
-    return s;
-}
-
-std::unique_ptr<OIIO::ImageInput> open_input(const std::string& path) {
+// Refuses what is plainly not an EXR before Core parses it, with the reason.
+void check_exr_file(const std::string& path) {
     struct stat st {};
     if (stat(path.c_str(), &st) != 0) throw io_error(path, std::string(std::strerror(errno)));
     if (S_ISDIR(st.st_mode)) throw io_error(path, "is a directory, not an EXR file");
     if (st.st_size == 0) throw io_error(path, "empty file (0 bytes), not an EXR");
-    // Check the magic number ourselves: OIIO would otherwise try every format it knows.
     if (FILE* f = std::fopen(path.c_str(), "rb")) {
         unsigned char magic[4] = {0, 0, 0, 0};
         const size_t n = std::fread(magic, 1, 4, f);
@@ -53,50 +46,24 @@ std::unique_ptr<OIIO::ImageInput> open_input(const std::string& path) {
     } else {
         throw io_error(path, std::string("cannot open: ") + std::strerror(errno));
     }
-    auto in = OIIO::ImageInput::open(path);
-    if (!in) throw io_error(path, "unreadable or truncated EXR header (" +
-                                      oiio_message(OIIO::geterror()) + ")");
-    return in;
 }
 
-// Reads rows [y0, y1) (relative to the data window) of channels [cb, ce) as interleaved float.
-bool read_rows(OIIO::ImageInput& in, int sub, const OIIO::ImageSpec& spec, int y0, int y1, int cb,
-               int ce, float* out) {
-    if (spec.tile_width == 0)
-        return in.read_scanlines(sub, 0, spec.y + y0, spec.y + y1, 0, cb, ce, OIIO::TypeFloat, out);
-    return in.read_tiles(sub, 0, spec.x, spec.x + spec.width, spec.y + y0, spec.y + y1, 0, 1, cb, ce,
-                         OIIO::TypeFloat, out);
-}
-
-// The file open for Core, where every part is a scanline image whose channels are the ones
-// OpenImageIO listed (else the file changed between the two opens: refuse it).
-std::shared_ptr<const ExrChunkReader> open_chunks(const ExrFile& f) {
-    std::shared_ptr<const ExrChunkReader> r;
+std::shared_ptr<const ExrChunkReader> open_reader(const std::string& path) {
     try {
-        r = std::make_shared<const ExrChunkReader>(f.path);
+        return std::make_shared<const ExrChunkReader>(path);
     } catch (const Error& e) {
-        throw io_error(f.path, "unreadable, truncated or corrupt file: " + without_path(e, f.path));
+        throw io_error(path, "unreadable or truncated EXR header: " + without_path(e, path));
     }
-    if (r->parts() != int(f.specs.size()))
-        throw io_error(f.path, "the file changed while it was being opened");
-    for (int p = 0; p < r->parts(); ++p) {
-        if (!r->scanline(p)) return nullptr;
-        if (r->width(p) != f.width || r->height(p) != f.height ||
-            r->channels(p).size() != size_t(f.specs[size_t(p)].nchannels))
-            throw io_error(f.path, "the file changed while it was being opened");
-    }
-    return r;
 }
 
-// Core's index of each of the file's channels within its part (Core lists them sorted).
+OIIO::TypeDesc type_of(ExrPixel p) {
+    return p == ExrPixel::Half ? OIIO::TypeHalf : p == ExrPixel::Uint ? OIIO::TypeUInt : OIIO::TypeFloat;
+}
+
+// Core's index of each of the file's channels within its part.
 std::vector<int> core_indices(const ExrFile& f) {
     std::vector<int> out;
-    for (const ExrChannel& c : f.channels) {
-        const auto& list = f.chunks->channels(c.subimage);
-        auto it = std::find_if(list.begin(), list.end(), [&](const ExrChunkChannel& x) { return x.name == c.name; });
-        if (it == list.end()) throw io_error(f.path, "the file changed while it was being opened");
-        out.push_back(int(it - list.begin()));
-    }
+    for (const ExrChannel& c : f.channels) out.push_back(c.index);
     return out;
 }
 
@@ -208,46 +175,51 @@ std::vector<ViewLayerPasses> ExrFile::layers() const {
 std::string ExrFile::attribute(const std::string& name) const {
     for (const auto& [key, value] : attribute_overrides)
         if (key == name) return value;
-    if (specs.empty()) return "";
-    const OIIO::ParamValue* p = specs[0].find_attribute(name);
-    return p ? p->get_string() : "";
+    return header_attribute(name);
+}
+
+std::string ExrFile::header_attribute(const std::string& name) const {
+    for (const auto& [key, value] : header)
+        if (key == name) return value;
+    return "";
 }
 
 ExrFile open_exr(const std::string& path, long long max_pixels) {
-    auto in = open_input(path);
-    if (std::string(in->format_name()) != "openexr") throw io_error(path, "not an OpenEXR file");
+    check_exr_file(path);
+    std::shared_ptr<const ExrChunkReader> r = open_reader(path);
     ExrFile f;
     f.path = path;
-    for (int sub = 0; in->seek_subimage(sub, 0); ++sub) {
-        const OIIO::ImageSpec& spec = in->spec();
-        if (sub == 0) {
-            f.width = spec.width;
-            f.height = spec.height;
-            if (spec.width <= 0 || spec.height <= 0 || spec.depth != 1)
-                throw io_error(path, "invalid image size in header");
-            if ((long long)spec.width * spec.height > max_pixels)
-                throw io_error(path, std::to_string(spec.width) + "x" + std::to_string(spec.height) +
-                                         " pixels is over the limit of " +
+    f.parts = r->parts();
+    bool scanline = true;
+    for (int part = 0; part < r->parts(); ++part) {
+        const int w = r->width(part), h = r->height(part);
+        if (part == 0) {
+            f.width = w;
+            f.height = h;
+            if (w <= 0 || h <= 0) throw io_error(path, "invalid image size in header");
+            if ((long long)w * h > max_pixels)
+                throw io_error(path, std::to_string(w) + "x" + std::to_string(h) + " pixels is over the limit of " +
                                          std::to_string(max_pixels) + " (--max-pixels)");
-        } else if (spec.width != f.width || spec.height != f.height) {
-            throw io_error(path, "part " + std::to_string(sub) + " is " + std::to_string(spec.width) +
-                                     "x" + std::to_string(spec.height) + ", part 0 is " +
-                                     std::to_string(f.width) + "x" + std::to_string(f.height) +
+        } else if (w != f.width || h != f.height) {
+            throw io_error(path, "part " + std::to_string(part) + " is " + std::to_string(w) + "x" + std::to_string(h) +
+                                     ", part 0 is " + std::to_string(f.width) + "x" + std::to_string(f.height) +
                                      ": passes of different sizes are not supported");
         }
-        for (int c = 0; c < spec.nchannels; ++c) {
+        const auto& list = r->channels(part);
+        for (size_t c = 0; c < list.size(); ++c) {
             ExrChannel ch;
-            ch.name = spec.channelnames[c];
+            ch.name = list[c].name;
             ch.parsed = parse_channel(ch.name);
-            ch.subimage = sub;
-            ch.index = c;
-            ch.format = spec.channelformat(c);
+            ch.subimage = part;
+            ch.index = int(c);
+            ch.format = type_of(list[c].type);
             f.channels.push_back(std::move(ch));
         }
-        f.specs.push_back(spec);
+        scanline = scanline && r->scanline(part);
     }
-    if (f.channels.empty()) throw io_error(path, "has no channels");
-    f.chunks = open_chunks(f);
+    if (f.parts == 0 || f.channels.empty()) throw io_error(path, "has no channels");
+    f.header = r->text_attributes(0);
+    if (scanline) f.chunks = std::move(r);
     return f;
 }
 
@@ -316,41 +288,19 @@ void read_channels(const ExrFile& file, const std::vector<int>& indices, const s
     if (file.second_half) return read_halves(file, indices, planes, {}, scans);
     if (scans) scans->assign(indices.size(), ValueScan{});
     if (file.chunks) return read_channels_by_chunk(file, indices, planes, scans);
-    auto in = open_input(file.path);
-    // OpenEXR decompresses whole blocks of scanlines, every channel at once: decode each part
-    // once, over the range of channels that covers the wanted ones, in strips of rows (so the
-    // buffer stays small), and keep only the wanted planes.
-    const size_t W = size_t(file.width);
-    for (size_t sub = 0; sub < file.specs.size(); ++sub) {
-        int cb = 1 << 30, ce = -1;
-        for (int idx : indices)
-            if (idx >= 0 && file.channels.at(size_t(idx)).subimage == int(sub)) {
-                cb = std::min(cb, file.channels[size_t(idx)].index);
-                ce = std::max(ce, file.channels[size_t(idx)].index + 1);
-            }
-        if (ce < 0) continue;
-        const OIIO::ImageSpec& spec = file.specs[sub];
-        const int nc = ce - cb;
-        int strip = 64;
-        if (spec.tile_height > 0) strip = std::max(strip, (64 / spec.tile_height + 1) * spec.tile_height);
-        Buffer buf(W * size_t(strip) * size_t(nc));
-        if (!in->seek_subimage(int(sub), 0))
-            throw io_error(file.path, "cannot read part " + std::to_string(sub));
-        for (int y0 = 0; y0 < file.height; y0 += strip) {
-            const int y1 = std::min(file.height, y0 + strip);
-            if (!read_rows(*in, int(sub), spec, y0, y1, cb, ce, buf.data()))
-                throw io_error(file.path, "cannot read pixels, truncated or corrupt file (" +
-                                              oiio_message(in->geterror()) + ")");
-            const size_t count = W * size_t(y1 - y0);
-            for (size_t k = 0; k < indices.size(); ++k) {
-                if (indices[k] < 0 || file.channels[size_t(indices[k])].subimage != int(sub)) continue;
-                const int c = file.channels[size_t(indices[k])].index - cb;
-                float* dst = planes[k] + size_t(y0) * W;
-                for (size_t i = 0; i < count; ++i) dst[i] = buf[i * nc + c];
-                if (scans) (*scans)[k].add(scan_values(dst, count));  // while it is in cache
-            }
-        }
+    std::vector<OiioRead> reads;
+    for (size_t k = 0; k < indices.size(); ++k) {
+        if (indices[k] < 0) continue;
+        const ExrChannel& c = file.channels.at(size_t(indices[k]));
+        reads.push_back({c.subimage, c.name, planes[k]});
     }
+    std::string error;
+    if (!oiio_module("reading a tiled or deep EXR").read_channels(file.path, file.width, file.height, reads, error))
+        throw io_error(file.path, error);
+    if (scans)
+        tbb::parallel_for(size_t(0), indices.size(), [&](size_t k) {
+            if (indices[k] >= 0) (*scans)[k] = scan_values(planes[k], size_t(file.width) * size_t(file.height));
+        });
 }
 
 bool same_file(const std::string& a, const std::string& b) {
@@ -486,87 +436,21 @@ void write_exr_by_chunk(const std::string& tmp, const ExrFile& src, const std::v
     out.finish();
 }
 
-// write_exr through OpenImageIO, for inputs Core does not read (tiled parts): every input
-// channel read back in strips of rows and written with the planes given.
+// write_exr through OpenImageIO, for inputs Core does not read (tiled parts) and those of
+// several parts: every input channel read back in strips of rows and written with the planes
+// given, into one part.
 void write_exr_by_strip(const std::string& path, const std::string& tmp, const ExrFile& src,
                         const std::vector<OutChannel>& planes, const ProgressSink& progress,
                         const WriteOptions& options) {
-    // Output channels: every input channel in file order, then the added ones.
-    struct Slot { int input = -1; const float* plane = nullptr; };
-    std::vector<Slot> slots;
-    OIIO::ImageSpec spec = src.specs.at(0);
-    spec.channelnames.clear();
-    spec.channelformats.clear();
-    spec.tile_width = spec.tile_height = spec.tile_depth = 0;
-    spec.erase_attribute("oiio:subimages");
-    if (!options.settings.empty()) spec.attribute(kSettingsAttribute, options.settings);
-    for (const auto& [key, value] : src.attribute_overrides) spec.attribute(key, value);
-    for (size_t i = 0; i < src.channels.size(); ++i) {
-        slots.push_back({int(i), nullptr});
-        spec.channelnames.push_back(src.channels[i].name);
-        spec.channelformats.push_back(src.channels[i].format);
-    }
-    for (const OutChannel& p : planes) {
-        auto it = std::find(spec.channelnames.begin(), spec.channelnames.end(), p.name);
-        if (it != spec.channelnames.end()) {
-            slots[it - spec.channelnames.begin()].plane = p.plane;
-        } else {
-            slots.push_back({-1, p.plane});
-            spec.channelnames.push_back(p.name);
-            spec.channelformats.push_back(p.format);
-        }
-    }
-    spec.nchannels = int(slots.size());
-    spec.alpha_channel = spec.z_channel = -1;
-    spec.format = OIIO::TypeFloat;
-    if (std::all_of(spec.channelformats.begin(), spec.channelformats.end(),
-                    [&](OIIO::TypeDesc t) { return t == spec.channelformats[0]; })) {
-        spec.format = spec.channelformats[0];
-        spec.channelformats.clear();
-    }
-
-    auto out = OIIO::ImageOutput::create("openexr");
-    if (!out) throw io_error(path, "OpenImageIO has no OpenEXR writer");
-    auto fail = [&](const std::string& what) {
-        out.reset();
-        std::remove(tmp.c_str());
-        return io_error(path, what);
-    };
-    if (!out->open(tmp, spec))
-        throw fail("cannot write (" + oiio_message(out->geterror()) + ")");
-
-    auto in = open_input(src.path);
-    int strip = 64;
-    for (const auto& s : src.specs)
-        if (s.tile_height > 0) strip = std::max(strip, (64 / s.tile_height + 1) * s.tile_height);
-    const size_t W = size_t(src.width);
-    Buffer inbuf, outbuf(W * strip * slots.size());
-    for (int y0 = 0; y0 < src.height; y0 += strip) {
-        const int y1 = std::min(src.height, y0 + strip);
-        const size_t rows = size_t(y1 - y0);
-        // Input channels of every part, interleaved per part, copied into their output slots.
-        size_t base = 0;
-        for (size_t sub = 0; sub < src.specs.size(); ++sub) {
-            const int nc = src.specs[sub].nchannels;
-            inbuf.resize(W * rows * nc);
-            if (!in->seek_subimage(int(sub), 0) ||
-                !read_rows(*in, int(sub), src.specs[sub], y0, y1, 0, nc, inbuf.data()))
-                throw fail("cannot read pixels of " + src.path + ", truncated or corrupt file (" +
-                           oiio_message(in->geterror()) + ")");
-            for (size_t p = 0; p < W * rows; ++p)
-                for (int c = 0; c < nc; ++c) outbuf[p * slots.size() + base + c] = inbuf[p * nc + c];
-            base += nc;
-        }
-        for (size_t s = 0; s < slots.size(); ++s) {
-            if (!slots[s].plane) continue;
-            const float* pl = slots[s].plane + size_t(y0) * W;
-            for (size_t p = 0; p < W * rows; ++p) outbuf[p * slots.size() + s] = pl[p];
-        }
-        if (!out->write_scanlines(spec.y + y0, spec.y + y1, 0, OIIO::TypeFloat, outbuf.data()))
-            throw fail("cannot write (" + oiio_message(out->geterror()) + ")");
-        progress.report(double(y1) / src.height);
-    }
-    if (!out->close()) throw fail("cannot finish writing (" + oiio_message(out->geterror()) + ")");
+    std::vector<OiioPlane> given;
+    for (const OutChannel& p : planes) given.push_back({p.name, p.plane, p.format});
+    std::vector<std::pair<std::string, std::string>> attributes;
+    if (!options.settings.empty()) attributes.emplace_back(kSettingsAttribute, options.settings);
+    attributes.insert(attributes.end(), src.attribute_overrides.begin(), src.attribute_overrides.end());
+    std::string error;
+    const OiioModule& m = oiio_module("writing the output of a tiled or multi-part EXR");
+    if (!m.write_exr(src.path, tmp, given, attributes, [&](double f) { progress.report(f); }, error))
+        throw io_error(path, error);
 }
 
 }  // namespace
@@ -575,7 +459,7 @@ void write_exr(const std::string& path, const ExrFile& src, const std::vector<Ou
                const ProgressSink& progress, const WriteOptions& options) {
     const std::string tmp = temp_path_for(path);
     try {
-        if (src.chunks && src.specs.size() == 1)
+        if (src.chunks && src.parts == 1)
             write_exr_by_chunk(tmp, src, planes, progress, options);
         else
             write_exr_by_strip(path, tmp, src, planes, progress, options);

@@ -1,10 +1,11 @@
-// Reading and writing Cycles multilayer EXRs: headers through OpenImageIO; pixels of scanline
-// files through OpenEXR Core, every chunk on its own thread (exr_chunks.h), and of tiled
-// files through OpenImageIO, in strips. The file stays open from open_exr() on, so a file
-// replaced under its name while it is denoised is read as it was opened, never mixed.
+// Reading and writing Cycles multilayer EXRs: headers, and the pixels of scanline files,
+// through OpenEXR Core, every chunk on its own thread (exr_chunks.h); the pixels of tiled
+// files, and outputs of several input parts, through OpenImageIO in strips (oiio_module.h).
+// The file stays open from open_exr() on, so a file replaced under its name while it is
+// denoised is read as it was opened, never mixed (the OpenImageIO path opens it again).
 #pragma once
 
-#include <OpenImageIO/imageio.h>
+#include <OpenImageIO/typedesc.h>
 
 #include <map>
 #include <memory>
@@ -24,7 +25,7 @@ struct ExrChannel {
     std::string name;       // full name as written
     ChannelName parsed;
     int subimage = 0;       // part of a multi-part file
-    int index = 0;          // channel index within that part
+    int index = 0;          // channel index within that part, as Core lists them (sorted)
     OIIO::TypeDesc format;  // HALF, FLOAT or UINT
 };
 
@@ -32,9 +33,11 @@ struct ExrFile {
     std::string path;
     int width = 0, height = 0;
     std::vector<ExrChannel> channels;
-    std::vector<OIIO::ImageSpec> specs;  // one per part; specs[0] carries the header attributes
+    int parts = 0;
+    /// Part 0's header attributes that read as text, in file order.
+    std::vector<std::pair<std::string, std::string>> header;
     /// The open file, where every part is a scanline image; null where OpenImageIO reads the
-    /// pixels (tiled parts).
+    /// pixels (tiled or deep parts).
     std::shared_ptr<const ExrChunkReader> chunks;
     /// Half B of a render read as two halves (open_exr_halves): this file is half A, and every
     /// read and write of its pixels gives the whole render (half_renders.h).
@@ -45,8 +48,11 @@ struct ExrFile {
 
     /// The view layers (and views) found, each with its passes, in file order.
     std::vector<ViewLayerPasses> layers() const;
-    /// A header attribute as text ("" if absent), e.g. "cycles.ViewLayer.samples".
+    /// A header attribute as text ("" if absent), e.g. "cycles.ViewLayer.samples"; an
+    /// attribute override first.
     std::string attribute(const std::string& name) const;
+    /// The same from the file's own header, overrides aside.
+    std::string header_attribute(const std::string& name) const;
 };
 
 /// Default limit on width x height, checked before any pixel is allocated.
@@ -84,7 +90,7 @@ struct OutChannel {
 /// How an output is written.
 struct WriteOptions {
     ExrCompression compression = ExrCompression::Input;  // lossless; Input keeps the input's
-    int zip_level = 0;                                   // libdeflate's 1-12 for ZIP and ZIPS; 0: 4
+    int zip_level = 0;                                   // ZIP and ZIPS: 0 fastest; 1-12 libdeflate's levels
     std::string settings;  // if set, written as the string attribute kSettingsAttribute
 };
 

@@ -1,6 +1,7 @@
 #include "cycles/exr_zip.h"
 
 #include <emmintrin.h>
+#include <isa-l/igzip_lib.h>
 #include <libdeflate.h>
 
 #include <cstring>
@@ -16,6 +17,7 @@ struct Scratch {
     std::unique_ptr<libdeflate_compressor, decltype(&libdeflate_free_compressor)> deflater{nullptr,
                                                                                        libdeflate_free_compressor};
     int level = 0;
+    std::vector<uint8_t> isal_level;  // ISA-L's working memory at kFastLevel
 };
 
 // One per thread: libdeflate's (de)compressors are not thread-safe and cost a few hundred
@@ -94,6 +96,27 @@ void deinterleave(const uint8_t* in, uint8_t* lo, uint8_t* hi, size_t pairs) {
     }
 }
 
+// ISA-L's zlib stream of `n` bytes at `in` into `out` (up to `cap` bytes); its length, or 0
+// where it does not fit.
+size_t isal_zlib_compress(Scratch& s, uint8_t* in, size_t n, uint8_t* out, size_t cap) {
+    constexpr size_t kLevelBytes[] = {ISAL_DEF_LVL0_DEFAULT, ISAL_DEF_LVL1_DEFAULT, ISAL_DEF_LVL2_DEFAULT,
+                                      ISAL_DEF_LVL3_DEFAULT};
+    s.isal_level.resize(kLevelBytes[kFastLevel]);
+    isal_zstream z;
+    isal_deflate_stateless_init(&z);
+    z.level = kFastLevel;
+    z.level_buf = s.isal_level.data();
+    z.level_buf_size = uint32_t(s.isal_level.size());
+    z.gzip_flag = IGZIP_ZLIB;
+    z.end_of_stream = 1;
+    z.flush = NO_FLUSH;
+    z.next_in = in;
+    z.avail_in = uint32_t(n);
+    z.next_out = out;
+    z.avail_out = uint32_t(cap);
+    return isal_deflate_stateless(&z) == COMP_OK ? size_t(z.total_out) : 0;
+}
+
 }  // namespace
 
 bool zip_decompress(const uint8_t* in, size_t n, uint8_t* out, size_t out_n) {
@@ -119,11 +142,11 @@ bool zip_decompress(const uint8_t* in, size_t n, uint8_t* out, size_t out_n) {
 
 std::vector<uint8_t> zip_compress(const uint8_t* raw, size_t n, int level) {
     Scratch& s = scratch();
-    if (!s.deflater || s.level != level) {
+    if (level > 0 && (!s.deflater || s.level != level)) {
         s.deflater.reset(libdeflate_alloc_compressor(level));
         s.level = level;
     }
-    if (!s.deflater) return std::vector<uint8_t>(raw, raw + n);
+    if (level > 0 && !s.deflater) return std::vector<uint8_t>(raw, raw + n);
     s.bytes.resize(2 * n);
     uint8_t* split = s.bytes.data() + n;
     const size_t half = (n + 1) / 2;
@@ -131,10 +154,10 @@ std::vector<uint8_t> zip_compress(const uint8_t* raw, size_t n, int level) {
     if (n % 2) split[half - 1] = raw[n - 1];
     uint8_t* t = s.bytes.data();
     apply_predictor(split, t, n);
-    // The stream goes into the space `split` held, which is no longer needed.
-    const size_t bound = libdeflate_zlib_compress_bound(s.deflater.get(), n);
-    if (bound > n) s.bytes.resize(n + bound), t = s.bytes.data();
-    const size_t m = libdeflate_zlib_compress(s.deflater.get(), t, n, t + n, bound);
+    // The stream goes into the space `split` held, which is no longer needed; a stream no
+    // smaller than the bytes is not kept, so n bytes of room will do.
+    const size_t m = level > 0 ? libdeflate_zlib_compress(s.deflater.get(), t, n, t + n, n)
+                               : isal_zlib_compress(s, t, n, t + n, n);
     if (m == 0 || m >= n) return std::vector<uint8_t>(raw, raw + n);
     return std::vector<uint8_t>(t + n, t + n + m);
 }

@@ -31,12 +31,6 @@ bool first_sample_only(const ExrChannel& c) {
     return p == "IndexOB" || p == "IndexMA" || p == "Position" || p.rfind("Crypto", 0) == 0;
 }
 
-// A header attribute as the file holds it (not its attribute_overrides).
-std::string header_attribute(const ExrFile& f, const std::string& name) {
-    const OIIO::ParamValue* p = f.specs.empty() ? nullptr : f.specs[0].find_attribute(name);
-    return p ? p->get_string() : "";
-}
-
 Error halves_error(const ExrFile& a, const ExrFile& b, const std::string& why) {
     return Error(Error::Kind::Io, a.path + " and " + b.path + ": " + why);
 }
@@ -109,7 +103,7 @@ std::vector<std::pair<std::string, std::string>> whole_render_attributes(const E
         const std::string key = "cycles." + l.layer + ".samples";
         if (std::any_of(out.begin(), out.end(), [&](const auto& kv) { return kv.first == key; })) continue;
         try {
-            const long n = std::stol(header_attribute(file, key)) + std::stol(header_attribute(*file.second_half, key));
+            const long n = std::stol(file.header_attribute(key)) + std::stol(file.second_half->header_attribute(key));
             out.emplace_back(key, std::to_string(n));
         } catch (const std::exception&) {  // absent or not a number: left as it is
         }
@@ -131,7 +125,7 @@ void check_halves(const ExrFile& a, const ExrFile& b) {
                                          " in the first, " + nb + " in the second)");
     }
     for (const ExrFile* f : {&a, &b})
-        if (!f->chunks || f->specs.size() != 1)
+        if (!f->chunks || f->parts != 1)
             throw Error(Error::Kind::Io, f->path + ": halves must be one-part scanline EXRs, as Blender writes them");
     if (a.chunks->lines_per_chunk(0) != b.chunks->lines_per_chunk(0))
         throw halves_error(a, b, "halves written with different compressions");

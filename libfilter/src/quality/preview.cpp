@@ -1,8 +1,8 @@
 #include "core/error.h"
 #include "quality/preview.h"
+#include "cycles/oiio_module.h"
 
 #include <OpenColorIO/OpenColorIO.h>
-#include <OpenImageIO/imageio.h>
 
 #include <cmath>
 #include <cstdio>
@@ -68,16 +68,11 @@ void write_preview(const std::string& png_path, const Image& rgb, const std::str
             px[i * 3 + c] = (unsigned char)std::lround(v * 255.0f);
         }
     const std::string tmp = temp_path_for(png_path);
-    auto out = OIIO::ImageOutput::create("png");
-    OIIO::ImageSpec spec(im.width, im.height, 3, OIIO::TypeDesc::UINT8);
-    if (!out || !out->open(tmp, spec) || !out->write_image(OIIO::TypeDesc::UINT8, px.data()) ||
-        !out->close()) {
-        std::string why = out ? out->geterror() : "no PNG writer";
-        out.reset();
+    std::string why;
+    if (!oiio_module("writing a PNG preview").write_png(tmp, im.width, im.height, px.data(), why)) {
         std::remove(tmp.c_str());
         throw Error(Error::Kind::Io, png_path + ": cannot write PNG (" + why + ")");
     }
-    out.reset();
     commit_file(tmp, png_path);
 }
 
