@@ -29,24 +29,59 @@ Scratch& scratch() {
 
 // The byte transforms in SSE2, which every x86-64 has; 16 bytes at a time, the tail in scalar.
 
-// t[i] = t[i-1] + t[i] - 128, a running sum: within a vector by four shifted adds, then
-// carried from the last byte of the vector before.
-void undo_predictor(uint8_t* t, size_t n) {
-    if (n < 2) return;
-    const __m128i bias = _mm_set1_epi8(char(-128));
-    __m128i carry = _mm_set1_epi8(char(t[0]));
-    size_t i = 1;
+// Undoing the predictor is a running sum: u[i] = u[i-1] + t[i] - 128, with u[-1] = 128 (so
+// that u[0] = t[0]). Within a vector, four shifted adds; across vectors, the last byte of the
+// one before carried, broadcast by shuffles (no store and reload on the chain).
+inline __m128i running_sum(__m128i t, __m128i carry) {
+    __m128i v = _mm_add_epi8(t, _mm_set1_epi8(char(-128)));
+    v = _mm_add_epi8(v, _mm_slli_si128(v, 1));
+    v = _mm_add_epi8(v, _mm_slli_si128(v, 2));
+    v = _mm_add_epi8(v, _mm_slli_si128(v, 4));
+    v = _mm_add_epi8(v, _mm_slli_si128(v, 8));
+    return _mm_add_epi8(v, carry);
+}
+
+inline __m128i last_byte_everywhere(__m128i v) {
+    const __m128i h = _mm_unpackhi_epi8(v, v);
+    return _mm_shuffle_epi32(_mm_unpackhi_epi16(h, h), 0xFF);
+}
+
+// The running sum's value after t[0 .. n): 128 + sum of (t[i] - 128), mod 256.
+uint8_t running_sum_after(const uint8_t* t, size_t n) {
+    uint64_t sum = 0;
+    size_t i = 0;
+    const __m128i zero = _mm_setzero_si128();
     for (; i + 16 <= n; i += 16) {
-        __m128i v = _mm_add_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(t + i)), bias);
-        v = _mm_add_epi8(v, _mm_slli_si128(v, 1));
-        v = _mm_add_epi8(v, _mm_slli_si128(v, 2));
-        v = _mm_add_epi8(v, _mm_slli_si128(v, 4));
-        v = _mm_add_epi8(v, _mm_slli_si128(v, 8));
-        v = _mm_add_epi8(v, carry);
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(t + i), v);
-        carry = _mm_set1_epi8(char(t[i + 15]));
+        const __m128i s = _mm_sad_epu8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(t + i)), zero);
+        sum += uint64_t(_mm_cvtsi128_si64(s)) + uint64_t(_mm_cvtsi128_si64(_mm_unpackhi_epi64(s, s)));
     }
-    for (; i < n; ++i) t[i] = uint8_t(t[i - 1] + t[i] - 128);
+    for (; i < n; ++i) sum += t[i];
+    return uint8_t(128 + sum - 128 * uint64_t(n));
+}
+
+// out = the even bytes u[0 .. half) and the odd bytes u[half .. n) interleaved, u the running
+// sum of t: both halves' sums in one pass, the second half's carry found beforehand.
+void undo_predictor_interleaved(const uint8_t* t, size_t n, uint8_t* out) {
+    const size_t half = (n + 1) / 2, pairs = n / 2;
+    const uint8_t* lo = t;
+    const uint8_t* hi = t + half;
+    uint8_t cl = 128, ch = running_sum_after(t, half);
+    __m128i carry_lo = _mm_set1_epi8(char(cl)), carry_hi = _mm_set1_epi8(char(ch));
+    size_t i = 0;
+    for (; i + 16 <= pairs; i += 16) {
+        const __m128i a = running_sum(_mm_loadu_si128(reinterpret_cast<const __m128i*>(lo + i)), carry_lo);
+        const __m128i b = running_sum(_mm_loadu_si128(reinterpret_cast<const __m128i*>(hi + i)), carry_hi);
+        carry_lo = last_byte_everywhere(a);
+        carry_hi = last_byte_everywhere(b);
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(out + 2 * i), _mm_unpacklo_epi8(a, b));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(out + 2 * i + 16), _mm_unpackhi_epi8(a, b));
+    }
+    cl = uint8_t(_mm_cvtsi128_si32(carry_lo)), ch = uint8_t(_mm_cvtsi128_si32(carry_hi));
+    for (; i < pairs; ++i) {
+        cl = uint8_t(cl + lo[i] - 128), ch = uint8_t(ch + hi[i] - 128);
+        out[2 * i] = cl, out[2 * i + 1] = ch;
+    }
+    if (n % 2) out[n - 1] = uint8_t(cl + lo[half - 1] - 128);
 }
 
 // out[i] = in[i] - in[i-1] + 128 (out[0] = in[0]).
@@ -61,21 +96,6 @@ void apply_predictor(const uint8_t* in, uint8_t* out, size_t n) {
         _mm_storeu_si128(reinterpret_cast<__m128i*>(out + i), _mm_sub_epi8(_mm_sub_epi8(a, b), bias));
     }
     for (; i < n; ++i) out[i] = uint8_t(in[i] - in[i - 1] + 128);
-}
-
-// out[2i] = lo[i], out[2i+1] = hi[i].
-void interleave(const uint8_t* lo, const uint8_t* hi, uint8_t* out, size_t pairs) {
-    size_t i = 0;
-    for (; i + 16 <= pairs; i += 16) {
-        const __m128i a = _mm_loadu_si128(reinterpret_cast<const __m128i*>(lo + i));
-        const __m128i b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(hi + i));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(out + 2 * i), _mm_unpacklo_epi8(a, b));
-        _mm_storeu_si128(reinterpret_cast<__m128i*>(out + 2 * i + 16), _mm_unpackhi_epi8(a, b));
-    }
-    for (; i < pairs; ++i) {
-        out[2 * i] = lo[i];
-        out[2 * i + 1] = hi[i];
-    }
 }
 
 // lo[i] = in[2i], hi[i] = in[2i+1].
@@ -132,11 +152,8 @@ bool zip_decompress(const uint8_t* in, size_t n, uint8_t* out, size_t out_n) {
     if (!s.inflater ||
         libdeflate_zlib_decompress(s.inflater.get(), in, n, t, out_n, &got) != LIBDEFLATE_SUCCESS || got != out_n)
         return false;
-    undo_predictor(t, out_n);
     // The even bytes are the first half, the odd bytes the second.
-    const size_t half = (out_n + 1) / 2;
-    interleave(t, t + half, out, out_n / 2);
-    if (out_n % 2) out[out_n - 1] = t[half - 1];
+    undo_predictor_interleaved(t, out_n, out);
     return true;
 }
 
