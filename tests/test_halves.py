@@ -112,6 +112,24 @@ class Halves(unittest.TestCase):
             self.assertFalse(os.path.exists(out("refused.exr")), why)
             self.assertEqual(read_bytes(y), before)
 
+    def test_halves_checked_against_their_whole_render(self):
+        a, b = fx("box_16spp_A.exr"), fx("box_16spp_B.exr")
+        r = run("--halves", a, b, "--full", fx("box_16spp.exr"), "-o", out("full_ok.exr"), "-q")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertTrue(os.path.exists(out("full_ok.exr")))
+        # Another render of the frame (4 spp, its own samples), a half, another size: refused.
+        for full, why in ((fx("box_4spp.exr"), "its Combined differs from their mean"),
+                          (a, "its Combined differs from their mean"),
+                          (fx("fog_4spp.exr"), "64x64, the halves are 96x96")):
+            r = run("--halves", a, b, "--full", full, "-o", out("full_refused.exr"), "-q")
+            self.assertEqual(r.returncode, 1, (full, r.stderr))
+            self.assertIn(full + ": not the whole render of " + a + " and " + b, r.stderr)
+            self.assertIn(why, r.stderr)
+            self.assertFalse(os.path.exists(out("full_refused.exr")), full)
+        r = run(fx("box_16spp.exr"), "--full", fx("box_16spp.exr"), "-o", out("full_usage.exr"))
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("--full needs --halves", r.stderr)
+
     def test_a_sequence_of_halves(self):
         # Two '#' patterns: frame N of the first beside frame N of the second.
         seq = out("seq")

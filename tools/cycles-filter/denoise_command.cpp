@@ -132,6 +132,7 @@ json denoise_one(const DenoiseOptions& o, const Job& job, const std::string& lab
         return {{"input_file", input}, {"output_file", output}, {"skipped", "up to date (--resume)"}};
     auto t0 = clock::now();
     lf::PassSet in = job.half_b.empty() ? lf::PassSet(input, o.max_pixels) : lf::PassSet::halves(input, job.half_b, o.max_pixels);
+    if (!job.full.empty()) in.checkWholeRender(job.full, o.max_pixels);
     const double header_ms = ms_since(t0);
     if (shape) {  // a frame of a sequence: like the first
         const FrameShape mine = FrameShape::of(in, input);
@@ -395,6 +396,9 @@ int denoise_main(int argc, char** argv) {
     app.add_flag("--halves", o.halves,
                  "INPUT is two half renders A B of one frame (N/2 samples each, Cycles' sample_offset 0 and N/2): "
                  "the output is their denoised mean, filtered with each pixel's variance measured from them");
+    app.add_option("--full", o.full,
+                   "with --halves: the whole N-sample render too (a file, or a '#' pattern as the halves are); "
+                   "the halves are refused unless their mean is it");
     app.add_option("--frames", o.frames, "frames of a '#' pattern INPUT: 1-48, 1,3,10-20, 1-48x2 (default: those on disk)");
     app.add_flag("--skip-missing", o.skip_missing, "denoise the frames there are; without it a missing frame stops the run");
     app.add_option("--shard", o.shard, "I/N: denoise only the I-th of N equal, contiguous shares of the frames (a farm's tasks)");

@@ -18,6 +18,7 @@ struct DenoiseOptions {
     std::string frames, shard;  // --frames 1-48 for '#' patterns; --shard I/N
     bool skip_missing = false, resume = false;
     bool halves = false;  // INPUT is two half renders A B (Cycles' sample_offset 0 and N/2)
+    std::string full;     // --full: the whole render of the halves, to check them against
     std::string temporal;  // --temporal off|window|online; empty: window for a '#' pattern, off otherwise
     std::vector<std::pair<std::string, std::string>> params;  // filter parameters given, as text
 };

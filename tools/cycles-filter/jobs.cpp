@@ -33,6 +33,8 @@ void check_halves_inputs(const DenoiseOptions& o) {
                                     std::to_string(o.inputs.size()) + " given)");
     if (has_frame_pattern(o.inputs[0]) != has_frame_pattern(o.inputs[1]))
         throw std::invalid_argument("--halves: give both halves as '#' patterns, or neither");
+    if (!o.full.empty() && has_frame_pattern(o.full) != has_frame_pattern(o.inputs[0]))
+        throw std::invalid_argument("--full: give the whole render as a '#' pattern where the halves are, else a file");
 }
 
 }  // namespace
@@ -43,6 +45,7 @@ bool several_outputs(const DenoiseOptions& o) {
 }
 
 JobList expand_jobs(const DenoiseOptions& o) {
+    if (!o.full.empty() && !o.halves) throw std::invalid_argument("--full needs --halves: it is the whole render of the halves");
     if (o.halves) check_halves_inputs(o);
     const std::vector<std::string> inputs = primary_inputs(o);
     const bool patterned = std::any_of(inputs.begin(), inputs.end(), has_frame_pattern);
@@ -55,7 +58,7 @@ JobList expand_jobs(const DenoiseOptions& o) {
     for (const std::string& input : inputs) {
         if (!has_frame_pattern(input)) {
             list.jobs.push_back({input, several_outputs(o) || is_folder_name(o.output) ? into_folder(o.output, input) : o.output,
-                                 half_b, -1, ""});
+                                 half_b, o.full, -1, ""});
             continue;
         }
         const std::vector<int> frames = o.frames.empty() ? frames_on_disk(input) : parse_frames(o.frames);
@@ -67,7 +70,8 @@ JobList expand_jobs(const DenoiseOptions& o) {
                 continue;
             }
             list.jobs.push_back({path, has_frame_pattern(o.output) ? frame_path(o.output, f) : into_folder(o.output, path),
-                                 o.halves ? frame_path(half_b, f) : "", f, input});
+                                 o.halves ? frame_path(half_b, f) : "", o.full.empty() ? "" : frame_path(o.full, f), f,
+                                 input});
         }
     }
     list.total = list.jobs.size();

@@ -13,6 +13,7 @@ namespace cli {
 struct Job {
     std::string input, output;
     std::string half_b;  // --halves: the second half of the render (input is the first)
+    std::string full;    // --full: the whole render the halves must make (checked before denoising)
     int frame = -1;      // the frame number of a '#' pattern INPUT; -1 for a file given as it is
     std::string pattern;  // that INPUT
 };

@@ -91,6 +91,11 @@ LF_API LFPassSet lfReadPassSet(const char* path, int64_t maxPixels);
    one size and channel list, one frame, scene and sample count; halves holding the same
    samples fail when a filter reads them. */
 LF_API LFPassSet lfReadPassSetHalves(const char* pathA, const char* pathB, int64_t maxPixels);
+/* Checks that the EXR at `path` is the whole render whose halves `passSet` was read from
+   (lfReadPassSetHalves): the same size, and each view layer's Combined the mean of theirs
+   to rounding. Fails, naming the files and the difference, where it is not (another render
+   of the frame, another seed). maxPixels as for lfReadPassSet. */
+LF_API void lfCheckPassSetWholeRender(LFPassSet passSet, const char* path, int64_t maxPixels);
 LF_API void lfRetainPassSet(LFPassSet passSet);
 LF_API void lfReleasePassSet(LFPassSet passSet);
 

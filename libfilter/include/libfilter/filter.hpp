@@ -46,6 +46,11 @@ public:
         checkError();
         return p;
     }
+    /// Fails unless `path` is the whole render of these halves (lfCheckPassSetWholeRender).
+    void checkWholeRender(const std::string& path, int64_t maxPixels = 0) const {
+        lfCheckPassSetWholeRender(h_, path.c_str(), maxPixels);
+        checkError();
+    }
     PassSet(const PassSet& o) : h_(o.h_) { lfRetainPassSet(h_); }
     PassSet(PassSet&& o) noexcept : h_(std::exchange(o.h_, nullptr)) {}
     PassSet& operator=(PassSet o) { std::swap(h_, o.h_); return *this; }

@@ -5,6 +5,7 @@
 #include "api/errors.h"
 #include "api/handles.h"
 #include "core/parallel.h"
+#include "cycles/half_renders.h"
 #include "cycles/output_layout.h"
 #include "quality/metrics.h"
 #include "quality/preview.h"
@@ -113,6 +114,15 @@ LFPassSet lfReadPassSetHalves(const char* pathA, const char* pathB, int64_t maxP
         if (!pathA || !*pathA || !pathB || !*pathB) throw invalid("a half's path is empty");
         return pass_set_of(lf::open_exr_halves(pathA, pathB, maxPixels > 0 ? maxPixels : lf::kDefaultMaxPixels));
     }, LFPassSet(nullptr));
+}
+
+void lfCheckPassSetWholeRender(LFPassSet p, const char* path, int64_t maxPixels) {
+    guarded_void([&] {
+        LFPassSetImpl* ps = check(p);
+        if (!path || !*path) throw invalid("the whole render's path is empty");
+        const lf::ExrFile full = lf::open_exr(path, maxPixels > 0 ? maxPixels : lf::kDefaultMaxPixels);
+        lf::check_whole_render(ps->file, full);
+    });
 }
 
 void lfRetainPassSet(LFPassSet p) {

@@ -1,6 +1,8 @@
 #include "cycles/half_renders.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <map>
 #include <string>
 #include <tuple>
@@ -139,6 +141,62 @@ void check_halves(const ExrFile& a, const ExrFile& b) {
             throw halves_error(a, b, "halves of different sample counts in layer '" + l.layer + "' (" +
                                          a.attribute(key) + " and " + b.attribute(key) + ")");
     }
+}
+
+namespace {
+
+// The RGB channels of `pass` in the view layer of `file` matching `l` (empty if it has none).
+std::vector<int> rgb_of(const ExrFile& file, const ViewLayerPasses& l, Pass pass) {
+    for (const ViewLayerPasses& m : file.layers()) {
+        if (m.layer != l.layer || m.view != l.view) continue;
+        auto it = m.passes.find(pass);
+        if (it == m.passes.end() || it->second.size() < 3) return {};
+        std::vector<int> rgb(it->second.begin(), it->second.begin() + 3);
+        return std::find(rgb.begin(), rgb.end(), -1) == rgb.end() ? rgb : std::vector<int>();
+    }
+    return {};
+}
+
+}  // namespace
+
+void check_whole_render(const ExrFile& halves, const ExrFile& full) {
+    if (!halves.second_half)
+        throw Error(Error::Kind::InvalidArgument, halves.path + ": not two halves, so no whole render to check");
+    const std::string names = halves.path + " and " + halves.second_half->path;
+    auto refuse = [&](const std::string& why) {
+        return Error(Error::Kind::Io, full.path + ": not the whole render of " + names + ": " + why);
+    };
+    if (full.width != halves.width || full.height != halves.height)
+        throw refuse(std::to_string(full.width) + "x" + std::to_string(full.height) + ", the halves are " +
+                     std::to_string(halves.width) + "x" + std::to_string(halves.height));
+    const size_t n = size_t(halves.width) * size_t(halves.height);
+    bool compared = false;
+    for (const ViewLayerPasses& l : halves.layers()) {
+        const std::vector<int> mine = rgb_of(halves, l, Pass::Combined), theirs = rgb_of(full, l, Pass::Combined);
+        if (mine.empty()) continue;
+        if (theirs.empty()) throw refuse("it has no Combined in view layer '" + l.display_name() + "'");
+        Image mean(halves.width, halves.height, 3), diff(halves.width, halves.height, 3), whole(full.width, full.height, 3);
+        read_halves(halves, mine, {mean.plane(0), mean.plane(1), mean.plane(2)},
+                    {diff.plane(0), diff.plane(1), diff.plane(2)});
+        read_channels(full, theirs, {whole.plane(0), whole.plane(1), whole.plane(2)});
+        double off = 0.0, spread = 0.0, level = 0.0;  // mean |whole - mean|, |(A - B) / 2|, |whole|
+        for (int c = 0; c < 3; ++c)
+            for (size_t i = 0; i < n; ++i) {
+                const double w = whole.plane(c)[i], m = mean.plane(c)[i], d = diff.plane(c)[i];
+                if (!std::isfinite(w) || !std::isfinite(m) || !std::isfinite(d)) continue;
+                off += std::abs(w - m), spread += std::abs(d), level += std::abs(w);
+            }
+        if (off > 0.1 * spread + 1e-6 * level) {
+            char buf[400];
+            std::snprintf(buf, sizeof buf,
+                          "its Combined differs from their mean by %.3g on average in view layer '%s', where the "
+                          "halves differ from each other by %.3g (another render of the frame, or another seed?)",
+                          off / double(3 * n), l.display_name().c_str(), spread / double(3 * n));
+            throw refuse(buf);
+        }
+        compared = true;
+    }
+    if (!compared) throw refuse("the halves have no Combined pass to compare");
 }
 
 }  // namespace lf

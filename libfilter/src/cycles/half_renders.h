@@ -54,4 +54,11 @@ std::vector<std::pair<std::string, std::string>> whole_render_attributes(const E
 /// same frame, scene and sample count per view layer.
 void check_halves(const ExrFile& a, const ExrFile& b);
 
+/// Throws Error (naming `full` and the halves) unless `full` is the whole render whose two
+/// halves `halves` holds (open_exr_halves): the same size, and each view layer's Combined the
+/// mean of theirs. Rendered with the same seed, the whole render is their mean to rounding;
+/// another render of the frame differs from it by about 1.4 times the halves' own difference
+/// (A - B) / 2, so a mean absolute difference above a tenth of that is refused.
+void check_whole_render(const ExrFile& halves, const ExrFile& full);
+
 }  // namespace lf
