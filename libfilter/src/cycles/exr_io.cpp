@@ -295,7 +295,7 @@ void read_channels(const ExrFile& file, const std::vector<int>& indices, const s
         reads.push_back({c.subimage, c.name, planes[k]});
     }
     std::string error;
-    if (!oiio_module("reading a tiled or deep EXR").read_channels(file.path, file.width, file.height, reads, error))
+    if (!oiio_module("reading " + file.path + " (tiled or deep)").read_channels(file.path, file.width, file.height, reads, error))
         throw io_error(file.path, error);
     if (scans)
         tbb::parallel_for(size_t(0), indices.size(), [&](size_t k) {
@@ -448,7 +448,7 @@ void write_exr_by_strip(const std::string& path, const std::string& tmp, const E
     if (!options.settings.empty()) attributes.emplace_back(kSettingsAttribute, options.settings);
     attributes.insert(attributes.end(), src.attribute_overrides.begin(), src.attribute_overrides.end());
     std::string error;
-    const OiioModule& m = oiio_module("writing the output of a tiled or multi-part EXR");
+    const OiioModule& m = oiio_module("writing " + path + " (from a tiled or multi-part EXR)");
     if (!m.write_exr(src.path, tmp, given, attributes, [&](double f) { progress.report(f); }, error))
         throw io_error(path, error);
 }

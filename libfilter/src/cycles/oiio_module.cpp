@@ -5,6 +5,7 @@
 
 #include <dlfcn.h>
 
+#include <algorithm>
 #include <mutex>
 
 namespace lf {
@@ -22,15 +23,18 @@ std::string own_folder() {
 // Beside libfilter first (an installed copy, the add-on's), then where this build put it,
 // then where it installs.
 std::vector<std::string> candidates() {
-    std::vector<std::string> out;
-    const std::string own = own_folder();
-    if (!own.empty()) out.push_back(own + "/" + kOiioModuleFile);
+    std::vector<std::string> folders = {own_folder()};
 #ifdef LIBFILTER_MODULE_BUILD_DIR
-    out.push_back(std::string(LIBFILTER_MODULE_BUILD_DIR) + "/" + kOiioModuleFile);
+    folders.push_back(LIBFILTER_MODULE_BUILD_DIR);
 #endif
 #ifdef LIBFILTER_MODULE_INSTALL_DIR
-    out.push_back(std::string(LIBFILTER_MODULE_INSTALL_DIR) + "/" + kOiioModuleFile);
+    folders.push_back(LIBFILTER_MODULE_INSTALL_DIR);
 #endif
+    std::vector<std::string> out;
+    for (const std::string& f : folders) {
+        const std::string path = f + "/" + kOiioModuleFile;
+        if (!f.empty() && std::find(out.begin(), out.end(), path) == out.end()) out.push_back(path);
+    }
     return out;
 }
 

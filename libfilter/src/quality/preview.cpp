@@ -69,7 +69,7 @@ void write_preview(const std::string& png_path, const Image& rgb, const std::str
         }
     const std::string tmp = temp_path_for(png_path);
     std::string why;
-    if (!oiio_module("writing a PNG preview").write_png(tmp, im.width, im.height, px.data(), why)) {
+    if (!oiio_module("writing the PNG preview " + png_path).write_png(tmp, im.width, im.height, px.data(), why)) {
         std::remove(tmp.c_str());
         throw Error(Error::Kind::Io, png_path + ": cannot write PNG (" + why + ")");
     }
