@@ -99,18 +99,28 @@ TEST_P(HardCase, ExtremeRangeAndASinglePixelAt1e30) {
             for (int c = 0; c < 3; ++c) in.at(c, x, y) *= std::pow(10.0f, -8.0f + 14.0f * float(x) / 47.0f);
     const Image base = pipeline(GetParam(), in, guides(48, 48, 6));
     for (float v : base.data) ASSERT_TRUE(std::isfinite(v));
+    // The light the return follows where the filters darkened a lit pixel: 0.3 of the input's
+    // 3x3 mean (light_return.h); the spike is no light to follow.
+    auto followed = [&, before = in](int x, int y) {
+        if (!(before.at(1, x, y) > 0.0f)) return base.at(1, x, y);
+        float s = 0.0f;
+        for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx) s += std::max(0.0f, before.at(1, x + dx, y + dy));
+        return std::max(base.at(1, x, y), 0.3f * s / 9.0f);
+    };
     in.at(0, 24, 24) = in.at(1, 24, 24) = in.at(2, 24, 24) = 1e30f;
     const Image out = pipeline(GetParam(), in, guides(48, 48, 6));
     for (float v : out.data) ASSERT_TRUE(std::isfinite(v));
     // No blob: no pixel, the spike's own included, ends up brighter than the 1e6 end of the range
     // by more than a small factor.
     EXPECT_LT(max_of(out), 1e7f) << GetParam();
-    // Its neighbours get at most the light return's bound (8 times their own light) more: a
-    // broken sample is not light to give back.
+    // Its neighbours get at most the light return's bound (8 times the light it follows) more:
+    // a broken sample is not light to give back.
     for (int y = 20; y < 29; ++y)
         for (int x = 20; x < 29; ++x)
             if (!(x == 24 && y == 24)) {
-                EXPECT_LE(out.at(1, x, y), 9.5f * base.at(1, x, y) + 1e-3f) << GetParam() << " " << x << "," << y;
+                EXPECT_LE(out.at(1, x, y), base.at(1, x, y) + 8.5f * followed(x, y) + 1e-3f)
+                    << GetParam() << " " << x << "," << y;
             }
 }
 

@@ -3,6 +3,8 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "core/parallel.h"
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -92,21 +94,81 @@ double total(const Image& im) {
 
 namespace {
 
+// The light the return follows (return_guide): where the filters left a lit pixel darker than
+// this share of the input's light around it, that share. A small bright source whose samples
+// the filters spread thin (a spotlight's apex in a fog) is nearly black in their output, and
+// its light could otherwise only go back to the light around it.
+constexpr float kInputFloor = 0.3f;
+
+// An input value this many times the output's mean (in its channel) or more is a broken
+// sample, not light the return may follow.
+constexpr double kBrokenOverMean = 1e4;
+
+// The 3x3 mean of `p` (W x H; the window clipped at the borders), into `out`.
+void mean3(const float* p, int W, int H, float* out) {
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+        std::vector<float> col(static_cast<size_t>(W));
+        for (int y = rg.begin(); y < rg.end(); ++y) {
+            const int y0 = std::max(0, y - 1), y1 = std::min(H - 1, y + 1);
+            for (int x = 0; x < W; ++x) {
+                float s = 0.0f;
+                for (int yy = y0; yy <= y1; ++yy) s += p[size_t(yy) * W + x];
+                col[size_t(x)] = s;
+            }
+            for (int x = 0; x < W; ++x) {
+                const int x0 = std::max(0, x - 1), x1 = std::min(W - 1, x + 1);
+                float sum = 0.0f;
+                for (int xx = x0; xx <= x1; ++xx) sum += col[size_t(xx)];
+                out[size_t(y) * W + x] = sum / float((x1 - x0 + 1) * (y1 - y0 + 1));
+            }
+        }
+    });
+}
+
+// The filters' output, raised at each pixel the input lights to kInputFloor times the 3x3
+// mean of the input's light (negative, non-finite and broken values as 0). A pixel black in
+// the input gets no floor (black stays black, beside a lit edge too), and a broken sample
+// (kBrokenOverMean times the output's mean) is no light to follow. The same for any thread
+// count.
+Image return_guide(const Image& filtered, const Image& input) {
+    const int W = filtered.width, H = filtered.height;
+    const size_t n = filtered.pixels();
+    Image guide = filtered;
+    Buffer light(n), around(n);
+    for (int c = 0; c < 3; ++c) {
+        const float* in = input.plane(c);
+        float* g = guide.plane(c);
+        double sum = 0.0;  // of the output, which the filters and the repair keep clear of broken samples
+        for (size_t i = 0; i < n; ++i)
+            if (const float v = filtered.plane(c)[i]; std::isfinite(v) && v > 0.0f) sum += v;
+        const double broken = kBrokenOverMean * sum / double(std::max<size_t>(n, 1));
+        parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
+            for (size_t i = b; i < e; ++i)
+                light[i] = std::isfinite(in[i]) && in[i] > 0.0f && double(in[i]) < broken ? in[i] : 0.0f;
+        });
+        mean3(light.data(), W, H, around.data());
+        parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
+            for (size_t i = b; i < e; ++i)
+                if (light[i] > 0.0f) g[i] = std::max(g[i], kInputFloor * around[i]);
+        });
+    }
+    return guide;
+}
+
 // One scale of the return: each pixel's residual res (per channel, n each) goes to the pixels
-// around it in proportion to the light the output has there (the normalised scatter
-// out * K (res / K out), K symmetric): back where light is, never lighting up what is black.
+// around it in proportion to the light the guide has there (the normalised scatter
+// g * K (res / K g), K symmetric): back where light is, never lighting up what is black.
 // No pixel's return raises (or lowers) any pixel around it by more than kMaxGain times its
-// light over all the scales (each takes a third of the bound), the light being the filters'
-// output `filtered`; what it cannot return is left in res for a wider scale. Adds the light
-// returned.
-void return_at(Image& denoised, const Image& filtered, Doubles& res, int radius, std::vector<double>& returned) {
+// light over all the scales (each takes a third of the bound), the light being the guide's;
+// what it cannot return is left in res for a wider scale. Adds the light returned.
+void return_at(Image& denoised, const Image& guide, Doubles& res, int radius, std::vector<double>& returned) {
     const int W = denoised.width, H = denoised.height;
     const double peak = centre_weight(radius);
     const size_t n = denoised.pixels(), chunk = size_t(W) * 16, chunks = (n + chunk - 1) / chunk;
     Doubles light(n), r(n);  // each written in full before it is read
     for (int c = 0; c < 3; ++c) {
         float* out = denoised.plane(c);
-        const float* base = filtered.plane(c);
+        const float* base = guide.plane(c);
         double* rc = res.data() + size_t(c) * n;
         tbb::parallel_for(size_t(0), chunks, [&](size_t k) {
             for (size_t i = k * chunk; i < std::min(n, (k + 1) * chunk); ++i) light[i] = std::max(0.0, double(base[i]));
@@ -144,9 +206,9 @@ LightReturn return_light(Image& denoised, const Image& input, int radius) {
         std::vector<double> returned(3 * chunks, 0.0);  // per chunk: the same sum for any thread count
         for (int c = 0; c < 3; ++c)
             for (size_t i = 0; i < n; ++i) res[size_t(c) * n + i] = double(input.plane(c)[i]) - double(denoised.plane(c)[i]);
-        const Image filtered = denoised;
+        const Image guide = return_guide(denoised, input);
         for (int scale = radius, k = 0; k < kScales; ++k, scale *= 2) {
-            return_at(denoised, filtered, res, scale, returned);
+            return_at(denoised, guide, res, scale, returned);
             double left = 0.0;
             for (double v : res) left += std::abs(v);
             if (left <= 1e-6 * std::abs(lr.input_total)) break;  // (nearly) all of it went back

@@ -20,8 +20,10 @@ struct LightReturn {
 /// blurred by three boxes of `radius` pixels (about a Gaussian of sigma = radius), in its
 /// normalised-scatter form, so that the light returned is the residual's total exactly and the
 /// output's total is the input's. Scales under the radius (noise, detail) stay the filter's.
-/// The light goes back in proportion to the output's light around it, and no pixel's return
-/// may change another pixel by more than 8 times its light; what a neighbourhood cannot take
+/// The light goes back in proportion to the output's light around it (raised, where the
+/// filters left a lit pixel far darker than its input around it, to 0.3 of the input's 3x3
+/// mean), and no
+/// pixel's return may change another pixel by more than 8 times its light; what a neighbourhood cannot take
 /// goes back at twice and four times the radius, and what is left then is held back (and
 /// counted): a broken sample is not light to give back.
 /// radius 0 returns nothing. RGB only; the same result for any thread count.
