@@ -99,14 +99,19 @@ TEST_P(HardCase, ExtremeRangeAndASinglePixelAt1e30) {
             for (int c = 0; c < 3; ++c) in.at(c, x, y) *= std::pow(10.0f, -8.0f + 14.0f * float(x) / 47.0f);
     const Image base = pipeline(GetParam(), in, guides(48, 48, 6));
     for (float v : base.data) ASSERT_TRUE(std::isfinite(v));
-    // The light the return follows where the filters darkened a lit pixel: 0.3 of the input's
-    // 3x3 mean (light_return.h); the spike is no light to follow.
+    // The light the return follows where the filters darkened a lit pixel, or one whose 3x3
+    // window is mostly lit: 0.2 of the input's 3x3 mean (light_return.h); the spike is no
+    // light to follow.
     auto followed = [&, before = in](int x, int y) {
-        if (!(before.at(1, x, y) > 0.0f)) return base.at(1, x, y);
         float s = 0.0f;
+        int lit = 0;
         for (int dy = -1; dy <= 1; ++dy)
-            for (int dx = -1; dx <= 1; ++dx) s += std::max(0.0f, before.at(1, x + dx, y + dy));
-        return std::max(base.at(1, x, y), 0.3f * s / 9.0f);
+            for (int dx = -1; dx <= 1; ++dx) {
+                const float v = before.at(1, x + dx, y + dy);
+                s += std::max(0.0f, v), lit += v > 0.0f;
+            }
+        if (!(before.at(1, x, y) > 0.0f) && lit < 5) return base.at(1, x, y);
+        return std::max(base.at(1, x, y), 0.2f * s / 9.0f);
     };
     in.at(0, 24, 24) = in.at(1, 24, 24) = in.at(2, 24, 24) = 1e30f;
     const Image out = pipeline(GetParam(), in, guides(48, 48, 6));

@@ -98,7 +98,7 @@ namespace {
 // this share of the input's light around it, that share. A small bright source whose samples
 // the filters spread thin (a spotlight's apex in a fog) is nearly black in their output, and
 // its light could otherwise only go back to the light around it.
-constexpr float kInputFloor = 0.3f;
+constexpr float kInputFloor = 0.2f;
 
 // An input value this many times the output's mean (in its channel) or more is a broken
 // sample, not light the return may follow.
@@ -125,16 +125,17 @@ void mean3(const float* p, int W, int H, float* out) {
     });
 }
 
-// The filters' output, raised at each pixel the input lights to kInputFloor times the 3x3
-// mean of the input's light (negative, non-finite and broken values as 0). A pixel black in
-// the input gets no floor (black stays black, beside a lit edge too), and a broken sample
+// The filters' output, raised to kInputFloor times the 3x3 mean of the input's light
+// (negative, non-finite and broken values as 0) at each pixel the input lights, or whose 3x3
+// window it mostly lights (a sparse source's samples with the pixels between them). A black
+// pixel beside a lit edge gets no floor (black stays black), and a broken sample
 // (kBrokenOverMean times the output's mean) is no light to follow. The same for any thread
 // count.
 Image return_guide(const Image& filtered, const Image& input) {
     const int W = filtered.width, H = filtered.height;
     const size_t n = filtered.pixels();
     Image guide = filtered;
-    Buffer light(n), around(n);
+    Buffer light(n), around(n), lit(n), share(n);
     for (int c = 0; c < 3; ++c) {
         const float* in = input.plane(c);
         float* g = guide.plane(c);
@@ -146,10 +147,14 @@ Image return_guide(const Image& filtered, const Image& input) {
             for (size_t i = b; i < e; ++i)
                 light[i] = std::isfinite(in[i]) && in[i] > 0.0f && double(in[i]) < broken ? in[i] : 0.0f;
         });
+        parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
+            for (size_t i = b; i < e; ++i) lit[i] = light[i] > 0.0f ? 1.0f : 0.0f;
+        });
         mean3(light.data(), W, H, around.data());
+        mean3(lit.data(), W, H, share.data());
         parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
             for (size_t i = b; i < e; ++i)
-                if (light[i] > 0.0f) g[i] = std::max(g[i], kInputFloor * around[i]);
+                if (light[i] > 0.0f || share[i] >= 0.5f) g[i] = std::max(g[i], kInputFloor * around[i]);
         });
     }
     return guide;

@@ -21,7 +21,7 @@ struct LightReturn {
 /// normalised-scatter form, so that the light returned is the residual's total exactly and the
 /// output's total is the input's. Scales under the radius (noise, detail) stay the filter's.
 /// The light goes back in proportion to the output's light around it (raised, where the
-/// filters left a lit pixel far darker than its input around it, to 0.3 of the input's 3x3
+/// filters left a lit pixel far darker than its input around it, to 0.2 of the input's 3x3
 /// mean), and no
 /// pixel's return may change another pixel by more than 8 times its light; what a neighbourhood cannot take
 /// goes back at twice and four times the radius, and what is left then is held back (and
