@@ -19,11 +19,18 @@ AutoChoice choose_auto(Pass light, double noise, float strength) {
     }
     const bool direct = light == Pass::DiffDir || light == Pass::GlossDir || light == Pass::TransDir ||
                         light == Pass::SubsurfaceDir || light == Pass::VolumeDir;
+    // A volume has no guides of its own: the normals, depths and albedo are those of the
+    // surfaces behind it, which stop nothing inside it, so only the luminance term bounds the
+    // levels' reach there: one level less.
+    const bool volume = light == Pass::VolumeDir || light == Pass::VolumeInd;
     int levels = int(std::lround(2.0 + std::log2(n / 0.05)));
-    levels = std::clamp(levels - (direct ? 1 : 0), 1, 5);
+    levels = std::clamp(levels - (direct ? 1 : 0) - (volume ? 1 : 0), 1, 5);
     c.levels = levels;
-    std::snprintf(buf, sizeof buf, "relative noise %.3g: atrous with %d levels%s", noise, levels,
-                  direct ? " (direct light: one level less)" : "");
+    const char* why = direct && volume ? " (direct light in a volume: two levels less)"
+                      : direct         ? " (direct light: one level less)"
+                      : volume         ? " (a volume: one level less)"
+                                       : "";
+    std::snprintf(buf, sizeof buf, "relative noise %.3g: atrous with %d levels%s", noise, levels, why);
     c.why = buf;
     return c;
 }

@@ -20,7 +20,8 @@ constexpr double kNoiseFreeLevel = 0.03;
 
 /// Levels grow with the log of the noise (each level doubles the kernel's reach and roughly
 /// halves the noise's standard deviation); direct light, which Cycles samples with next-event
-/// estimation and so is smoother and sharper, gets one level less than indirect light.
+/// estimation and so is smoother and sharper, gets one level less than indirect light, and a
+/// volume's light, which no guide pass sees, one level less again.
 /// `strength` scales the noise level the choice is made from.
 AutoChoice choose_auto(Pass light, double relative_noise, float strength = 1.0f);
 
