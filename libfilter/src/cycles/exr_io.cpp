@@ -60,19 +60,11 @@ OIIO::TypeDesc type_of(ExrPixel p) {
     return p == ExrPixel::Half ? OIIO::TypeHalf : p == ExrPixel::Uint ? OIIO::TypeUInt : OIIO::TypeFloat;
 }
 
-// Core's index of each of the file's channels within its part.
-std::vector<int> core_indices(const ExrFile& f) {
-    std::vector<int> out;
-    for (const ExrChannel& c : f.channels) out.push_back(c.index);
-    return out;
-}
-
 // read_channels through Core: each part's chunks decoded in parallel, straight into the
 // planes; the planes of an index asked for twice are copied from the first.
 void read_channels_by_chunk(const ExrFile& file, const std::vector<int>& indices, const std::vector<float*>& planes,
                             std::vector<ValueScan>* scans) {
     const ExrChunkReader& r = *file.chunks;
-    const std::vector<int> core = core_indices(file);
     const size_t W = size_t(file.width);
     std::vector<std::pair<size_t, size_t>> copies;  // (k, from k)
     for (int part = 0; part < r.parts(); ++part) {
@@ -80,7 +72,7 @@ void read_channels_by_chunk(const ExrFile& file, const std::vector<int>& indices
         std::vector<size_t> ks;  // the indices[k] read from this part
         for (size_t k = 0; k < indices.size(); ++k) {
             if (indices[k] < 0 || file.channels.at(size_t(indices[k])).subimage != part) continue;
-            float*& slot = dst[size_t(core[size_t(indices[k])])];
+            float*& slot = dst[size_t(file.channels[size_t(indices[k])].index)];
             if (slot) {
                 const size_t from = size_t(std::find(planes.begin(), planes.end(), slot) - planes.begin());
                 copies.push_back({k, from});
@@ -117,7 +109,6 @@ void read_channels_by_chunk(const ExrFile& file, const std::vector<int>& indices
 void combine_half_b(const ExrFile& half_b, const std::vector<HalfCombine>& rules, const std::vector<float*>& a,
                     const std::vector<float*>& diff) {
     const ExrChunkReader& r = *half_b.chunks;
-    const std::vector<int> core = core_indices(half_b);
     const size_t W = size_t(half_b.width), lines = size_t(r.lines_per_chunk(0));
     tbb::enumerable_thread_specific<Buffer> scratch;
     tbb::parallel_for(0, r.chunk_count(0), [&](int c) {
@@ -129,7 +120,7 @@ void combine_half_b(const ExrFile& half_b, const std::vector<HalfCombine>& rules
         for (size_t i = 0; i < a.size(); ++i) {
             if (!a[i]) continue;
             float* b = buf.data() + i * lines * W;
-            dst[size_t(core[i])] = b;
+            dst[size_t(half_b.channels[i].index)] = b;
             b_rows[i] = b;
             a_rows[i] = a[i] + y0 * W;
             if (diff[i]) d_rows[i] = diff[i] + y0 * W;
@@ -347,11 +338,10 @@ void decode_unit(const ExrChunkReader& in, const std::vector<bool>& wanted, int 
 void write_exr_by_chunk(const std::string& tmp, const ExrFile& src, const std::vector<OutChannel>& planes,
                         const ProgressSink& progress, const WriteOptions& options) {
     const ExrChunkReader& in = *src.chunks;
-    const std::vector<int> core = core_indices(src);
     std::vector<ExrChunkChannel> channels;
     std::map<std::string, const float*> given;
     for (size_t i = 0; i < src.channels.size(); ++i)
-        channels.push_back({src.channels[i].name, in.channels(0)[size_t(core[i])].type});
+        channels.push_back({src.channels[i].name, in.channels(0)[size_t(src.channels[i].index)].type});
     for (const OutChannel& p : planes) {
         if (!given.count(p.name) && std::none_of(channels.begin(), channels.end(),
                                                  [&](const ExrChunkChannel& c) { return c.name == p.name; }))
@@ -386,8 +376,9 @@ void write_exr_by_chunk(const std::string& tmp, const ExrFile& src, const std::v
         const std::vector<HalfCombine> by_file = half_rules(src);
         rules.resize(in_list.size());
         for (size_t i = 0; i < by_file.size(); ++i) {
-            rules[size_t(core[i])] = by_file[i];
-            if (by_file[i].colour >= 0) rules[size_t(core[i])].colour = core[size_t(by_file[i].colour)];
+            const int at = src.channels[i].index;
+            rules[size_t(at)] = by_file[i];
+            if (by_file[i].colour >= 0) rules[size_t(at)].colour = src.channels[size_t(by_file[i].colour)].index;
         }
         for (size_t i = 0; i < in_list.size(); ++i)
             if (wanted[i] && rules[i].rule == HalfCombine::Rule::ColourWeighted) wanted[size_t(rules[i].colour)] = true;

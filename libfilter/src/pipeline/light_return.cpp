@@ -4,6 +4,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/parallel.h"
+#include "pipeline/statistics.h"
 
 #include <algorithm>
 #include <cmath>
@@ -104,27 +105,6 @@ constexpr float kInputFloor = 0.2f;
 // sample, not light the return may follow.
 constexpr double kBrokenOverMean = 1e4;
 
-// The 3x3 mean of `p` (W x H; the window clipped at the borders), into `out`.
-void mean3(const float* p, int W, int H, float* out) {
-    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-        std::vector<float> col(static_cast<size_t>(W));
-        for (int y = rg.begin(); y < rg.end(); ++y) {
-            const int y0 = std::max(0, y - 1), y1 = std::min(H - 1, y + 1);
-            for (int x = 0; x < W; ++x) {
-                float s = 0.0f;
-                for (int yy = y0; yy <= y1; ++yy) s += p[size_t(yy) * W + x];
-                col[size_t(x)] = s;
-            }
-            for (int x = 0; x < W; ++x) {
-                const int x0 = std::max(0, x - 1), x1 = std::min(W - 1, x + 1);
-                float sum = 0.0f;
-                for (int xx = x0; xx <= x1; ++xx) sum += col[size_t(xx)];
-                out[size_t(y) * W + x] = sum / float((x1 - x0 + 1) * (y1 - y0 + 1));
-            }
-        }
-    });
-}
-
 // The filters' output, raised to kInputFloor times the 3x3 mean of the input's light
 // (negative, non-finite and broken values as 0) at each pixel the input lights, or whose 3x3
 // window it mostly lights (a sparse source's samples with the pixels between them). A black
@@ -135,7 +115,7 @@ Image return_guide(const Image& filtered, const Image& input) {
     const int W = filtered.width, H = filtered.height;
     const size_t n = filtered.pixels();
     Image guide = filtered;
-    Buffer light(n), around(n), lit(n), share(n);
+    Buffer light(n), lit(n);
     for (int c = 0; c < 3; ++c) {
         const float* in = input.plane(c);
         float* g = guide.plane(c);
@@ -144,14 +124,12 @@ Image return_guide(const Image& filtered, const Image& input) {
             if (const float v = filtered.plane(c)[i]; std::isfinite(v) && v > 0.0f) sum += v;
         const double broken = kBrokenOverMean * sum / double(std::max<size_t>(n, 1));
         parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
-            for (size_t i = b; i < e; ++i)
+            for (size_t i = b; i < e; ++i) {
                 light[i] = std::isfinite(in[i]) && in[i] > 0.0f && double(in[i]) < broken ? in[i] : 0.0f;
+                lit[i] = light[i] > 0.0f ? 1.0f : 0.0f;
+            }
         });
-        parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
-            for (size_t i = b; i < e; ++i) lit[i] = light[i] > 0.0f ? 1.0f : 0.0f;
-        });
-        mean3(light.data(), W, H, around.data());
-        mean3(lit.data(), W, H, share.data());
+        const Buffer around = box_mean(light, W, H, 1), share = box_mean(lit, W, H, 1);
         parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
             for (size_t i = b; i < e; ++i)
                 if (light[i] > 0.0f || share[i] >= 0.5f) g[i] = std::max(g[i], kInputFloor * around[i]);

@@ -20,6 +20,10 @@ float kth_smallest(const std::vector<float>& v, size_t k);
 /// Mean of |v| over the plane (where `mask` is set, if given), the same for any thread count.
 double mean_abs(const Buffer& v);
 double mean_abs(const float* v, size_t n, const unsigned char* mask = nullptr);
+/// The mean of v (W x H) over each pixel's (2r+1)^2 neighbourhood, clipped at the borders:
+/// rows, then columns, each sum over its taps in order (vectorised along the rows); the same
+/// for any thread count.
+Buffer box_mean(const Buffer& v, int W, int H, int r);
 /// term_luminance, and its mean_abs where the mask is set, in one pass (the same values).
 Buffer term_luminance(const Image& stack, int k, const unsigned char* mask, float outside, double& mean_abs_on_mask);
 

@@ -8,42 +8,6 @@
 
 namespace lf {
 
-namespace {
-
-// The mean over each pixel's (2r+1)^2 neighbourhood (clipped at the borders), rows then
-// columns; each sum taken over its taps in order, tap by tap across a whole row (so that the
-// inner loops run along memory, in vectors).
-Buffer box_mean(const Buffer& v, int W, int H, int r) {
-    Buffer rows(v.size()), out(v.size());
-    auto span = [r](int at, int size) { return float(std::min(size - 1, at + r) - std::max(0, at - r) + 1); };
-    parallel_chunks(size_t(H), 1, [&](size_t b, size_t e) {
-        for (size_t y = b; y < e; ++y) {
-            const float* in = v.data() + y * W;
-            float* o = rows.data() + y * W;
-            std::fill(o, o + W, 0.0f);
-            for (int k = -r; k <= r; ++k)
-                for (int x = std::max(0, -k); x < std::min(W, W - k); ++x) o[x] += in[x + k];
-            for (int x = 0; x < W; ++x) o[x] /= span(x, W);
-        }
-    });
-    parallel_chunks(size_t(H), 1, [&](size_t b, size_t e) {
-        for (size_t y = b; y < e; ++y) {
-            float* o = out.data() + y * W;
-            std::fill(o, o + W, 0.0f);
-            const int y0 = std::max(0, int(y) - r), y1 = std::min(H - 1, int(y) + r);
-            for (int k = y0; k <= y1; ++k) {
-                const float* in = rows.data() + size_t(k) * W;
-                for (int x = 0; x < W; ++x) o[x] += in[x];
-            }
-            const float n = float(y1 - y0 + 1);
-            for (int x = 0; x < W; ++x) o[x] /= n;
-        }
-    });
-    return out;
-}
-
-}  // namespace
-
 LightBounds light_bounds(const Image& stack, int radius) {
     LightBounds b;
     b.radius = radius;
