@@ -26,7 +26,7 @@
 
 namespace {
 
-const char* kTypes[] = {"separable", "atrous", "manifold", "bilateral", "auto"};
+const char* kTypes[] = {"separable", "atrous", "manifold", "bilateral", "auto", "regression"};
 
 // The first view layer of `f`, loaded.
 lf::LoadedViewLayer first_layer(const lf::ExrFile& f) { return lf::load_view_layer(f, f.layers().at(0)); }
@@ -84,7 +84,7 @@ void BM_FilterHalves(benchmark::State& state) {
     time_filter(state, in);
 }
 BENCHMARK(BM_FilterHalves)
-    ->ArgsProduct({{1, 4}, {2}})
+    ->ArgsProduct({{1, 4, 5}, {2}})
     ->ArgNames({"filter", "threads"})
     ->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); })
     ->Unit(benchmark::kMillisecond)
@@ -183,7 +183,7 @@ BENCHMARK(BM_LendFrame)
     ->MinTime(1.0);
 
 BENCHMARK(BM_Filter)
-    ->ArgsProduct({{0, 1, 2, 3, 4}, {1, 2}})
+    ->ArgsProduct({{0, 1, 2, 3, 4, 5}, {1, 2}})
     ->ArgNames({"filter", "threads"})
     // With --benchmark_repetitions, the fastest run besides the mean: on a shared machine the
     // other tenants only ever add time, so the minimum is the figure that repeats.

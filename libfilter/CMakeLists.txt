@@ -36,6 +36,7 @@ add_library(filter_core STATIC
   src/filters/bilateral.cpp
   src/filters/separable.cpp
   src/filters/atrous.cpp
+  src/filters/regression.cpp
   src/filters/manifold.cpp
   src/filters/auto.cpp
   src/quality/metrics.cpp

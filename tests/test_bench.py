@@ -37,7 +37,7 @@ class Bench(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         b = json.load(open(os.path.join(OUT, "bench.json")))
         halves = {m["filter"]: m for m in b["measurements"] if m["setting"].endswith(", halves")}
-        self.assertEqual(set(halves), {"auto", "separable", "atrous", "manifold", "bilateral"})
+        self.assertEqual(set(halves), {"auto", "separable", "atrous", "manifold", "bilateral", "regression"})
         self.assertEqual({m["spp"] for m in halves.values()}, {16})  # box_4spp has no halves
         md = open(os.path.join(OUT, "bench.md")).read()
         self.assertIn("## Two halves against one render of the same samples", md)
@@ -54,7 +54,7 @@ class Bench(unittest.TestCase):
             self.assertIn(key, b)
         self.assertIn("cpu", b["machine"])
         filters = {m["filter"] for m in b["measurements"]}
-        self.assertEqual(filters, {"raw", "auto", "separable", "atrous", "manifold", "bilateral"})
+        self.assertEqual(filters, {"raw", "auto", "separable", "atrous", "manifold", "bilateral", "regression"})
         for m in b["measurements"]:
             self.assertEqual(m["scene"], "box")
             self.assertIn(m["spp"], (4, 16))

@@ -5,6 +5,7 @@ usage: test_halves.py CYCLES_FILTER FIXTURES_DIR SCRATCH_DIR
 """
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -78,6 +79,26 @@ class Halves(unittest.TestCase):
         self.assertAlmostEqual(rep["input"]["relmse"], single["input"]["relmse"], delta=1e-3 * single["input"]["relmse"])
         self.assertLess(rep["output"]["relmse"], rep["input"]["relmse"] / 2, rep)
         self.assertLess(abs(rep["output"]["bias"]), 0.015, rep)
+
+    def test_regression_chooses_its_window_per_pixel_from_the_halves(self):
+        def regression(*inputs):
+            r = run(*inputs, "-o", out("reg.exr"), "--json", "--filter", "regression",
+                    "--reference", fx("box_reference.exr"))
+            self.assertEqual(r.returncode, 0, r.stderr)
+            rep = json.loads(r.stdout)
+            notes = {t["pass"]: t["note"] for t in rep["layers"][0]["terms"] if t.get("filtered")}
+            return rep, notes
+        halves, notes = regression("--halves", fx("box_16spp_A.exr"), fx("box_16spp_B.exr"))
+        self.assertIn("DiffInd", notes)
+        shares = re.findall(r"(\d+) at (\d+)%", notes["DiffInd"])
+        self.assertEqual(len(shares), 2, notes)  # a window and one half as wide
+        self.assertEqual(int(shares[1][0]), int(shares[0][0]) // 2)
+        self.assertAlmostEqual(sum(int(p) for _, p in shares), 100, delta=1)
+        self.assertLess(halves["output"]["relmse"], halves["input"]["relmse"] / 2, halves)
+        self.assertLess(abs(halves["output"]["bias"]), 0.015, halves)
+        one, notes = regression(fx("box_16spp.exr"))  # one render: one window
+        self.assertEqual(len(re.findall(r"(\d+) at (\d+)%", notes["DiffInd"])), 1, notes)
+        self.assertLess(one["output"]["relmse"], one["input"]["relmse"] / 2, one)
 
     def test_bilateral_takes_each_terms_noise_from_the_halves(self):
         r = self.halves("-o", out("bil.exr"), "--filter", "bilateral", "--json")

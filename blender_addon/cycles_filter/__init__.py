@@ -49,6 +49,7 @@ FILTERS = [
     ("separable", "Separable Bilateral", "Fast separable cross-bilateral filter"),
     ("bilateral", "Bilateral", "Full cross-bilateral filter (slow, reference)"),
     ("manifold", "Manifold", "Depth-layered filtering, keeps foreground and background apart"),
+    ("regression", "Regression", "Per-pixel linear fit of the light on albedo, normal and depth (NFOR-like)"),
 ]
 
 

@@ -24,7 +24,7 @@ using lf::test::noise_image;
 using lf::test::random_guides;
 
 namespace {
-const char* kTypes[] = {"bilateral", "separable", "atrous", "manifold", "auto"};
+const std::vector<const char*> kTypes = lf::test::every_filter();
 
 std::string fixture(const std::string& n) { return std::string(LF_FIXTURES) + "/" + n; }
 
@@ -519,7 +519,7 @@ TEST(Light, EveryFilterKeepsTheMeanOfAVolumeAndAnInterior) {
     };
     for (const char* render : {"fog_4spp.exr", "interior_4spp.exr"}) {
         ExrFile f = open_exr(fixture(render));
-        for (const char* type : {"auto", "bilateral", "separable", "atrous", "manifold"}) {
+        for (const char* type : kTypes) {
             FilterSettings s;
             s.type = type;
             const ViewLayerResult r = denoise_view_layer(f, f.layers().at(0), s, false);

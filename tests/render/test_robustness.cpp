@@ -10,13 +10,14 @@
 #include "filters/bilateral.h"
 #include "pipeline/view_layer_denoiser.h"
 #include "quality/metrics.h"
+#include "support/filter_one.h"
 #include "support/synthetic.h"
 
 using namespace lf;
 namespace fs = std::filesystem;
 
 namespace {
-const char* kTypes[] = {"bilateral", "separable", "atrous", "manifold", "auto"};
+const std::vector<const char*> kTypes = lf::test::every_filter();
 std::string fixture(const std::string& n) { return std::string(LF_FIXTURES) + "/" + n; }
 
 Guides guides(int w, int h, unsigned seed) { return lf::test::random_guides(w, h, seed, 0.2f, 0.8f, 1.0f); }

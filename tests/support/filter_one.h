@@ -2,10 +2,18 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "filters/run_filter.h"
 
 namespace lf::test {
+
+/// Every filter type's name, in the registry's order: what the tests run on each filter.
+inline std::vector<const char*> every_filter() {
+    std::vector<const char*> names;
+    for (const FilterTypeSpec& t : kFilterTypes) names.push_back(t.name);
+    return names;
+}
 
 /// The filtered illumination of one term; empty where auto left it as is. `note` receives
 /// what was chosen and why.

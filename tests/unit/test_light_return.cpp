@@ -6,6 +6,7 @@
 
 #include "pipeline/light_return.h"
 #include "pipeline/view_layer_denoiser.h"
+#include "support/filter_one.h"
 
 using namespace lf;
 
@@ -64,7 +65,7 @@ TEST(LightReturn, EveryFilterKeepsTheLightOfSparseSamplesOverBlack) {
     const Image samples = sparse_samples(64, 64, 50.0f, 7);
     const double expected = mean_rgb(samples);
     ASSERT_GT(expected, 0.3);
-    for (const char* type : {"auto", "bilateral", "separable", "atrous", "manifold"}) {
+    for (const char* type : lf::test::every_filter()) {
         FilterSettings s;
         s.type = type;
         s.fireflies.mode = FireflyMode::Off;  // every sample here is a lone bright pixel

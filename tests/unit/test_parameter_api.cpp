@@ -20,9 +20,10 @@ LFParamInfo info_of(const char* type, const std::string& name) {
 }  // namespace
 
 TEST(ParameterApi, ListsTypesAndTheirParameters) {
-    ASSERT_EQ(lfGetFilterTypeCount(), 5);
+    ASSERT_EQ(lfGetFilterTypeCount(), 6);
     EXPECT_STREQ(lfGetFilterTypeName(0), "auto");
-    EXPECT_EQ(lfGetFilterTypeName(5), nullptr);
+    EXPECT_STREQ(lfGetFilterTypeName(5), "regression");
+    EXPECT_EQ(lfGetFilterTypeName(6), nullptr);
     EXPECT_NE(std::string(lfGetFilterTypeDoc(3)).find("Dammertz"), std::string::npos);
     const LFParamInfo radius = info_of("bilateral", "radius");
     ASSERT_NE(radius.name, nullptr);
@@ -30,6 +31,8 @@ TEST(ParameterApi, ListsTypesAndTheirParameters) {
     EXPECT_EQ(radius.minValue, 0);
     EXPECT_EQ(radius.maxValue, 64);
     EXPECT_EQ(info_of("atrous", "radius").name, nullptr);  // atrous takes no radius
+    EXPECT_EQ(info_of("regression", "radius").minValue, 1);  // its own spec: the widest window
+    EXPECT_EQ(info_of("regression", "sigma_depth").name, nullptr);
     EXPECT_EQ(info_of("atrous", "sigma_depth").defaultValue, 1.0);
     EXPECT_EQ(info_of("bilateral", "sigma_depth").defaultValue, 0.05);
     const LFParamInfo albedo = info_of("auto", "sigma_albedo");

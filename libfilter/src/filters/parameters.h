@@ -12,8 +12,8 @@
 namespace lf {
 
 /// The filter types, in the order the registry lists them.
-enum class FilterKind { Auto, Bilateral, Separable, Atrous, Manifold };
-constexpr int kFilterKinds = 5;
+enum class FilterKind { Auto, Bilateral, Separable, Atrous, Manifold, Regression };
+constexpr int kFilterKinds = 6;
 
 /// A set of filter kinds, one bit per kind.
 using FilterMask = unsigned;
@@ -23,6 +23,9 @@ constexpr FilterMask kEveryFilter = (1u << kFilterKinds) - 1;
 constexpr FilterMask kBilateralFamily = bit(FilterKind::Bilateral) | bit(FilterKind::Separable) | bit(FilterKind::Manifold);
 /// The a-trous family: atrous, and auto, which sizes a-trous to the noise.
 constexpr FilterMask kAtrousFamily = bit(FilterKind::Atrous) | bit(FilterKind::Auto);
+/// The filters over the albedo and normal planes of the a-trous sigmas that take a per-pixel
+/// variance and each term's mask: the a-trous family and the regression filter.
+constexpr FilterMask kSurfaceGuided = kAtrousFamily | bit(FilterKind::Regression);
 
 struct FilterTypeSpec {
     FilterKind kind;
@@ -45,6 +48,11 @@ inline constexpr FilterTypeSpec kFilterTypes[kFilterKinds] = {
     {FilterKind::Manifold, "manifold",
      "soft depth slices, each filtered by the separable filter and composited (Bauszat et al. "
      "2015): for depth of field"},
+    {FilterKind::Regression, "regression",
+     "per pixel, a first-order regression of the illumination on albedo, normal and depth (in units "
+     "of sigma_albedo, sigma_normal) over a window sized to each pass's noise, samples weighted by "
+     "their variance (as in NFOR, Bitterli et al. 2016); with two halves, the window (that or half "
+     "as wide) chosen per pixel by how well a half's fit predicts the other half"},
 };
 
 enum class ParamType { Int, Float, String };
@@ -116,6 +124,9 @@ inline constexpr ParamSpec kParams[] = {
     // The cross-bilateral family.
     {ParamId::Radius, "radius", ParamType::Int, kBilateralFamily, 6, 0, 64, kNone, ParamRole::Filter,
      "half width of the window, pixels"},
+    {ParamId::Radius, "radius", ParamType::Int, bit(FilterKind::Regression), 8, 1, 64, kNone, ParamRole::Filter,
+     "the widest window a pixel's model is fitted over, half width in pixels; each light pass's is "
+     "the one whose samples bring its measured noise down to 3%"},
     {ParamId::SigmaSpatial, "sigma_spatial", ParamType::Float, kBilateralFamily, 0, 0, kBig, kNone, ParamRole::Filter,
      "spatial standard deviation, pixels; 0 means radius / 2"},
     {ParamId::SigmaColor, "sigma_color", ParamType::Float, kBilateralFamily, 3, 0, kBig, kNone, ParamRole::Filter,

@@ -1,11 +1,13 @@
 #include "filters/run_filter.h"
 
 #include <algorithm>
+#include <cstdio>
 
 #include "filters/atrous.h"
 #include "filters/auto.h"
 #include "filters/bilateral.h"
 #include "filters/manifold.h"
+#include "filters/regression.h"
 #include "filters/separable.h"
 #include "pipeline/noise.h"
 
@@ -68,6 +70,30 @@ void run_auto(const StackJob& j, StackResult& r) {
     if (any) run_atrous(j, r.levels, r);
 }
 
+// regression: each term's widest window from its own noise; a term left as is passes through.
+void run_regression(const StackJob& j, StackResult& r) {
+    const std::vector<float> noise = term_noise(j);
+    std::vector<RegressionTerm> terms;
+    for (size_t k = 0; k < j.terms.size(); ++k)
+        terms.push_back({regression_radius(noise[k], j.s.regression.radius), j.masks[k], j.variances[k],
+                         j.terms[k].half_difference});
+    const std::vector<RegressionChoice> chosen = regression(j.stack, j.surface, j.guides.log_depth, terms, r.out, j.progress);
+    for (size_t k = 0; k < j.terms.size(); ++k) {
+        r.filtered[k] = terms[k].radius > 0;
+        char why[200];
+        if (!r.filtered[k]) {
+            std::snprintf(why, sizeof why, "relative noise %.3g below %.3g: left as is", noise[k], kNoiseFreeLevel);
+        } else {
+            int at = std::snprintf(why, sizeof why, "relative noise %.3g: regression, radius", noise[k]);
+            const RegressionChoice& c = chosen[k];
+            for (size_t i = 0; i < c.radii.size() && at < int(sizeof why); ++i)
+                at += std::snprintf(why + at, sizeof why - size_t(at), "%s %d at %.0f%%", i ? "," : "", c.radii[i],
+                                    100.0 * c.share[i]);
+        }
+        r.notes[k] = why;
+    }
+}
+
 // run_filter; `consumed`, where given, is `stack`, for atrous to take.
 StackResult filter_stack(const FilterSettings& s, const std::vector<StackTerm>& terms, const Image& stack,
                          Image* consumed, const SharedGuides& g, const ProgressSink& progress) {
@@ -97,6 +123,7 @@ StackResult filter_stack(const FilterSettings& s, const std::vector<StackTerm>& 
             break;
         }
         case FilterKind::Auto: run_auto(j, r); break;
+        case FilterKind::Regression: run_regression(j, r); break;
     }
     return r;
 }

@@ -27,6 +27,9 @@ struct StackTerm {
     /// The luminance variance of each pixel, measured (two halves: half_variance.h), or null:
     /// atrous and auto estimate it from the neighbourhood.
     const float* variance = nullptr;
+    /// The luminance of the two halves' difference / 2 (half_difference_luminance), or null:
+    /// regression chooses its window per pixel from it.
+    const float* half_difference = nullptr;
 };
 
 struct StackResult {

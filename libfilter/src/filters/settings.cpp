@@ -14,7 +14,7 @@ FilterKind FilterSettings::kind() const {
 }
 
 void apply_param(FilterSettings& s, const ParamSpec& spec, const ParamValue& value) {
-    const bool atrous_family = s.atrous_family();
+    const bool atrous_family = s.atrous_family(), surface = s.surface_guided();
     auto i = [&] { return std::get<int>(value); };
     auto f = [&] { return std::get<float>(value); };
     switch (spec.id) {
@@ -27,7 +27,7 @@ void apply_param(FilterSettings& s, const ParamSpec& spec, const ParamValue& val
         case ParamId::LightRadius: s.light_radius = i(); return;
         case ParamId::Window: s.window = i(); return;
         case ParamId::History: s.history = i(); return;
-        case ParamId::Radius: s.bilateral.radius = i(); return;
+        case ParamId::Radius: (s.kind() == FilterKind::Regression ? s.regression.radius : s.bilateral.radius) = i(); return;
         case ParamId::SigmaSpatial: s.bilateral.sigma_spatial = f(); return;
         case ParamId::SigmaColor: s.bilateral.sigmas.color = f(); return;
         case ParamId::Slices: s.manifold_slices = i(); return;
@@ -35,8 +35,8 @@ void apply_param(FilterSettings& s, const ParamSpec& spec, const ParamValue& val
         case ParamId::SigmaLuminance: s.atrous.sigma_luminance = f(); return;
         case ParamId::VarianceCap: s.atrous.variance_cap = f(); return;
         case ParamId::Strength: s.strength = f(); return;
-        case ParamId::SigmaAlbedo: (atrous_family ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo) = f(); return;
-        case ParamId::SigmaNormal: (atrous_family ? s.atrous.sigma_normal : s.bilateral.sigmas.normal) = f(); return;
+        case ParamId::SigmaAlbedo: (surface ? s.atrous.sigma_albedo : s.bilateral.sigmas.albedo) = f(); return;
+        case ParamId::SigmaNormal: (surface ? s.atrous.sigma_normal : s.bilateral.sigmas.normal) = f(); return;
         case ParamId::SigmaDepth:
             if (atrous_family) s.atrous.sigma_depth = f();
             else if (s.kind() == FilterKind::Manifold) s.manifold_sigma_depth = f();

@@ -6,6 +6,7 @@
 
 #include "filters/atrous.h"
 #include "filters/bilateral.h"
+#include "filters/regression.h"
 #include "filters/parameters.h"
 #include "pipeline/fireflies.h"
 
@@ -20,6 +21,7 @@ struct FilterSettings {
     /// atrous, and auto
     AtrousParams atrous;
     int manifold_slices = int(param_default(ParamId::Slices, FilterKind::Manifold));
+    RegressionParams regression;
     /// manifold: the per-pixel depth term inside its slices (off by default: under depth of
     /// field a pixel's depth is a noisy mix over the lens, and a narrow term on it stops the
     /// filter at that noise; the slices keep depths apart instead).
@@ -36,10 +38,13 @@ struct FilterSettings {
 
     /// The filter kind `type` names; throws Error(InvalidArgument) for an unknown name.
     FilterKind kind() const;
-    /// Whether the filter is atrous or auto (their guides, masks and albedo term).
+    /// Whether the filter is atrous or auto.
     bool atrous_family() const { return (bit(kind()) & kAtrousFamily) != 0; }
+    /// Whether the filter is atrous, auto or regression: the guide planes of the a-trous
+    /// sigmas, each term's mask, and a per-pixel variance.
+    bool surface_guided() const { return (bit(kind()) & kSurfaceGuided) != 0; }
     /// The albedo bandwidth the filter was given (kAlbedoByPass: by pass).
-    float sigma_albedo_set() const { return atrous_family() ? atrous.sigma_albedo : bilateral.sigmas.albedo; }
+    float sigma_albedo_set() const { return surface_guided() ? atrous.sigma_albedo : bilateral.sigmas.albedo; }
 };
 
 /// A parameter's value as the C API holds it, by ParamType.

@@ -30,7 +30,7 @@ SharedGuides make_shared_guides(const Guides& g, const FilterSettings& s, int W,
         }
     }
     sg.flat = flat_pixels(sg.surface, sg.log_depth, W, H);
-    if (!s.atrous_family()) sg.surface = FeatureStack();  // only the mask needed them
+    if (!s.surface_guided()) sg.surface = FeatureStack();  // only the mask needed them
     return sg;
 }
 

@@ -57,6 +57,7 @@ struct Stack {
     Image planes;
     std::vector<StackTerm> terms;
     std::vector<Buffer> variances;  // per term, measured from two halves (empty: not measured)
+    std::vector<Buffer> differences;  // per term, the halves' difference where regression uses it
     std::map<Pass, std::vector<unsigned char>> masks;  // one per colour pass (Direct and Indirect share it)
 };
 
@@ -205,24 +206,26 @@ void note_albedo_term(const FilterSettings& s, const SharedGuides& guides, const
     });
 }
 
-// Where two halves measured a term's noise: its noise figure, measured from them, and its
-// luminance variance per pixel where the filter uses one (the atrous family). What the
+// Where two halves measured a term's noise: its noise figure, measured from them, its
+// luminance variance per pixel where the filter uses one (the atrous family, regression), and
+// the halves' difference itself where regression cross-validates its windows with it. What the
 // filter's variance came from goes into res.variance.
-std::vector<Buffer> measure_with_halves(const LoadedViewLayer& in, const FilterSettings& s, const Image& stack,
-                                        const std::vector<size_t>& todo, ViewLayerResult& res) {
-    std::vector<Buffer> variances(todo.size());
+void measure_with_halves(const LoadedViewLayer& in, const FilterSettings& s, const std::vector<size_t>& todo,
+                         ViewLayerResult& res, Stack& st) {
+    st.variances.assign(todo.size(), Buffer());
+    st.differences.assign(todo.size(), Buffer());
     const bool halves = !in.half_diff.empty();
-    res.variance = s.atrous_family() ? (halves ? "halves" : "estimated") : (halves ? "halves: per term" : "");
-    if (!halves) return variances;
+    res.variance = s.surface_guided() ? (halves ? "halves" : "estimated") : (halves ? "halves: per term" : "");
+    if (!halves) return;
     tbb::parallel_for(size_t(0), todo.size(), [&](size_t j) {
         TermResult& tr = res.terms[todo[j]];
         auto d = in.half_diff.find(tr.term.light);
         if (d == in.half_diff.end()) return;
-        const Buffer lum_diff = half_difference_luminance(tr.term, d->second, in.px);
-        tr.noise = relative_noise_from_halves(lum_diff, stack, int(3 * j));
-        if (s.atrous_family()) variances[j] = half_variance(lum_diff, stack.width, stack.height);
+        Buffer lum_diff = half_difference_luminance(tr.term, d->second, in.px);
+        tr.noise = relative_noise_from_halves(lum_diff, st.planes, int(3 * j));
+        if (s.surface_guided()) st.variances[j] = half_variance(lum_diff, st.planes.width, st.planes.height);
+        if (s.kind() == FilterKind::Regression) st.differences[j] = std::move(lum_diff);
     });
-    return variances;
 }
 
 // Each term to filter into the stack: its illumination, fireflies suppressed, its noise
@@ -240,15 +243,16 @@ Stack build_stack(LoadedViewLayer& in, const FilterSettings& s, const SharedGuid
         tr.fireflies = suppress_fireflies(st.planes, s.fireflies, c0);
         tr.noise = relative_noise(st.planes, guides.flat, c0);
     });
-    st.variances = measure_with_halves(in, s, st.planes, todo, res);
+    measure_with_halves(in, s, todo, res, st);
     for (size_t j = 0; j < todo.size(); ++j) {
         const TermResult& tr = res.terms[todo[j]];
         const unsigned char* m = nullptr;
-        if (s.atrous_family()) {
+        if (s.surface_guided()) {
             if (!st.masks.count(tr.term.color)) st.masks[tr.term.color] = term_mask(tr.term, in.px);
             if (!st.masks[tr.term.color].empty()) m = st.masks[tr.term.color].data();
         }
-        st.terms.push_back({tr.term.light, tr.noise, m, st.variances[j].empty() ? nullptr : st.variances[j].data()});
+        auto data = [](const Buffer& b) { return b.empty() ? nullptr : b.data(); };
+        st.terms.push_back({tr.term.light, tr.noise, m, data(st.variances[j]), data(st.differences[j])});
     }
     for (size_t k : todo)
         if (res.plan.terms[k].light != res.plan.source) in.px.erase(res.plan.terms[k].light);

@@ -113,7 +113,7 @@ std::vector<std::string> split_commas(const std::string& s) {
 }  // namespace
 
 int bench_main(int argc, char** argv) {
-    std::string dir, out, filters_arg = "auto,separable,atrous,manifold,bilateral";
+    std::string dir, out, filters_arg = "auto,separable,atrous,manifold,bilateral,regression";
     BenchRun run;
     CLI::App app{"Speed against error on real Blender renders.\n\n"
                  "DIR holds one folder per scene: DIR/<scene>/<scene>_<N>spp.exr for a ladder of sample\n"
