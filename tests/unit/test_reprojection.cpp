@@ -220,6 +220,29 @@ TEST(WindowMean, AveragesTheSamplesEachPixelHas) {
     EXPECT_EQ(w.planes.data[1], 1.0f);        // its own value, untouched
 }
 
+TEST(WindowMean, TheFirstNeighbourStartsTheSumAsAZeroedSumWouldTakeIt) {
+    auto neighbour = [](std::vector<float> v, std::vector<unsigned char> valid) {
+        Reprojected r;
+        r.planes = Image(3, 1, 2);
+        r.planes.data.assign(v.begin(), v.end()), r.valid = std::move(valid);
+        return r;
+    };
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    // Pixel 1 rejected (its planes hold what the fetch left), pixel 2 kept but not finite.
+    const Reprojected first = neighbour({1.0f, 9.0f, 2.0f, 3.0f, 9.0f, nan}, {1, 0, 1});
+    const Reprojected second = neighbour({10.0f, 20.0f, 30.0f, 40.0f, 50.0f, 60.0f}, {1, 1, 1});
+    Image added = Image::zeros(3, 1, 2), started;
+    std::vector<unsigned char> count_added(3, 0), count_started;
+    add_to_sum(added, count_added, first);
+    add_to_sum(added, count_added, second);
+    start_sum(started, count_started, Reprojected(first));
+    add_to_sum(started, count_started, second);
+    EXPECT_EQ(count_started, (std::vector<unsigned char>{2, 1, 1}));
+    EXPECT_EQ(count_started, count_added);
+    EXPECT_EQ(started.data, added.data);
+    EXPECT_EQ(started.data[2], 30.0f);  // the NaN's pixel holds the second neighbour's alone
+}
+
 TEST(Reprojection, AChainAddsTheMotionOfEachFrameOnTheWay) {
     // This frame moved (-2, +1) (y up) since the previous, which moved (-1, +3) since the one
     // before: pixel (x, row) was at (x - 2, row - 1), and before that at (x - 3, row - 4).

@@ -49,6 +49,9 @@ void add_to_window(WindowMean& w, const Reprojected& neighbour);
 /// Adds a neighbour's reprojected planes into `sum` (their size and channel count) where they
 /// are valid and every channel is finite, and counts them in `count`.
 void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected& neighbour);
+/// The same into an empty sum, taking the neighbour's planes as the sum (0 where they do not
+/// count): the first neighbour of a window, whose planes need no zeroed sum to go into.
+void start_sum(Image& sum, std::vector<unsigned char>& count, Reprojected&& neighbour);
 
 /// Divides each pixel's sum by its samples: every sample weighs 1.
 void finish_window(WindowMean& w);

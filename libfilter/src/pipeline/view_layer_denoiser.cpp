@@ -419,9 +419,9 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
         Reprojected r = reproject(lent_planes(f, false), chain, d < 0 ? Towards::Previous : Towards::Next, here, bounds, f.guides, w.tests);
         const long long changed = reject_changed_light(r, light, w.light_gamma);
         r.counts.kept -= changed, r.counts.disagree += changed;
-        if (h.count.empty()) h.sum = Image(r.planes.width, r.planes.height, r.planes.channels), h.count.assign(r.valid.size(), 0);
-        add_to_sum(h.sum, h.count, r);
         rep.neighbours.push_back({d, r.counts});
+        if (h.count.empty()) start_sum(h.sum, h.count, std::move(r));
+        else add_to_sum(h.sum, h.count, r);
     }
     if (!left_out.empty())
         rep.warnings.push_back("frames at offset " + left_out + " left out of the window: they filter other light terms, "
@@ -630,7 +630,7 @@ void recombine_terms(const LoadedViewLayer& in, const TermChoice& choice, const 
             tr.note = filtered.notes[jj];
             estimates.push_back({filtered.out.plane(c0), filtered.out.plane(c0 + 1), filtered.out.plane(c0 + 2)});
             if (keep_estimates) {
-                tr.estimate = Image(W, H, 3);
+                tr.estimate = Image::uninitialized(W, H, 3);
                 for (int c = 0; c < 3; ++c)
                     std::copy(filtered.out.plane(c0 + c), filtered.out.plane(c0 + c) + tr.estimate.pixels(), tr.estimate.plane(c));
             }
@@ -644,7 +644,7 @@ void recombine_terms(const LoadedViewLayer& in, const TermChoice& choice, const 
     }
     const Image& source = in.px.at(res.plan.source);
     if (estimates.empty()) {  // nothing carries signal: a black (or empty) render
-        res.denoised = Image(W, H, 3);
+        res.denoised = Image::uninitialized(W, H, 3);
         std::copy(source.data.begin(), source.data.begin() + long(res.denoised.data.size()), res.denoised.data.begin());
     } else {
         res.denoised = recombine(used_terms, estimates, in.px, W, H);

@@ -42,7 +42,7 @@ std::vector<float*> half_diff_planes(LoadedViewLayer& res, const std::vector<Pas
         const Image& im = res.px.at(p);
         const bool light = std::any_of(res.plan.terms.begin(), res.plan.terms.end(),
                                        [&](const Term& t) { return t.filter && t.light == p; });
-        Image* d = light ? &(res.half_diff[p] = Image(im.width, im.height, im.channels)) : nullptr;
+        Image* d = light ? &(res.half_diff[p] = Image::zeros(im.width, im.height, im.channels)) : nullptr;
         for (int c = 0; c < im.channels; ++c) out.push_back(d ? d->plane(c) : nullptr);
     }
     return out;
@@ -87,7 +87,7 @@ LoadedViewLayer load_view_layer(const ExrFile& file, const ViewLayerPasses& lp, 
         const int n = p == res.plan.source || p == Pass::Vector ? 4 : int(std::string(pass_channels(p)).size() >= 3 ? 3 : 1);
         auto i = pass_indices(lp, p, n);
         idx.insert(idx.end(), i.begin(), i.end());
-        Image& im = px[p] = Image(file.width, file.height, n);
+        Image& im = px[p] = Image::zeros(file.width, file.height, n);
         for (int c = 0; c < n; ++c) planes.push_back(im.plane(c));
         res.passes_used.push_back(lp.written_name(p));
     }
