@@ -9,6 +9,8 @@
 #include "core/parallel.h"
 #include "filters/auto.h"
 #include "filters/regression.h"
+#include "filters/run_filter.h"
+#include "pipeline/shared_guides.h"
 #include "pipeline/guides.h"
 
 using namespace lf;
@@ -219,4 +221,24 @@ TEST(Regression, ANonFiniteSampleSpreadsNowhere) {
     size_t bad = 0;
     for (float v : out.data) bad += !std::isfinite(v);
     EXPECT_EQ(bad, 2u);  // the two pixels themselves pass through; no fit takes them
+}
+
+TEST(Regression, AVolumesLightGoesToAutosATrous) {
+    // A volume's guides are the surfaces behind it: its term is filtered as auto filters it,
+    // and a surface's term beside it by the regression.
+    const Guides g = curved_surface();
+    const Image noisy = with_noise(linear_light(g), 0.2f, 11);
+    Image stack(W, H, 6);
+    std::copy(noisy.data.begin(), noisy.data.end(), stack.data.begin());
+    std::copy(noisy.data.begin(), noisy.data.end(), stack.data.begin() + long(noisy.data.size()));
+    const std::vector<StackTerm> terms = {{Pass::VolumeInd, 0.3}, {Pass::DiffInd, 0.3}};
+    FilterSettings reg, aut;
+    reg.type = "regression";
+    const StackResult by_regression = run_filter(reg, terms, stack, make_shared_guides(g, reg, W, H));
+    const StackResult by_auto = run_filter(aut, terms, stack, make_shared_guides(g, aut, W, H));
+    EXPECT_NE(by_regression.notes[0].find("as auto does"), std::string::npos) << by_regression.notes[0];
+    EXPECT_NE(by_regression.notes[1].find("regression, radius"), std::string::npos) << by_regression.notes[1];
+    for (int c = 0; c < 3; ++c)
+        for (size_t i = 0; i < stack.pixels(); ++i) ASSERT_EQ(by_regression.out.plane(c)[i], by_auto.out.plane(c)[i]);
+    EXPECT_NE(rmse(by_regression.out, by_auto.out), 0.0);  // the surface's term is not auto's
 }

@@ -22,7 +22,7 @@ AutoChoice choose_auto(Pass light, double noise, float strength) {
     // A volume has no guides of its own: the normals, depths and albedo are those of the
     // surfaces behind it, which stop nothing inside it, so only the luminance term bounds the
     // levels' reach there: one level less.
-    const bool volume = light == Pass::VolumeDir || light == Pass::VolumeInd;
+    const bool volume = is_volume_light(light);
     int levels = int(std::lround(2.0 + std::log2(n / 0.05)));
     levels = std::clamp(levels - (direct ? 1 : 0) - (volume ? 1 : 0), 1, 5);
     c.levels = levels;

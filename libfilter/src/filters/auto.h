@@ -15,6 +15,9 @@ struct AutoChoice {
     std::string why;
 };
 
+/// Whether `light` is a volume's light pass: its guides are those of the surfaces behind it.
+inline bool is_volume_light(Pass light) { return light == Pass::VolumeDir || light == Pass::VolumeInd; }
+
 /// Below this relative noise a term is left as is.
 constexpr double kNoiseFreeLevel = 0.03;
 

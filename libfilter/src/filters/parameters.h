@@ -52,7 +52,8 @@ inline constexpr FilterTypeSpec kFilterTypes[kFilterKinds] = {
      "per pixel, a first-order regression of the illumination on albedo, normal and depth (in units "
      "of sigma_albedo, sigma_normal) over a window sized to each pass's noise, samples weighted by "
      "their variance (as in NFOR, Bitterli et al. 2016); with two halves, the window (that or half "
-     "as wide) chosen per pixel by how well a half's fit predicts the other half"},
+     "as wide) chosen per pixel by how well a half's fit predicts the other half. A volume's light, "
+     "which has no guides of its own, is filtered as auto filters it"},
 };
 
 enum class ParamType { Int, Float, String };

@@ -10,7 +10,8 @@
 // so every moment of the fit is a box sum: running column sums down the rows and a sliding
 // sum along each row, O(1) per pixel and moment whatever the radius. Where the features vary
 // the model follows them (an edge between two surfaces is two levels of one feature, and is
-// kept); what they do not see, a shadow's edge or a volume's, is averaged over the window.
+// kept); what they do not see, a shadow's edge or a volume's, is averaged over the window
+// (run_filter gives a volume's light to auto's a-trous instead).
 #pragma once
 
 #include <vector>

@@ -71,14 +71,35 @@ void run_auto(const StackJob& j, StackResult& r) {
 }
 
 // regression: each term's widest window from its own noise; a term left as is passes through.
+// A volume's light goes to auto's a-trous instead: its guides are the surfaces behind it, and a
+// linear model of them fits nothing in the volume (a box mean of the window, which blurs a beam).
 void run_regression(const StackJob& j, StackResult& r) {
     const std::vector<float> noise = term_noise(j);
     std::vector<RegressionTerm> terms;
-    for (size_t k = 0; k < j.terms.size(); ++k)
+    std::vector<int> volume_levels(j.terms.size(), 0);
+    bool volume = false;
+    for (size_t k = 0; k < j.terms.size(); ++k) {
         terms.push_back({regression_radius(noise[k], j.s.regression.radius), j.masks[k], j.variances[k],
                          j.terms[k].half_difference});
-    const std::vector<RegressionChoice> chosen = regression(j.stack, j.surface, j.guides.log_depth, terms, r.out, j.progress);
+        if (!is_volume_light(j.terms[k].light)) continue;
+        const AutoChoice c = choose_auto(j.terms[k].light, noise[k], j.s.strength);
+        volume_levels[k] = c.filter ? c.levels : 0;
+        volume = volume || c.filter;
+        terms.back().radius = 0;
+        r.notes[k] = c.why + (c.filter ? ", as auto does (a volume has no guides of its own to regress on)" : "");
+        r.filtered[k] = c.filter;
+        r.levels[k] = volume_levels[k];
+    }
+    std::vector<RegressionChoice> chosen;
+    if (volume) {
+        StackResult a;
+        run_atrous(j, volume_levels, a);
+        chosen = regression(a.out, j.surface, j.guides.log_depth, terms, r.out, j.progress);
+    } else {
+        chosen = regression(j.stack, j.surface, j.guides.log_depth, terms, r.out, j.progress);
+    }
     for (size_t k = 0; k < j.terms.size(); ++k) {
+        if (is_volume_light(j.terms[k].light)) continue;
         r.filtered[k] = terms[k].radius > 0;
         char why[200];
         if (!r.filtered[k]) {
