@@ -69,10 +69,15 @@ class Bench(unittest.TestCase):
                 self.assertGreater(m["metrics"]["relmse_lowfreq"], 0)
             else:
                 self.assertEqual(m["metrics"]["bias"], 0.0)  # the input against itself
-        for svg in ("pareto_box.svg", "crops_box.svg"):
+        for svg in ("pareto_box.svg", "crops_box.svg", "windows_box.svg"):
             root = ET.parse(os.path.join(OUT, svg)).getroot()
             self.assertTrue(root.tag.endswith("svg"))
-        for png in ("pareto_box.png", "crops_box.png"):
+        # regression's window per pixel on the box's halves: a grey map per light pass it chose for
+        windows = ET.parse(os.path.join(OUT, "windows_box.svg")).getroot()
+        labels = "".join(t.text or "" for t in windows.iter() if t.tag.endswith("text"))
+        self.assertIn("DiffInd", labels)
+        self.assertTrue(os.path.exists(os.path.join(OUT, "tiles", "box_radius_DiffInd.png")))
+        for png in ("pareto_box.png", "crops_box.png", "windows_box.png"):
             with open(os.path.join(OUT, png), "rb") as f:
                 self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n")
         md = open(os.path.join(OUT, "bench.md")).read()
@@ -81,7 +86,7 @@ class Bench(unittest.TestCase):
         self.assertNotIn("changes the image's mean", md)
         self.assertIn("| auto |", md)
         html = open(os.path.join(OUT, "report.html")).read()
-        for part in ("pareto_box.svg", "crops_box.png", "<table>"):
+        for part in ("pareto_box.svg", "crops_box.png", "windows_box.png", "regression's window per pixel", "<table>"):
             self.assertIn(part, html)
 
     def test_resumes_after_an_interruption(self):

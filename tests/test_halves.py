@@ -96,6 +96,16 @@ class Halves(unittest.TestCase):
         self.assertAlmostEqual(sum(int(p) for _, p in shares), 100, delta=1)
         self.assertLess(halves["output"]["relmse"], halves["input"]["relmse"] / 2, halves)
         self.assertLess(abs(halves["output"]["bias"]), 0.015, halves)
+        # --passes writes the window chosen at each pixel: the two radii, 0 where not filtered.
+        r = run("--halves", fx("box_16spp_A.exr"), fx("box_16spp_B.exr"), "-o", out("reg_map.exr"), "-q",
+                "--filter", "regression", "--passes")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        radius = channel(out("reg_map.exr"), "ViewLayer.Denoised DiffInd Radius.X", out("radius.exr"))
+        stats = subprocess.run(["oiiotool", radius, "--printstats"], capture_output=True, text=True).stdout
+        wide, narrow = int(shares[0][0]), int(shares[1][0])
+        self.assertIn(f"Stats Max: {wide:.6f}", stats)
+        self.assertIn("Stats Min: 0.000000", stats)  # the box's black border: no light to fit
+        self.assertNotIn(f"Stats Max: {narrow:.6f}", stats)
         one, notes = regression(fx("box_16spp.exr"))  # one render: one window
         self.assertEqual(len(re.findall(r"(\d+) at (\d+)%", notes["DiffInd"])), 1, notes)
         self.assertLess(one["output"]["relmse"], one["input"]["relmse"] / 2, one)

@@ -128,7 +128,8 @@ LF_API void lfSetPassSetProgressMonitorFunction(LFPassSet passSet, LFProgressMon
 LF_API void lfWritePassSet(LFPassSet passSet, const char* path);
 
 /* Writes an 8-bit PNG through OpenColorIO with Blender's config. which: "noisy" or "denoised";
-   view: "Standard", "Filmic", ...; layer: index. */
+   or "radius <Pass>" (regression on two halves with passes 1: the window it chose at each pixel
+   for that light pass, as grey, white the widest); view: "Standard", "Filmic", ...; layer: index. */
 LF_API void lfWritePassSetPreview(LFPassSet passSet, const char* path, int layer,
                                   const char* which, const char* view);
 

@@ -1,5 +1,6 @@
 // The C API's pass sets: read the headers of a Cycles EXR, name its view layers, write the
 // denoised file and its previews, compare against a reference.
+#include <algorithm>
 #include <memory>
 
 #include "api/errors.h"
@@ -40,9 +41,11 @@ std::vector<lf::OutChannel> output_channels(const LFPassSetImpl& ps) {
     for (size_t i = 0; i < ps.layers.size(); ++i) {
         if (!ps.results[i]) continue;
         const lf::ViewLayerResult& r = *ps.results[i];
-        lf::DenoisedViewLayer l{&ps.layers[i], r.plan.source, &r.denoised, &r.noisy, {}};
-        for (const auto& t : r.terms)
+        lf::DenoisedViewLayer l{&ps.layers[i], r.plan.source, &r.denoised, &r.noisy, {}, {}};
+        for (const auto& t : r.terms) {
             if (t.filtered && !t.estimate.empty()) l.terms.emplace_back(t.name, &t.estimate);
+            if (t.filtered && !t.radius.empty()) l.radii.emplace_back(t.name, &t.radius);
+        }
         layers.push_back(std::move(l));
     }
     return lf::output_channels(ps.file, layers);
@@ -71,7 +74,22 @@ lf::Image image_of(LFPassSetImpl* ps, int layer, const char* which) {
                          "' has not been denoised: execute a filter on the pass set first");
         return result->denoised;
     }
-    throw invalid("which must be \"noisy\", \"denoised\" or \"combined\", got \"" + w + "\"");
+    if (w.rfind("radius ", 0) == 0) {  // regression's window per pixel, as grey: white is the widest
+        if (!result)
+            throw bad_op("layer '" + ps->layers[size_t(layer)].display_name() +
+                         "' has not been denoised: execute a filter on the pass set first");
+        const std::string pass = w.substr(7);
+        for (const auto& t : result->terms) {
+            if (t.name != pass || t.radius.empty()) continue;
+            const float widest = *std::max_element(t.radius.data.begin(), t.radius.data.end());
+            lf::Image rgb(t.radius.width, t.radius.height, 3);
+            for (int c = 0; c < 3; ++c)
+                for (size_t i = 0; i < rgb.pixels(); ++i) rgb.plane(c)[i] = widest > 0 ? t.radius.data[i] / widest : 0.0f;
+            return rgb;
+        }
+        throw invalid("no window per pixel for '" + pass + "': regression chooses one on two halves, with passes 1");
+    }
+    throw invalid("which must be \"noisy\", \"denoised\", \"combined\" or \"radius <Pass>\", got \"" + w + "\"");
 }
 
 // The reference's view layer of the same name and view as `layer`, else its first.

@@ -46,6 +46,8 @@ std::vector<OutChannel> output_channels(const ExrFile& file, const std::vector<D
             for (int c = 0; c < 3; ++c)
                 out.push_back({channel_full_name(lp.layer, "Denoised " + name, lp.view, std::string(1, kRGBA[c])),
                                estimate->plane(c), fmt});
+        for (const auto& [name, radius] : l.radii)
+            out.push_back({channel_full_name(lp.layer, "Denoised " + name + " Radius", lp.view, "X"), radius->plane(0), fmt});
     }
     return out;
 }

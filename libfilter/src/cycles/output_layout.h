@@ -19,6 +19,9 @@ struct DenoisedViewLayer {
     const Image* denoised = nullptr;  // RGB
     const Image* noisy = nullptr;     // the source, RGBA
     std::vector<std::pair<std::string, const Image*>> terms;  // per light pass kept: its name, its estimate (RGB)
+    /// Per light pass regression chose a window for per pixel (two halves): its name, the radii
+    /// (one plane), written as <layer>.Denoised <Pass> Radius.X.
+    std::vector<std::pair<std::string, const Image*>> radii;
 };
 
 /// The output channels of `layers` over `file` (the planes are the layers' own, not copied),

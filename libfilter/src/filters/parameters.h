@@ -94,7 +94,8 @@ inline constexpr ParamSpec kParams[] = {
     {ParamId::Threads, "threads", ParamType::Int, kEveryFilter, 0, 0, 4096, kNone, ParamRole::Run,
      "worker threads; 0 uses every core. Results do not depend on it"},
     {ParamId::Passes, "passes", ParamType::Int, kEveryFilter, 0, 0, 1, kNone, ParamRole::Run,
-     "1: also write each denoised light pass, as <layer>.Denoised <Pass>"},
+     "1: also write each denoised light pass, as <layer>.Denoised <Pass>; and where regression chose its "
+     "window per pixel from two halves, that radius, as <layer>.Denoised <Pass> Radius.X"},
     {ParamId::KeepBuffers, "keep_buffers", ParamType::Int, kEveryFilter, 0, 0, 1, kNone, ParamRole::Run,
      "1: keep the run's large buffers for the next run (a frame sequence, whose first run faults its "
      "memory in); 0 gives them back after it. The report's buffers_kept_bytes says how much is kept"},

@@ -377,6 +377,9 @@ std::vector<RegressionChoice> regression(const Image& stack, const FeatureStack&
         for (size_t i = 0; i < n; ++i)
             if (wk.weights[i] > 0.0f) ch.share[wk.pick.empty() ? 0 : size_t(wk.pick[i])] += 1.0, ++counted;
         for (double& v : ch.share) v /= double(std::max<size_t>(counted, 1));
+        if (wk.pick.empty()) continue;
+        ch.radius = Buffer(n);
+        for (size_t i = 0; i < n; ++i) ch.radius[i] = wk.weights[i] > 0.0f ? float(wk.radii[wk.pick[i]]) : 0.0f;
     }
     dst = std::move(out);
     return chosen;

@@ -56,6 +56,7 @@ struct RegressionTerm {
 struct RegressionChoice {
     std::vector<int> radii;
     std::vector<double> share;
+    Buffer radius;  // with two candidates: each pixel's radius (0 outside the term's mask); else empty
 };
 
 /// The candidate windows of a term whose widest is `radius`: radius and radius / 2 (one where

@@ -98,8 +98,10 @@ void run_regression(const StackJob& j, StackResult& r) {
     } else {
         chosen = regression(j.stack, j.surface, j.guides.log_depth, terms, r.out, j.progress);
     }
+    r.radius.resize(j.terms.size());
     for (size_t k = 0; k < j.terms.size(); ++k) {
         if (is_volume_light(j.terms[k].light)) continue;
+        r.radius[k] = std::move(chosen[k].radius);
         r.filtered[k] = terms[k].radius > 0;
         char why[200];
         if (!r.filtered[k]) {

@@ -37,6 +37,7 @@ struct StackResult {
     std::vector<unsigned char> filtered;  // per term: 0 where auto left it as is
     std::vector<int> levels;              // per term: the a-trous levels run (0: none, or not a-trous)
     std::vector<std::string> notes;       // per term: what was chosen and why
+    std::vector<Buffer> radius;           // per term: regression's window per pixel, where the halves chose it
 };
 
 /// Runs the filter named in `s` on a stack of light terms (RGB triple k is terms[k]'s

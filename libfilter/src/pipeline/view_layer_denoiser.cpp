@@ -633,6 +633,10 @@ void recombine_terms(const LoadedViewLayer& in, const TermChoice& choice, const 
                 tr.estimate = Image::uninitialized(W, H, 3);
                 for (int c = 0; c < 3; ++c)
                     std::copy(filtered.out.plane(c0 + c), filtered.out.plane(c0 + c) + tr.estimate.pixels(), tr.estimate.plane(c));
+                if (jj < filtered.radius.size() && !filtered.radius[jj].empty()) {
+                    tr.radius.width = W, tr.radius.height = H, tr.radius.channels = 1;
+                    tr.radius.data = filtered.radius[jj];
+                }
             }
         } else if (!kept[k].empty()) {
             estimates.push_back({kept[k].plane(0), kept[k].plane(1), kept[k].plane(2)});

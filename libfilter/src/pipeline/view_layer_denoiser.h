@@ -47,6 +47,7 @@ struct TermResult {
     double noise = -1.0;   // relative noise measured before filtering
     FireflyStats fireflies;
     Image estimate;        // filtered illumination (kept when asked for)
+    Image radius;          // regression with halves: the window chosen at each pixel (kept with the estimate)
 };
 
 struct ViewLayerResult {

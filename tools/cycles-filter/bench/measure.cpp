@@ -152,4 +152,8 @@ void denoise_with_defaults(lf::PassSet& in, const std::string& filter, int threa
     run_setting({filter, "defaults", json::object()}, threads, in);
 }
 
+void regression_with_windows(lf::PassSet& halves, int threads) {
+    run_setting({"regression", "defaults", json{{"passes", 1}}}, threads, halves);
+}
+
 }  // namespace cli::bench

@@ -245,6 +245,35 @@ void write_bench_md(const BenchRun& run) {
 
 }
 
+// Where regression chose its window from two halves (the lowest spp with halves): one grey map
+// per light pass it filtered so, white the widest window, black half as wide or unfiltered.
+bool write_window_map(const BenchRun& run, const Scene& scene, const fs::path& tiles_dir, std::ostringstream& html) {
+    if (scene.halves.empty() || std::find(run.filters.begin(), run.filters.end(), "regression") == run.filters.end())
+        return true;
+    const auto& [spp, pair] = *scene.halves.begin();
+    lf::PassSet halves = lf::PassSet::halves(pair.first.string(), pair.second.string());
+    regression_with_windows(halves, run.threads);
+    std::vector<CropTile> tiles;
+    const std::string base = (tiles_dir / scene.name).string();
+    for (const char* pass : {"DiffDir", "DiffInd", "GlossDir", "GlossInd", "TransDir", "TransInd"}) {
+        const std::string png = base + "_radius_" + pass + ".png";
+        try {
+            halves.writePreview(png, 0, ("radius " + std::string(pass)).c_str());
+        } catch (const lf::Exception&) {
+            continue;  // no window chosen for this pass (left as is, or not in the render)
+        }
+        tiles.push_back({pass, png});
+    }
+    if (tiles.empty()) return true;
+    const int W = halves.width(), H = halves.height(), scale = std::max(1, 192 / std::max(W, H));
+    const fs::path svg = run.out / ("windows_" + scene.name + ".svg");
+    std::ofstream(svg) << crops_svg(tiles, W, H, 0, 0, W, H, scale);
+    html << "<p>regression's window per pixel on the two halves of " << spp
+         << " spp (white: the widest, grey: half as wide):</p>\n<p><img src=\"windows_" << xml_escape(scene.name)
+         << ".png\" alt=\"windows\"></p>\n";
+    return svg_to_png(svg.string(), (run.out / ("windows_" + scene.name + ".png")).string());
+}
+
 bool write_report_html(const BenchRun& run) {
     char buf[512];
     // Plots and crops per scene; the HTML page that holds everything.
@@ -301,6 +330,7 @@ bool write_report_html(const BenchRun& run) {
             png_ok &= svg_to_png(csvg.string(), (run.out / ("crops_" + scene.name + ".png")).string());
             html << "<h2>" << xml_escape(scene.name) << "</h2>\n<img src=\"pareto_" << xml_escape(scene.name)
                  << ".svg\" alt=\"Pareto plot\">\n<p><img src=\"crops_" << xml_escape(scene.name) << ".png\" alt=\"crops\"></p>\n";
+            png_ok &= write_window_map(run, scene, tiles_dir, html);
         }
     } catch (const lf::Exception&) {
         throw;
