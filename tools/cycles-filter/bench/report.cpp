@@ -246,7 +246,7 @@ void write_bench_md(const BenchRun& run) {
 }
 
 // Where regression chose its window from two halves (the lowest spp with halves): one grey map
-// per light pass it filtered so, white the widest window, black half as wide or unfiltered.
+// per light pass it filtered so: white the widest window, grey half as wide, black unfiltered.
 bool write_window_map(const BenchRun& run, const Scene& scene, const fs::path& tiles_dir, std::ostringstream& html) {
     if (scene.halves.empty() || std::find(run.filters.begin(), run.filters.end(), "regression") == run.filters.end())
         return true;
