@@ -164,7 +164,7 @@ struct TermRow {
 // The luminance of an output, as term_luminance computes it (non-finite gives 0).
 template <class V>
 LF_INLINE V vluminance(const V& r, const V& g, const V& b) {
-    const V l = 0.2126f * r + 0.7152f * g + 0.0722f * b;
+    const V l = rec709(r, g, b);
     return vabs(l) <= vsplat<V>(std::numeric_limits<float>::max()) ? l : vsplat<V>(0.0f);
 }
 

@@ -215,23 +215,13 @@ void fit_band(const TermFit& t, int y0, int y1, FitScratch& s) {
     }
 }
 
-// Term k's luminance variance per pixel over its 3x3 neighbourhood, E[l^2] - E[l]^2.
-Buffer neighbourhood_variance(const Buffer& lum, int W, int H) {
-    Buffer sq(lum.size());
-    for (size_t i = 0; i < lum.size(); ++i) sq[i] = lum[i] * lum[i];
-    const Buffer m = box_mean(lum, W, H, 1), m2 = box_mean(sq, W, H, 1);
-    Buffer v(lum.size());
-    for (size_t i = 0; i < lum.size(); ++i) v[i] = std::max(0.0f, m2[i] - m[i] * m[i]);
-    return v;
-}
-
 // Term k's sample weights: mask / (1 + v / median v), the median over the lit pixels of the
 // mask; non-finite samples weigh 0.
 Buffer sample_weights(const Image& stack, int k, const unsigned char* mask, const float* measured) {
     const int W = stack.width, H = stack.height;
     const size_t n = stack.pixels();
     const Buffer lum = term_luminance(stack, k, mask);
-    const Buffer own = measured ? Buffer() : neighbourhood_variance(lum, W, H);
+    const Buffer own = measured ? Buffer() : box_variance(lum, box_mean(lum, W, H, 1), W, H, 1);  // its 3x3 variance
     const float* v = measured ? measured : own.data();
     std::vector<float> lit;
     for (size_t i = 0; i < n; ++i)
@@ -247,19 +237,19 @@ Buffer sample_weights(const Image& stack, int k, const unsigned char* mask, cons
     return w;
 }
 
-inline float rec709(const float* const p[], size_t i) { return 0.2126f * p[0][i] + 0.7152f * p[1][i] + 0.0722f * p[2][i]; }
+inline float luminance_at(const float* const p[], size_t i) { return rec709(p[0][i], p[1][i], p[2][i]); }
 
 // Each pixel's error counts relative to its light, as relMSE weighs it, the light taken from
 // the widest candidate, the smoothest: 1 / (L^2 + (0.01 mean L)^2).
 Buffer relative_scale(const TermFit& t) {
     const size_t n = size_t(t.W) * size_t(t.H);
     double sum = 0;
-    for (size_t i = 0; i < n; ++i) sum += std::abs(rec709(t.out, i));
+    for (size_t i = 0; i < n; ++i) sum += std::abs(luminance_at(t.out, i));
     const double mean = sum / double(std::max<size_t>(n, 1));
     const float floor = float(1e-4 * mean * mean) + 1e-30f;
     Buffer s(n);
     for (size_t i = 0; i < n; ++i) {
-        const float l = rec709(t.out, i);
+        const float l = luminance_at(t.out, i);
         s[i] = 1.0f / (l * l + floor);
     }
     return s;
@@ -277,7 +267,7 @@ Buffer cross_validated_error(const TermFit& t, const Buffer& scale) {
     const size_t n = size_t(t.W) * size_t(t.H);
     Buffer e(n);
     for (size_t i = 0; i < n; ++i) {
-        const float fit = rec709(t.out, i) - rec709(t.y, i), diff = t.out[3][i] + t.y[3][i];
+        const float fit = luminance_at(t.out, i) - luminance_at(t.y, i), diff = t.out[3][i] + t.y[3][i];
         e[i] = (fit * fit + diff * diff) * scale[i];
     }
     return box_mean(e, t.W, t.H, kSelectRadius);

@@ -24,11 +24,11 @@ double luminance_row(float* const* rgb, size_t i0, int W, float* l) {
     int x = 0;
     for (; x + 16 <= W; x += 16)
         for (int j = 0; j < 16; ++j) {
-            o[x + j] = std::max(0.0f, 0.2126f * r[x + j] + 0.7152f * g[x + j] + 0.0722f * b[x + j]);
+            o[x + j] = std::max(0.0f, rec709(r[x + j], g[x + j], b[x + j]));
             lane[j] += o[x + j];
         }
     for (; x < W; ++x) {
-        o[x] = std::max(0.0f, 0.2126f * r[x] + 0.7152f * g[x] + 0.0722f * b[x]);
+        o[x] = std::max(0.0f, rec709(r[x], g[x], b[x]));
         lane[0] += o[x];
     }
     double t = 0.0;

@@ -81,7 +81,7 @@ void residual_row(const float* const* rgb, int W, int y, float* lum3, float* res
     for (int r = 0; r < 3; ++r) {
         const size_t o = size_t(y - 1 + r) * W;
         float* l = lum3 + size_t(r) * W;
-        for (int x = 0; x < W; ++x) l[x] = 0.2126f * rgb[0][o + x] + 0.7152f * rgb[1][o + x] + 0.0722f * rgb[2][o + x];
+        for (int x = 0; x < W; ++x) l[x] = rec709(rgb[0][o + x], rgb[1][o + x], rgb[2][o + x]);
     }
     const float *u = lum3, *m = lum3 + W, *d = lum3 + 2 * size_t(W);
     for (int x = 1; x < W - 1; ++x) {
@@ -139,7 +139,7 @@ double relative_noise_from_halves(const Buffer& lum_diff, const Image& im, int c
     for (int k = 0; k < rows; ++k)
         for (int x = 1, y = 1 + step * k; x < W - 1; x += step) {
             const size_t i = size_t(y) * W + x;
-            const float v = std::abs(lum_diff[i]), l = 0.2126f * r[i] + 0.7152f * g[i] + 0.0722f * b[i];
+            const float v = std::abs(lum_diff[i]), l = rec709(r[i], g[i], b[i]);
             if (!std::isfinite(v) || !std::isfinite(l)) continue;
             d.push_back(v);
             mean_d += v;

@@ -20,7 +20,7 @@ void luminance_range(const Image& im, int k, const unsigned char* mask, float ou
         else std::fill(l + b, l + e, 0.0f);
     } else {
         const float *r = im.plane(c0), *g = im.plane(c0 + 1), *bl = im.plane(c0 + 2);
-        for (size_t i = b; i < e; ++i) l[i] = 0.2126f * r[i] + 0.7152f * g[i] + 0.0722f * bl[i];
+        for (size_t i = b; i < e; ++i) l[i] = rec709(r[i], g[i], bl[i]);
     }
     for (size_t i = b; i < e; ++i) l[i] = std::isfinite(l[i]) ? l[i] : 0.0f;
     if (mask)
@@ -135,6 +135,18 @@ Buffer box_mean(const Buffer& v, int W, int H, int r) {
         }
     });
     return out;
+}
+
+Buffer box_variance(const Buffer& v, const Buffer& mean, int W, int H, int r) {
+    Buffer sq(v.size());
+    parallel_chunks(v.size(), size_t(W), [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) sq[i] = v[i] * v[i];
+    });
+    Buffer var = box_mean(sq, W, H, r);
+    parallel_chunks(v.size(), size_t(W), [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) var[i] = std::max(0.0f, var[i] - mean[i] * mean[i]);
+    });
+    return var;
 }
 
 }  // namespace lf

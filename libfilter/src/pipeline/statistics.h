@@ -5,8 +5,23 @@
 #include <vector>
 
 #include "core/image.h"
+#include "simd/dispatch.h"
+
+// rec709 also takes the vectors of vec.h, which never cross a call (dispatch.h).
+#pragma GCC diagnostic ignored "-Wpsabi"
 
 namespace lf {
+
+/// Rec. 709 luminance of one pixel, or of a vector of them (simd/vec.h; always inlined, so
+/// that it is compiled for the kernel's target): the one place for its weights.
+template <class T>
+LF_INLINE T rec709(const T& r, const T& g, const T& b) {
+    return 0.2126f * r + 0.7152f * g + 0.0722f * b;
+}
+
+/// The variance of v over each pixel's (2r+1)^2 neighbourhood, box_mean(v^2) - mean^2 (at
+/// least 0), `mean` being box_mean(v, W, H, r).
+Buffer box_variance(const Buffer& v, const Buffer& mean, int W, int H, int r);
 
 /// Luminance (Rec. 709) of term k of a stack (a term of fewer than 3 channels: its first
 /// plane); non-finite values give 0. Where a mask is given and not set: outside.

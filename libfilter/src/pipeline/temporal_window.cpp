@@ -14,16 +14,12 @@ LightBounds light_bounds(const Image& stack, int radius) {
     const int W = stack.width, H = stack.height;
     for (int k = 0; 3 * k + 2 < stack.channels; ++k) {
         const Buffer l = term_luminance(stack, k);
-        Buffer sq(l.size());
+        Buffer mean = box_mean(l, W, H, radius), sd = box_variance(l, mean, W, H, radius);
         parallel_chunks(l.size(), size_t(W), [&](size_t b, size_t e) {
-            for (size_t i = b; i < e; ++i) sq[i] = l[i] * l[i];
-        });
-        Buffer mean = box_mean(l, W, H, radius), m2 = box_mean(sq, W, H, radius);
-        parallel_chunks(l.size(), size_t(W), [&](size_t b, size_t e) {
-            for (size_t i = b; i < e; ++i) m2[i] = std::sqrt(std::max(0.0f, m2[i] - mean[i] * mean[i]));
+            for (size_t i = b; i < e; ++i) sd[i] = std::sqrt(sd[i]);
         });
         b.mean.push_back(std::move(mean));
-        b.sd.push_back(std::move(m2));
+        b.sd.push_back(std::move(sd));
     }
     return b;
 }
@@ -80,15 +76,19 @@ WindowMean begin_window(Image here) {
 
 void add_to_window(WindowMean& w, const Reprojected& n) { add_to_sum(w.planes, w.samples, n); }
 
+std::vector<unsigned char> counted(const std::vector<unsigned char>& valid, const Image& planes, size_t b, size_t e) {
+    std::vector<unsigned char> ok(valid.begin() + long(b), valid.begin() + long(e));
+    for (int c = 0; c < planes.channels; ++c) {
+        const float* v = planes.plane(c);
+        for (size_t i = b; i < e; ++i) ok[i - b] &= std::isfinite(v[i]) ? 1 : 0;
+    }
+    return ok;
+}
+
 void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected& n) {
-    // Plane by plane over each chunk: first which pixels count (valid, every channel finite),
-    // then their values.
+    // Plane by plane over each chunk: first which pixels count, then their values.
     parallel_chunks(sum.pixels(), size_t(sum.width), [&](size_t b, size_t e) {
-        std::vector<unsigned char> ok(n.valid.begin() + long(b), n.valid.begin() + long(e));
-        for (int c = 0; c < sum.channels; ++c) {
-            const float* v = n.planes.plane(c);
-            for (size_t i = b; i < e; ++i) ok[i - b] &= std::isfinite(v[i]) ? 1 : 0;
-        }
+        const std::vector<unsigned char> ok = counted(n.valid, n.planes, b, e);
         for (int c = 0; c < sum.channels; ++c) {
             const float* v = n.planes.plane(c);
             float* s = sum.plane(c);
@@ -103,11 +103,7 @@ void start_sum(Image& sum, std::vector<unsigned char>& count, Reprojected&& n) {
     sum = std::move(n.planes);
     count.assign(n.valid.size(), 0);
     parallel_chunks(sum.pixels(), size_t(sum.width), [&](size_t b, size_t e) {
-        std::vector<unsigned char> ok(n.valid.begin() + long(b), n.valid.begin() + long(e));
-        for (int c = 0; c < sum.channels; ++c) {
-            const float* v = sum.plane(c);
-            for (size_t i = b; i < e; ++i) ok[i - b] &= std::isfinite(v[i]) ? 1 : 0;
-        }
+        const std::vector<unsigned char> ok = counted(n.valid, sum, b, e);
         for (int c = 0; c < sum.channels; ++c) {
             float* v = sum.plane(c);
             for (size_t i = b; i < e; ++i)

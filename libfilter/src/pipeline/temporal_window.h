@@ -46,6 +46,10 @@ WindowMean begin_window(Image here);
 /// holds one reprojected neighbour at once, not all of them.
 void add_to_window(WindowMean& w, const Reprojected& neighbour);
 
+/// Which of pixels [b, e) of a neighbour's reprojected planes count: `valid` (kept) there, and
+/// every channel of `planes` finite.
+std::vector<unsigned char> counted(const std::vector<unsigned char>& valid, const Image& planes, size_t b, size_t e);
+
 /// Adds a neighbour's reprojected planes into `sum` (their size and channel count) where they
 /// are valid and every channel is finite, and counts them in `count`.
 void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected& neighbour);

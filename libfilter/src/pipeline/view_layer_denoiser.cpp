@@ -443,11 +443,7 @@ void blend_history(Reprojected r, bool has_history, int max_length, WindowHistor
     // Chunk by chunk: which pixels count (kept, every plane finite), their weights, then the
     // planes scaled by them in place, one plane at a time.
     parallel_chunks(N, size_t(r.planes.width), [&](size_t b, size_t e) {
-        std::vector<unsigned char> ok(r.valid.begin() + long(b), r.valid.begin() + long(e));
-        for (int c = 0; c < r.planes.channels; ++c) {
-            const float* v = r.planes.plane(c);
-            for (size_t i = b; i < e; ++i) ok[i - b] &= std::isfinite(v[i]) ? 1 : 0;
-        }
+        const std::vector<unsigned char> ok = counted(r.valid, r.planes, b, e);
         for (size_t i = b; i < e; ++i) {
             if (!ok[i - b]) continue;
             const float n_prev = has_history ? std::max(1.0f, r.planes.plane(C)[i]) : 1.0f;

@@ -32,8 +32,9 @@ namespace {
 
 // Runs setting `st` on `in` (with `neighbours`, a window of frames; online with `history`);
 // its filter time in ms.
-double run_setting(const Setting& st, int threads, lf::PassSet& in, const std::map<int, lf::PassSet>& neighbours = {},
-                   int history = 0) {
+// Runs setting `st` on `in` and returns the filter's report.
+json execute_setting(const Setting& st, int threads, lf::PassSet& in, const std::map<int, lf::PassSet>& neighbours = {},
+                     int history = 0) {
     lf::Filter flt(st.filter);
     for (const auto& [name, v] : st.params.items()) {
         if (v.is_number_integer()) flt.set(name.c_str(), v.get<int>());
@@ -45,7 +46,13 @@ double run_setting(const Setting& st, int threads, lf::PassSet& in, const std::m
     set_neighbours(flt, neighbours);
     flt.commit();
     flt.execute();
-    return json::parse(flt.report())["timings_ms"]["filter"].get<double>();
+    return json::parse(flt.report());
+}
+
+// The same; its filter time.
+double run_setting(const Setting& st, int threads, lf::PassSet& in, const std::map<int, lf::PassSet>& neighbours = {},
+                   int history = 0) {
+    return execute_setting(st, threads, in, neighbours, history)["timings_ms"]["filter"].get<double>();
 }
 
 // A setting's measurement on the pass sets `open` gives (a fresh one per run), under `label`.
@@ -152,8 +159,12 @@ void denoise_with_defaults(lf::PassSet& in, const std::string& filter, int threa
     run_setting({filter, "defaults", json::object()}, threads, in);
 }
 
-void regression_with_windows(lf::PassSet& halves, int threads) {
-    run_setting({"regression", "defaults", json{{"passes", 1}}}, threads, halves);
+std::vector<std::string> regression_with_windows(lf::PassSet& halves, int threads) {
+    const json report = execute_setting({"regression", "defaults", json{{"passes", 1}}}, threads, halves);
+    std::vector<std::string> filtered;
+    for (const json& t : report["layers"].at(0)["terms"])
+        if (t.value("filtered", false)) filtered.push_back(t["pass"].get<std::string>());
+    return filtered;
 }
 
 }  // namespace cli::bench

@@ -31,7 +31,8 @@ nlohmann::json measure_sequence(const Scene& scene, int spp, const Setting& sett
 /// Denoises a render with a filter's defaults (for the crops).
 void denoise_with_defaults(lf::PassSet& in, const std::string& filter, int threads);
 /// Runs regression at its defaults on two halves, with passes 1: each light pass it chose a
-/// window per pixel for keeps that choice (the preview's "radius <Pass>").
-void regression_with_windows(lf::PassSet& halves, int threads);
+/// window per pixel for keeps that choice (the preview's "radius <Pass>"). Returns the light
+/// passes it filtered, as the file spells them.
+std::vector<std::string> regression_with_windows(lf::PassSet& halves, int threads);
 
 }  // namespace cli::bench

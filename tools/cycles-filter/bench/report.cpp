@@ -252,15 +252,14 @@ bool write_window_map(const BenchRun& run, const Scene& scene, const fs::path& t
         return true;
     const auto& [spp, pair] = *scene.halves.begin();
     lf::PassSet halves = lf::PassSet::halves(pair.first.string(), pair.second.string());
-    regression_with_windows(halves, run.threads);
     std::vector<CropTile> tiles;
     const std::string base = (tiles_dir / scene.name).string();
-    for (const char* pass : {"DiffDir", "DiffInd", "GlossDir", "GlossInd", "TransDir", "TransInd"}) {
+    for (const std::string& pass : regression_with_windows(halves, run.threads)) {
         const std::string png = base + "_radius_" + pass + ".png";
         try {
-            halves.writePreview(png, 0, ("radius " + std::string(pass)).c_str());
+            halves.writePreview(png, 0, ("radius " + pass).c_str());
         } catch (const lf::Exception&) {
-            continue;  // no window chosen for this pass (left as is, or not in the render)
+            continue;  // filtered with one window (a volume's light, by a-trous)
         }
         tiles.push_back({pass, png});
     }
