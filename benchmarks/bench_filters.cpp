@@ -84,7 +84,7 @@ void BM_FilterHalves(benchmark::State& state) {
     time_filter(state, in);
 }
 BENCHMARK(BM_FilterHalves)
-    ->ArgsProduct({{1, 4, 5}, {2}})
+    ->ArgsProduct({{0, 1, 2, 3, 4, 5}, {2}})
     ->ArgNames({"filter", "threads"})
     ->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); })
     ->Unit(benchmark::kMillisecond)

@@ -110,11 +110,11 @@ class Halves(unittest.TestCase):
         self.assertEqual(len(re.findall(r"(\d+) at (\d+)%", notes["DiffInd"])), 1, notes)
         self.assertLess(one["output"]["relmse"], one["input"]["relmse"] / 2, one)
 
-    def test_bilateral_takes_each_terms_noise_from_the_halves(self):
+    def test_bilateral_family_takes_each_pixels_variance_from_the_halves(self):
         r = self.halves("-o", out("bil.exr"), "--filter", "bilateral", "--json")
         self.assertEqual(r.returncode, 0, r.stderr)
         halves = json.loads(r.stdout)["layers"][0]
-        self.assertEqual(halves["variance"], "halves: per term")
+        self.assertEqual(halves["variance"], "halves")
         r = run(fx("fog_4spp.exr"), "-o", out("bil_one.exr"), "--filter", "bilateral", "--json")
         self.assertEqual(r.returncode, 0, r.stderr)
         one = json.loads(r.stdout)["layers"][0]
@@ -123,6 +123,21 @@ class Halves(unittest.TestCase):
         noise = lambda layer: next(t["noise"] for t in layer["terms"] if t["pass"] == "VolumeDir")
         self.assertGreater(noise(halves), 0)
         self.assertNotAlmostEqual(noise(halves), noise(one), delta=0.01 * noise(one))
+        # Each pixel's colour bandwidth from its variance: on the box, against its reference,
+        # no worse than one render of the same samples, and no blotches.
+        for flt in ("bilateral", "separable", "manifold"):
+            rep = {}
+            for mode, inputs in (("one", [fx("box_16spp.exr")]),
+                                 ("halves", ["--halves", fx("box_16spp_A.exr"), fx("box_16spp_B.exr")])):
+                r = run(*inputs, "-o", out(f"box_{flt}_{mode}.exr"), "-q", "--json", "--filter", flt,
+                        "--reference", fx("box_reference.exr"))
+                self.assertEqual(r.returncode, 0, r.stderr)
+                rep[mode] = json.loads(r.stdout)
+            h, o = rep["halves"], rep["one"]
+            self.assertLess(h["output"]["relmse"], o["output"]["relmse"], (flt, h["output"], o["output"]))
+            self.assertLess(h["output"]["relmse"], h["input"]["relmse"] / 2, flt)
+            self.assertLess(h["output"]["relmse_lowfreq"], h["input"]["relmse_lowfreq"], flt)
+            self.assertLess(abs(h["output"]["bias"]), 0.005, flt)
 
     def test_refused_halves(self):
         a, b = fx("fog_4spp_A.exr"), fx("fog_4spp_B.exr")

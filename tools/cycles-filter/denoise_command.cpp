@@ -265,9 +265,7 @@ void print_text(const json& r, std::set<std::string>& said) {
                     rd["render_time"].get<std::string>().c_str());
     std::printf(")\n");
     for (const auto& l : r["layers"]) {
-        const std::string variance = l.value("variance", "") == "halves" ? ", variance from the halves"
-                                     : l.value("variance", "") == "halves: per term" ? ", noise from the halves"
-                                                                                      : "";
+        const std::string variance = l.value("variance", "") == "halves" ? ", variance from the halves" : "";
         std::printf("  layer %-12s %s%s:", l["name"].get<std::string>().c_str(), l["path"].get<std::string>().c_str(),
                     variance.c_str());
         for (const auto& t : l["terms"])

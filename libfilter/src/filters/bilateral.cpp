@@ -28,7 +28,7 @@ constexpr int kSegment = 256;
 // stack (two, where some terms leave the albedo planes out: split_albedo). `scratch`:
 // kSegment * (2 (C + L) + 4) floats.
 template <int N>
-LF_INLINE void bilateral_row(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum, int r,
+LF_INLINE void bilateral_row(const Image& color, const FeatureStack& fs, const ColourFeatures& lum, int r,
                    float inv2sd2, int y, Image& out, float* scratch) {
     const int W = color.width, H = color.height, C = color.channels, L = stack_terms(color);
     const bool per_layer = !lum.empty(), split = fs.splits_albedo();
@@ -66,11 +66,20 @@ LF_INLINE void bilateral_row(const Image& color, const FeatureStack& fs, const s
                     float* const w = full ? w_full : w_plain;
                     const float* const ek = full ? ep_full : ep;
                     if (per_layer) {
-                        const float* li = lum[size_t(k)].data() + ri;
-                        const float* lj = lum[size_t(k)].data() + rj;
-                        for (int x = x0; x < x1; ++x) {
-                            const float t = li[x] - lj[x + dx];
-                            w[x - xs] = fast_exp_neg(-(ek[x - xs] + t * t));
+                        const float* li = lum.planes[size_t(k)].data() + ri;
+                        const float* lj = lum.planes[size_t(k)].data() + rj;
+                        const float* si = lum.scale_of(size_t(k));
+                        if (si) {
+                            si += ri;
+                            for (int x = x0; x < x1; ++x) {
+                                const float t = (li[x] - lj[x + dx]) * si[x];
+                                w[x - xs] = fast_exp_neg(-(ek[x - xs] + t * t));
+                            }
+                        } else {
+                            for (int x = x0; x < x1; ++x) {
+                                const float t = li[x] - lj[x + dx];
+                                w[x - xs] = fast_exp_neg(-(ek[x - xs] + t * t));
+                            }
                         }
                     }
                     float* a = acc + S * size_t(k);
@@ -96,7 +105,7 @@ LF_INLINE void bilateral_row(const Image& color, const FeatureStack& fs, const s
 
 }  // namespace
 
-void bilateral(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum,
+void bilateral(const Image& color, const FeatureStack& fs, const ColourFeatures& lum,
                const BilateralParams& p, Image& dst, const ProgressSink& progress) {
     const int W = color.width, H = color.height, C = color.channels;
     const int r = std::max(0, p.radius);

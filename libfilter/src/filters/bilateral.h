@@ -35,8 +35,8 @@ Image bilateral(const Image& color, const Guides& guides, const BilateralParams&
 
 /// The same weights over precomputed guide planes, for a stack of terms (guides.h): the
 /// guide part of each tap's weight is computed once, and term k adds its colour term from
-/// `lum[k]` (color_features; empty: no colour term).
-void bilateral(const Image& color, const FeatureStack& features, const std::vector<Buffer>& lum,
+/// `lum` (color_features; empty: no colour term).
+void bilateral(const Image& color, const FeatureStack& features, const ColourFeatures& lum,
                const BilateralParams& params, Image& dst, const ProgressSink& progress = {});
 
 }  // namespace lf

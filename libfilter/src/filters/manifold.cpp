@@ -123,7 +123,7 @@ std::vector<Buffer> manifold_assignment(const Buffer& ld, int width, int slices)
     return a;
 }
 
-void manifold(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum, const Buffer& log_depth,
+void manifold(const Image& color, const FeatureStack& fs, const ColourFeatures& lum, const Buffer& log_depth,
               const ManifoldParams& p, Image& dst, const ProgressSink& progress) {
     const size_t n = color.pixels();
     const int C = color.channels;

@@ -24,7 +24,7 @@ struct ManifoldParams {
 /// lens has mixed from foreground and background.
 /// `color` is a stack of terms and `lum` their colour features, as in separable_bilateral;
 /// `log_depth` is log_depth_plane of the depth (kMissLogDepth where nothing was hit).
-void manifold(const Image& color, const FeatureStack& features, const std::vector<Buffer>& lum,
+void manifold(const Image& color, const FeatureStack& features, const ColourFeatures& lum,
               const Buffer& log_depth, const ManifoldParams& p, Image& dst, const ProgressSink& progress = {});
 
 /// The soft assignment planes (one per slice, misses last), from the log depth of `width`-wide

@@ -133,7 +133,8 @@ inline constexpr ParamSpec kParams[] = {
      "spatial standard deviation, pixels; 0 means radius / 2"},
     {ParamId::SigmaColor, "sigma_color", ParamType::Float, kBilateralFamily, 3, 0, kBig, kNone, ParamRole::Filter,
      "bandwidth on log luminance differences of the 3x3-prefiltered illumination, times the relative "
-     "noise measured in each light pass (wide where noisy, narrow where clean)"},
+     "noise measured in each light pass (wide where noisy, narrow where clean); with two halves, "
+     "times each pixel's own relative noise, within a factor of 2 of the pass's"},
     {ParamId::Slices, "slices", ParamType::Int, bit(FilterKind::Manifold), 2, 1, 16, kNone, ParamRole::Filter,
      "depth slices, at quantiles of the log depth, besides one slice of misses"},
     // The a-trous family.

@@ -38,11 +38,10 @@ std::vector<float> term_noise(const StackJob& j) {
 
 // The colour bandwidth of each term scales with the noise measured in it (relative noise, as
 // relative as the log-luminance feature): a noisy term needs a wide colour term not to take
-// its own noise for edges, a clean one a narrow term to keep the detail it has.
-std::vector<Buffer> color_planes(const StackJob& j) {
-    std::vector<float> sigma;
-    for (float noise : term_noise(j)) sigma.push_back(j.s.bilateral.sigmas.color * std::max(noise, float(kMinColorNoise)));
-    return color_features(j.stack, sigma);
+// its own noise for edges, a clean one a narrow term to keep the detail it has. Where the
+// halves measured a term's variance per pixel, each pixel's own noise sets it.
+ColourFeatures color_planes(const StackJob& j) {
+    return color_features(j.stack, j.s.bilateral.sigmas.color, term_noise(j), j.variances);
 }
 
 void run_atrous(const StackJob& j, const std::vector<int>& levels, StackResult& r) {

@@ -13,10 +13,6 @@
 
 namespace lf {
 
-/// bilateral, separable, manifold: a term's colour bandwidth is sigma_color times its relative
-/// noise, and at least this much noise is assumed.
-constexpr double kMinColorNoise = 0.01;
-
 /// One light term of a stack: its pass, and its relative noise (negative: not measured).
 struct StackTerm {
     Pass light = Pass::None;
@@ -25,7 +21,8 @@ struct StackTerm {
     /// auto skip the rest, and take no taps from it.
     const unsigned char* mask = nullptr;
     /// The luminance variance of each pixel, measured (two halves: half_variance.h), or null:
-    /// atrous and auto estimate it from the neighbourhood.
+    /// atrous and auto estimate it from the neighbourhood, the bilateral family's colour
+    /// bandwidth follows the term's one noise figure.
     const float* variance = nullptr;
     /// The luminance of the two halves' difference / 2 (half_difference_luminance), or null:
     /// regression chooses its window per pixel from it.

@@ -23,7 +23,7 @@ struct Span {
 struct PassPlanes {
     std::vector<const float*> color, mask;
     std::vector<float*> out_color, out_mask;
-    const std::vector<Buffer>* lum = nullptr;  // per-term colour features, or empty
+    const ColourFeatures* lum = nullptr;  // per-term colour features, or empty
     bool premultiply = false;        // colour taps weighted by the mask too (the first pass)
     // Composite (the manifold's last pass): instead of writing out_color/out_mask, add
     // weight * result to comp_color and weight to comp_norm where the filtered mask is not 0.
@@ -31,20 +31,20 @@ struct PassPlanes {
     std::vector<float*> comp_color, comp_norm;
 };
 
-// One tap of one RGB term over n pixels: the weight exp(-(e + (l_i - l_j)^2)) (kColour; else
-// the shared weight w), the weight sums, the mask sums (kMask), the colour sums (times the
+// One tap of one RGB term over n pixels: the weight exp(-(e + ((l_i - l_j) s_i)^2)) (kColour,
+// s_i = 1 without a scale si; else the shared weight w), the weight sums, the mask sums (kMask), the colour sums (times the
 // mask, kPremultiply: the first pass of a masked filter). A function of its own so that
 // __restrict (distinct planes) lets each variant vectorise as one loop.
 template <bool kColour, bool kMask, bool kPremultiply = false>
 __attribute__((always_inline)) inline void accumulate_tap(
     float* __restrict wsum, float* __restrict msum, float* __restrict a0, float* __restrict a1,
     float* __restrict a2, const float* __restrict e, const float* __restrict w, const float* __restrict li,
-    const float* __restrict lj, const float* __restrict m, const float* __restrict s0,
+    const float* __restrict lj, const float* __restrict si, const float* __restrict m, const float* __restrict s0,
     const float* __restrict s1, const float* __restrict s2, int n) {
     for (int i = 0; i < n; ++i) {
         float wi;
         if constexpr (kColour) {
-            const float t = li[i] - lj[i];
+            const float t = si ? (li[i] - lj[i]) * si[i] : li[i] - lj[i];
             wi = fast_exp_neg(-(e[i] + t * t));
         } else {
             wi = w[i];
@@ -138,34 +138,36 @@ LF_INLINE void pass_row(const PassPlanes& pp, int C, int W, int H, const Feature
             const float* m = masked ? pp.mask[std::min(size_t(k), pp.mask.size() - 1)] + rj : nullptr;
             const int nc = std::min(3, C - 3 * k), n = x1 - x0;
             if (nc == 3) {
-                const float* lc = per_layer ? (*pp.lum)[size_t(k)].data() : nullptr;
+                const float* lc = per_layer ? pp.lum->planes[size_t(k)].data() : nullptr;
+                const float* sc = per_layer ? pp.lum->scale_of(size_t(k)) : nullptr;
                 const size_t o = rj + size_t(x0 + dx);
                 float* a = acc + size_t(W) * 3 * k + x0;
-                const float *li = lc ? lc + ri + x0 : nullptr, *lj = lc ? lc + o : nullptr;
+                const float *li = lc ? lc + ri + x0 : nullptr, *lj = lc ? lc + o : nullptr, *si = sc ? sc + ri + x0 : nullptr;
                 const float* mj = m ? m + x0 + dx : nullptr;
                 const float *s0 = pp.color[size_t(3 * k)] + o, *s1 = pp.color[size_t(3 * k + 1)] + o,
                             *s2 = pp.color[size_t(3 * k + 2)] + o;
                 float *ws = wsum + x0, *ms = msum + x0, *a1 = a + W, *a2 = a + 2 * size_t(W);
                 if (per_layer && masked && pp.premultiply)
-                    accumulate_tap<true, true, true>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                    accumulate_tap<true, true, true>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, si, mj, s0, s1, s2, n);
                 else if (per_layer && masked)
-                    accumulate_tap<true, true>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                    accumulate_tap<true, true>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, si, mj, s0, s1, s2, n);
                 else if (per_layer)
-                    accumulate_tap<true, false>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                    accumulate_tap<true, false>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, si, mj, s0, s1, s2, n);
                 else if (masked && pp.premultiply)
-                    accumulate_tap<false, true, true>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                    accumulate_tap<false, true, true>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, si, mj, s0, s1, s2, n);
                 else if (masked)
-                    accumulate_tap<false, true>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                    accumulate_tap<false, true>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, si, mj, s0, s1, s2, n);
                 else
-                    accumulate_tap<false, false>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, mj, s0, s1, s2, n);
+                    accumulate_tap<false, false>(ws, ms, a, a1, a2, ef_k + x0, w + x0, li, lj, si, mj, s0, s1, s2, n);
                 continue;
             }
             // A term of fewer channels (a stack that is not RGB).
             if (per_layer) {
-                const float* li = (*pp.lum)[size_t(k)].data() + ri;
-                const float* lj = (*pp.lum)[size_t(k)].data() + rj;
+                const float* li = pp.lum->planes[size_t(k)].data() + ri;
+                const float* lj = pp.lum->planes[size_t(k)].data() + rj;
+                const float* si = pp.lum->scale_of(size_t(k));
                 for (int x = x0; x < x1; ++x) {
-                    const float t = li[x] - lj[x + dx];
+                    const float t = si ? (li[x] - lj[x + dx]) * si[ri + size_t(x)] : li[x] - lj[x + dx];
                     w[x] = fast_exp_neg(-(ef_k[x] + t * t));
                 }
             }
@@ -207,13 +209,14 @@ struct Sums {
 
 template <int N, bool kMask, bool kPremultiply>
 LF_INLINE void block_sums(Sums<N>& s, const PassTaps& t, const float* e, int xb, int x,
-                                                      const float* lum, size_t ri, const float* m,
+                                                      const float* lum, const float* scale, size_t ri, const float* m,
                                                       const float* s0, const float* s1, const float* s2) {
     using V = Vf<N>;
     const V li = vload<N>(lum + ri + x);
+    const V si = scale ? vload<N>(scale + ri + x) : vsplat<V>(1.0f);
     for (int k = 0; k < t.n; ++k) {
         const size_t o = t.rj[size_t(k)] + size_t(x + t.dx[size_t(k)]);
-        const V d = li - vload<N>(lum + o);
+        const V d = (li - vload<N>(lum + o)) * si;
         V w = vexp_neg(-(d * d) - vload<N>(e + size_t(k) * kSegment + (x - xb)));
         s.ws += w;
         if constexpr (kMask) {
@@ -265,14 +268,14 @@ LF_INLINE void composite_block(const PassPlanes& pp, const Sums<N>& s, int l, si
 // pixels each reaches, into lanes.
 template <int N>
 LF_INLINE void border_sums(Sums<N>& s, const PassTaps& t, const float* e, int xb, int x, int n,
-                                                       const float* lum, size_t ri, const float* m, bool premultiply,
+                                                       const float* lum, const float* scale, size_t ri, const float* m, bool premultiply,
                                                        const float* s0, const float* s1, const float* s2) {
     float a[5][N] = {};
     for (int k = 0; k < t.n; ++k) {
         const int b = std::max(x, t.x0[size_t(k)]), en = std::min(x + n, t.x1[size_t(k)]);
         for (int i = b; i < en; ++i) {
             const size_t o = t.rj[size_t(k)] + size_t(i + t.dx[size_t(k)]);
-            const float d = lum[ri + size_t(i)] - lum[o];
+            const float d = (lum[ri + size_t(i)] - lum[o]) * (scale ? scale[ri + size_t(i)] : 1.0f);
             float w = fast_exp_neg(-(e[size_t(k) * kSegment + (i - xb)] + d * d));
             a[3][i - x] += w;
             if (m) {
@@ -360,7 +363,8 @@ LF_INLINE void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const 
         }
         for (int l = 0; l < L; ++l) {
             const float* e_layer = split && !fs.term_without_albedo(size_t(l)) ? e_full : e;
-            const float* lum = (*pp.lum)[size_t(l)].data();
+            const float* lum = pp.lum->planes[size_t(l)].data();
+            const float* scale = pp.lum->scale_of(size_t(l));
             const float* m = masked ? pp.mask[std::min(size_t(l), pp.mask.size() - 1)] : nullptr;
             const float *s0 = pp.color[size_t(3 * l)], *s1 = pp.color[size_t(3 * l + 1)], *s2 = pp.color[size_t(3 * l + 2)];
             for (int x = xb; x < xend; x += N) {
@@ -373,11 +377,11 @@ LF_INLINE void pass_row_blocks(const PassPlanes& pp, int C, int W, int H, const 
                 }
                 Sums<N> s;
                 if (n == N && x >= inner_b && x + N <= inner_e) {
-                    if (masked && pp.premultiply) block_sums<N, true, true>(s, t, e_layer, xb, x, lum, ri, m, s0, s1, s2);
-                    else if (masked) block_sums<N, true, false>(s, t, e_layer, xb, x, lum, ri, m, s0, s1, s2);
-                    else block_sums<N, false, false>(s, t, e_layer, xb, x, lum, ri, m, s0, s1, s2);
+                    if (masked && pp.premultiply) block_sums<N, true, true>(s, t, e_layer, xb, x, lum, scale, ri, m, s0, s1, s2);
+                    else if (masked) block_sums<N, true, false>(s, t, e_layer, xb, x, lum, scale, ri, m, s0, s1, s2);
+                    else block_sums<N, false, false>(s, t, e_layer, xb, x, lum, scale, ri, m, s0, s1, s2);
                 } else {
-                    border_sums(s, t, e_layer, xb, x, n, lum, ri, m, pp.premultiply, s0, s1, s2);
+                    border_sums(s, t, e_layer, xb, x, n, lum, scale, ri, m, pp.premultiply, s0, s1, s2);
                 }
                 const V* a[3] = {&s.a0, &s.a1, &s.a2};
                 if (pp.comp_weight) {  // the manifold's composite (masked, vertical)
@@ -426,7 +430,7 @@ void pass(const PassPlanes& pp, int C, int W, int H, const FeatureStack& fs, int
 namespace {
 
 // Both passes; the second writes dst (and mask_out), or composites into comp_out/comp_norm.
-void separable_passes(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum,
+void separable_passes(const Image& color, const FeatureStack& fs, const ColourFeatures& lum,
                       const BilateralParams& p, const float* mask, Image* dst, Image* mask_out,
                       Image* comp_out, Image* comp_norm) {
     const int W = color.width, H = color.height, C = color.channels, L = stack_terms(color);
@@ -483,12 +487,12 @@ void separable_passes(const Image& color, const FeatureStack& fs, const std::vec
 
 }  // namespace
 
-void separable_bilateral(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum,
+void separable_bilateral(const Image& color, const FeatureStack& fs, const ColourFeatures& lum,
                          const BilateralParams& p, Image& dst, const float* mask, Image* mask_out) {
     separable_passes(color, fs, lum, p, mask, &dst, mask_out, nullptr, nullptr);
 }
 
-void separable_composite(const Image& color, const FeatureStack& fs, const std::vector<Buffer>& lum,
+void separable_composite(const Image& color, const FeatureStack& fs, const ColourFeatures& lum,
                          const BilateralParams& p, const float* mask, Image& out, Image& norm) {
     separable_passes(color, fs, lum, p, mask, nullptr, nullptr, &out, &norm);
 }

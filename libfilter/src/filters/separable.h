@@ -8,19 +8,19 @@
 namespace lf {
 
 /// Horizontal then vertical pass over a stack of terms (guides.h): the weight of a tap is
-/// exp(-spatial - features) from the shared `features`, times exp(-(c_ki - c_kj)^2) from
-/// term k's colour feature `lum[k]` (color_features; empty: no colour term, one weight for all).
+/// exp(-spatial - features) from the shared `features`, times exp(-((c_ki - c_kj) s_ki)^2) from
+/// term k's colour feature in `lum` (color_features; empty: no colour term, one weight for all).
 /// `mask`, if not null, multiplies every tap's weight (normalised convolution: the manifold
 /// filter passes its soft slice assignment here); `mask_out` then receives the filtered mask,
 /// one plane per term.
-void separable_bilateral(const Image& color, const FeatureStack& features, const std::vector<Buffer>& lum,
+void separable_bilateral(const Image& color, const FeatureStack& features, const ColourFeatures& lum,
                          const BilateralParams& p, Image& dst, const float* mask = nullptr,
                          Image* mask_out = nullptr);
 
 /// The same with `mask`, composited: where the filtered mask of term k is not 0, adds
 /// mask * result to `out` (C planes) and mask to `norm` (one plane per term), in place of
 /// writing the result (manifold.h composites its depth slices so).
-void separable_composite(const Image& color, const FeatureStack& features, const std::vector<Buffer>& lum,
+void separable_composite(const Image& color, const FeatureStack& features, const ColourFeatures& lum,
                          const BilateralParams& p, const float* mask, Image& out, Image& norm);
 
 }  // namespace lf

@@ -55,29 +55,51 @@ FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int wi
     return fs;
 }
 
-std::vector<Buffer> color_features(const Image& stack, float sigma_color) {
-    if (sigma_color <= 0) return {};
-    return color_features(stack, std::vector<float>(size_t(stack_terms(stack)), sigma_color));
-}
+namespace {
+// A pixel's bandwidth is at most this factor wider or narrower than the term's: wider still
+// blurred the light across the textured sample's edges (docs/halves.md).
+constexpr float kColourNoiseRatio = 2.0f;
 
-std::vector<Buffer> color_features(const Image& stack, const std::vector<float>& sigma_color) {
-    std::vector<Buffer> planes;
-    // Each term's luminance, box-prefiltered 3x3 to tame its own noise, as a log with an
-    // offset of 1% of its mean: relative, and exposure invariant.
-    const int W = stack.width, H = stack.height;
-    for (int k = 0; k < stack_terms(stack); ++k) {
-        const float sigma = size_t(k) < sigma_color.size() ? sigma_color[size_t(k)] : 0.0f;
-        if (sigma <= 0) {
-            planes.emplace_back(stack.pixels(), 0.0f);
-            continue;
+// Each pixel's relative noise r_i into the scale 1 / (sigma_color max(noise q_i,
+// kMinColorNoise)), q_i = r_i / median r within [1 / kColourNoiseRatio, kColourNoiseRatio]:
+// the per-pixel figures share the bandwidth out between pixels, the term's robust noise
+// figure keeps its level. (A pixel's variance is a mean of squares, which the rare bright
+// samples of a path-traced pixel dominate; the noise figure is a median, which they do not:
+// over the median, the two measure the same typical pixel.)
+void pixel_bandwidths(Buffer& r, float sigma_color, float noise) {
+    std::vector<float> lit;  // every 7th pixel's (a median needs a number of samples, not all)
+    lit.reserve(r.size() / 7 + 1);
+    for (size_t i = 0; i < r.size(); i += 7)
+        if (r[i] > 0.0f) lit.push_back(r[i]);
+    const float median = lit.empty() ? 0.0f : kth_smallest(lit, lit.size() / 2);
+    const float inv_median = median > 0.0f ? 1.0f / median : 0.0f, most = kColourNoiseRatio;
+    parallel_chunks(r.size(), size_t(4096), [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) {
+            const float q = median > 0.0f ? std::clamp(r[i] * inv_median, 1.0f / most, most) : 1.0f;
+            r[i] = 1.0f / (sigma_color * std::max(q * noise, float(kMinColorNoise)));
         }
-        const float scale = 1.0f / (std::sqrt(2.0f) * sigma);
+    });
+}
+}  // namespace
+
+ColourFeatures color_features(const Image& stack, float sigma_color, const std::vector<float>& noise,
+                              const std::vector<const float*>& variances) {
+    ColourFeatures cf;
+    if (sigma_color <= 0) return cf;
+    const int W = stack.width, H = stack.height, L = stack_terms(stack);
+    cf.scale.resize(size_t(L));
+    for (int k = 0; k < L; ++k) {
+        const float* var = size_t(k) < variances.size() ? variances[size_t(k)] : nullptr;
+        const float rel = size_t(k) < noise.size() ? noise[size_t(k)] : 1.0f;
+        // Without a variance the bandwidth is folded into the plane; with one, the plane is
+        // the log itself and the scale is 1 / (sqrt 2 bandwidth_i).
+        const float scale = var ? 1.0f / std::sqrt(2.0f) : 1.0f / (std::sqrt(2.0f) * (sigma_color * std::max(rel, float(kMinColorNoise))));
         Buffer lum = term_luminance(stack, k);
         const float offset = float(std::max(0.01 * mean_abs(lum), 1e-30));
         parallel_chunks(lum.size(), size_t(W), [&](size_t b, size_t e) {
             for (size_t i = b; i < e; ++i) lum[i] = std::max(lum[i], 0.0f);
         });
-        Buffer p(lum.size());
+        Buffer p(lum.size()), s(var ? lum.size() : 0);
         tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
             std::vector<float> col(size_t(W) + 2), box(static_cast<size_t>(W));
             for (int y = rg.begin(); y < rg.end(); ++y) {
@@ -95,11 +117,19 @@ std::vector<Buffer> color_features(const Image& stack, const std::vector<float>&
                 if (W > 1) box[size_t(W) - 1] *= 1.5f;
                 float* o = p.data() + size_t(y) * W;
                 for (int x = 0; x < W; ++x) o[x] = fast_log(box[size_t(x)] + offset) * scale;
+                if (!var) continue;
+                // The pixel's relative noise: the a-trous variance is twice a pixel's (it
+                // tests a difference of two), over the box mean it is compared at.
+                const float* v = var + size_t(y) * W;
+                float* so = s.data() + size_t(y) * W;
+                for (int x = 0; x < W; ++x) so[x] = std::sqrt(v[x] > 0.0f ? 0.5f * v[x] : 0.0f) / (box[size_t(x)] + offset);  // NaN: 0
             }
         });
-        planes.push_back(std::move(p));
+        if (var) pixel_bandwidths(s, sigma_color, rel);
+        cf.planes.push_back(std::move(p));
+        cf.scale[size_t(k)] = std::move(s);
     }
-    return planes;
+    return cf;
 }
 
 }  // namespace lf

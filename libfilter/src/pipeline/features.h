@@ -173,11 +173,33 @@ LF_INLINE bool with_feature_planes(const FeatureStack& fs, bool split, const Fn&
 /// (log_depth_plane of g.depth) when it is given.
 FeatureStack make_guide_features(const Guides& g, const FeatureSigmas& s, int width, int height,
                                  const Buffer* log_depth = nullptr);
-/// The colour feature of each term of a stack, pre-scaled like the guide planes (empty if
-/// sigma_color <= 0).
-std::vector<Buffer> color_features(const Image& stack, float sigma_color);
-/// The same with a bandwidth per term (<= 0: that term's colour term is off, a flat plane).
-std::vector<Buffer> color_features(const Image& stack, const std::vector<float>& sigma_color);
+/// The bilateral family's colour term over a stack of terms: per term, a plane c of its
+/// luminance (the log of its 3x3 box mean, offset by 1% of its mean: relative, and exposure
+/// invariant) and, where the term's variance was measured per pixel, a scale s of its
+/// differences at the centre pixel. A tap's colour exponent is ((c_i - c_j) s_i)^2, s_i = 1
+/// where no scale is given (the bandwidth is folded into c): the centre's own noise sets the
+/// bandwidth, as SVGF's luminance term does with the centre's variance (Schied et al. 2017).
+struct ColourFeatures {
+    std::vector<Buffer> planes;  // per term; none: no colour term
+    std::vector<Buffer> scale;   // per term, or empty (for that term, or all)
+    bool empty() const { return planes.empty(); }
+    const float* scale_of(size_t k) const { return k < scale.size() && !scale[k].empty() ? scale[k].data() : nullptr; }
+};
+
+/// The colour bandwidth scales with the relative noise of the luminance it tests, and at
+/// least this much noise is assumed (a clean term keeps a colour term of finite width).
+constexpr double kMinColorNoise = 0.01;
+
+/// The colour feature of each term of a stack, pre-scaled like the guide planes: the
+/// bandwidth sigma_color times the term's relative noise `noise[k]` (noise.h; at least
+/// kMinColorNoise; 1 if not given). Where `variances[k]` is given (the luminance variance per
+/// pixel as half_variance.h measures it, over kColourVarianceRadius), the bandwidth at pixel i
+/// is sigma_color times noise[k] times q_i, through the scale: q_i is the pixel's own
+/// relative noise (its standard deviation over its box mean) over the median pixel's, within
+/// a factor of 2 either way. A dark pixel's relative noise is larger than the image's, a
+/// bright one's smaller. sigma_color <= 0: no colour term (empty).
+ColourFeatures color_features(const Image& stack, float sigma_color, const std::vector<float>& noise = {},
+                              const std::vector<const float*>& variances = {});
 
 /// The light terms of a render are filtered as one stack of RGB triples: the feature part of
 /// every weight is computed once and shared by all terms, and each term adds its own

@@ -12,9 +12,13 @@
 
 namespace lf {
 
-/// The half-window of the box that averages the per-pixel estimates: 3x3 pixels (wider boxes
-/// blur the variance across edges; docs/halves.md).
+/// The half-window of the box that averages the per-pixel estimates: 3x3 pixels for the
+/// a-trous luminance term and regression's weights (wider boxes blur the variance across
+/// edges; docs/halves.md).
 constexpr int kHalfVarianceRadius = 1;
+/// 9x9 for the bilateral family's colour bandwidth (color_features): that bandwidth is the
+/// centre pixel's alone, and one from fewer samples moves with its noise and leaves blotches.
+constexpr int kColourVarianceRadius = 4;
 
 /// The luminance of term t's halves' difference, demodulated as the term is: from
 /// `light_diff` (the difference of its light pass) and the whole render's passes `px` (its
@@ -23,7 +27,7 @@ Buffer half_difference_luminance(const Term& t, const Image& light_diff, const P
 
 /// The luminance variance per pixel as the a-trous luminance term uses it, from
 /// half_difference_luminance: twice a pixel's variance (the term tests the difference of two
-/// pixels), averaged over the box.
-Buffer half_variance(const Buffer& lum_diff, int width, int height);
+/// pixels), averaged over the (2 radius + 1)^2 box.
+Buffer half_variance(const Buffer& lum_diff, int width, int height, int radius = kHalfVarianceRadius);
 
 }  // namespace lf

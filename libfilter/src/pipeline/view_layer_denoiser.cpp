@@ -207,15 +207,16 @@ void note_albedo_term(const FilterSettings& s, const SharedGuides& guides, const
 }
 
 // Where two halves measured a term's noise: its noise figure, measured from them, its
-// luminance variance per pixel where the filter uses one (the atrous family, regression), and
-// the halves' difference itself where regression cross-validates its windows with it. What the
-// filter's variance came from goes into res.variance.
+// luminance variance per pixel (the atrous family's luminance term, regression's weights, the
+// bilateral family's colour bandwidth), and the halves' difference itself where regression
+// cross-validates its windows with it. What the filter's variance came from goes into
+// res.variance.
 void measure_with_halves(const LoadedViewLayer& in, const FilterSettings& s, const std::vector<size_t>& todo,
                          ViewLayerResult& res, Stack& st) {
     st.variances.assign(todo.size(), Buffer());
     st.differences.assign(todo.size(), Buffer());
     const bool halves = !in.half_diff.empty();
-    res.variance = s.surface_guided() ? (halves ? "halves" : "estimated") : (halves ? "halves: per term" : "");
+    res.variance = halves ? "halves" : s.surface_guided() ? "estimated" : "";
     if (!halves) return;
     tbb::parallel_for(size_t(0), todo.size(), [&](size_t j) {
         TermResult& tr = res.terms[todo[j]];
@@ -223,7 +224,8 @@ void measure_with_halves(const LoadedViewLayer& in, const FilterSettings& s, con
         if (d == in.half_diff.end()) return;
         Buffer lum_diff = half_difference_luminance(tr.term, d->second, in.px);
         tr.noise = relative_noise_from_halves(lum_diff, st.planes, int(3 * j));
-        if (s.surface_guided()) st.variances[j] = half_variance(lum_diff, st.planes.width, st.planes.height);
+        st.variances[j] = half_variance(lum_diff, st.planes.width, st.planes.height,
+                                        s.surface_guided() ? kHalfVarianceRadius : kColourVarianceRadius);
         if (s.kind() == FilterKind::Regression) st.differences[j] = std::move(lum_diff);
     });
 }

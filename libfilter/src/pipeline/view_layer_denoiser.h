@@ -63,8 +63,8 @@ struct ViewLayerResult {
     float sigma_albedo = 0.0f;            // the albedo bandwidth used (0: the term was off)
     bool diffuse_without_albedo = false;  // the diffuse light passes were filtered without it
     /// Where the filter's luminance variance came from: "halves" (measured per pixel from two
-    /// half renders), "estimated" (from each pixel's neighbourhood); for the bilateral family,
-    /// "halves: per term" (each term's noise figure measured from them) or "".
+    /// half renders), "estimated" (the atrous family and regression: from each pixel's
+    /// neighbourhood), or "" (the bilateral family without halves: one noise figure per term).
     std::string variance;
     WindowReport window;                  // a window of frames (process_view_layer's `window`)
     std::shared_ptr<const TemporalFrame> history;  // online: what the next frame averages with
