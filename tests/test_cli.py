@@ -47,6 +47,16 @@ class Cli(unittest.TestCase):
             self.assertTrue(os.path.getsize(out(f"box_{spp}.png")) > 0)
             self.assertTrue(os.path.getsize(out(f"box_{spp}_noisy.png")) > 0)
 
+    def test_a_volume_is_sized_to_its_noise_at_two_samples(self):
+        # Half A of the fog is a 2-spp render. The pixels flat in the fog's guides (the
+        # surfaces behind it) hold none of its light; its noise is measured on the lit ones.
+        r = run(fx("fog_4spp_A.exr"), "-o", out("fog_2spp.exr"), "--json", "-q")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        volume = next(t for t in json.loads(r.stdout)["layers"][0]["terms"] if t["pass"] == "VolumeDir")
+        self.assertTrue(volume["filtered"], volume)
+        self.assertGreater(volume["noise"], 0.1, volume)
+        self.assertIn("atrous with", volume["note"], volume)
+
     def test_output_keeps_every_channel(self):
         r = run(fx("box_4spp.exr"), "-o", out("keep.exr"), "--passes", "-q")
         self.assertEqual(r.returncode, 0, r.stderr)

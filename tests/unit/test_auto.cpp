@@ -1,7 +1,11 @@
-// auto's choice per light term (filters/auto.h).
+// auto's choice per light term (filters/auto.h), and the noise figure it is made from.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <random>
+
 #include "filters/auto.h"
+#include "pipeline/noise.h"
 
 using namespace lf;
 
@@ -18,4 +22,53 @@ TEST(Auto, DirectLightGetsOneLevelLessAtTheSameNoise) {
     EXPECT_LT(choose_auto(Pass::DiffInd, 0.05).levels, choose_auto(Pass::DiffInd, 0.4).levels);  // grows with the noise
     EXPECT_FALSE(choose_auto(Pass::DiffInd, 0.5 * kNoiseFreeLevel).filter);
     EXPECT_FALSE(choose_auto(Pass::DiffInd, 0.1, 0.1f).filter);  // strength scales the noise
+}
+
+// The noise figure auto sizes each term's filter from (pipeline/noise.h), where the pixels
+// flat in the guides are not where the term's light is.
+namespace {
+
+constexpr int kW = 96, kH = 96;
+
+// A beam of light with noise of relative standard deviation 0.4 in the columns x >= 48 and no
+// light elsewhere, and the flat pixels of its guides where there is none (a volume's guides
+// are the surfaces behind it), or only `few` of them.
+struct Beam {
+    Image light{kW, kH, 3};
+    std::vector<unsigned char> flat;
+};
+Beam beam(size_t few = 0) {
+    Beam b;
+    std::mt19937 rng(7);
+    std::normal_distribution<float> n(0.0f, 0.4f);
+    for (int y = 0; y < kH; ++y)
+        for (int x = 48; x < kW; ++x) {
+            const float v = std::max(0.0f, 1.0f + n(rng));
+            for (int c = 0; c < 3; ++c) b.light.at(c, x, y) = v;
+        }
+    FeatureStack none;  // no guide planes: every sampled pixel is flat
+    none.width = kW, none.height = kH;
+    const std::vector<unsigned char> sampled = flat_pixels(none, Buffer(), kW, kH);
+    b.flat.assign(sampled.size(), 0);
+    size_t kept = 0;
+    for (int y = 0; y < kH; ++y)
+        for (int x = 0; x < kW; ++x) {
+            const size_t i = size_t(y) * kW + x;
+            if (sampled[i] && (few ? kept < few : x < 40)) b.flat[i] = 1, ++kept;
+        }
+    return b;
+}
+
+}  // namespace
+
+TEST(NoiseFigure, AVolumesNoiseIsMeasuredWhereItsLightIsNotWhereItsGuidesAreFlat) {
+    const Beam b = beam();
+    const double everywhere = relative_noise(b.light);  // every sampled pixel: the true figure, diluted by the dark
+    const double lit = relative_noise(b.light, b.flat, 0, true);
+    EXPECT_EQ(relative_noise(b.light, b.flat, 0, false), 0.0);  // a surface's flat pixels hold none: left as is
+    EXPECT_NEAR(lit, 0.4, 0.1);
+    EXPECT_GT(lit, everywhere);
+    EXPECT_TRUE(choose_auto(Pass::VolumeDir, lit).filter);
+    const Beam few = beam(kMinNoiseSamples - 1);  // too few flat pixels to give a figure
+    EXPECT_NEAR(relative_noise(few.light, few.flat, 0, true), 0.4, 0.1);
 }

@@ -32,7 +32,8 @@ struct StackJob {
 std::vector<float> term_noise(const StackJob& j) {
     std::vector<float> noise;
     for (size_t k = 0; k < j.terms.size(); ++k)
-        noise.push_back(float(j.terms[k].noise >= 0 ? j.terms[k].noise : relative_noise(j.stack, j.guides.flat, int(3 * k))));
+        noise.push_back(float(j.terms[k].noise >= 0 ? j.terms[k].noise
+                                                    : relative_noise(j.stack, j.guides.flat, int(3 * k), is_volume_light(j.terms[k].light))));
     return noise;
 }
 
@@ -59,7 +60,7 @@ void run_auto(const StackJob& j, StackResult& r) {
     bool any = false;
     for (size_t k = 0; k < j.terms.size(); ++k) {
         const StackTerm& t = j.terms[k];
-        const double noise = t.noise >= 0 ? t.noise : relative_noise(j.stack, j.guides.flat, int(3 * k));
+        const double noise = t.noise >= 0 ? t.noise : relative_noise(j.stack, j.guides.flat, int(3 * k), is_volume_light(t.light));
         const AutoChoice c = choose_auto(t.light, noise, j.s.strength);
         r.notes[k] = c.why;
         r.filtered[k] = c.filter;

@@ -92,7 +92,10 @@ void residual_row(const float* const* rgb, int W, int y, float* lum3, float* res
 }
 }  // namespace
 
-double relative_noise(const Image& im, const std::vector<unsigned char>& flat, int c0) {
+namespace {
+// relative_noise over the sampled pixels `keep(i, |l_i|)` takes (i the pixel's index).
+template <class Keep>
+double sampled_relative_noise(const Image& im, int c0, const Keep& keep) {
     const int W = im.width, H = im.height;
     if (W < 3 || H < 3 || im.channels < c0 + 3) return 0.0;
     const float* rgb[3] = {im.plane(c0), im.plane(c0 + 1), im.plane(c0 + 2)};
@@ -108,7 +111,7 @@ double relative_noise(const Image& im, const std::vector<unsigned char>& flat, i
             std::vector<float>& out = row_r[size_t(k)];
             out.reserve(size_t(W / step + 1));
             for (int x = 1; x < W - 1; x += step) {
-                if (!flat.empty() && !flat[size_t(y) * W + x]) continue;
+                if (!keep(size_t(y) * W + x, absl[size_t(x)])) continue;
                 out.push_back(res[size_t(x)]);
                 row_mean[size_t(k)] += absl[size_t(x)];
             }
@@ -120,13 +123,25 @@ double relative_noise(const Image& im, const std::vector<unsigned char>& flat, i
         r.insert(r.end(), row_r[size_t(k)].begin(), row_r[size_t(k)].end());
         mean += row_mean[size_t(k)];
     }
-    if (r.size() < 16) return 0.0;
+    if (r.size() < kMinNoiseSamples) return 0.0;
     double mean_r = 0;
     for (float v : r) mean_r += v;
     mean_r /= double(r.size());
     mean /= double(r.size());
     if (mean <= 0) return 0.0;
     return robust_sigma(r, mean_r) * std::sqrt(8.0 / 9.0) / mean;
+}
+}  // namespace
+
+double relative_noise(const Image& im, const std::vector<unsigned char>& flat, int c0, bool volume) {
+    auto lit = [](size_t, float l) { return l > 0.0f; };
+    if (flat.empty()) return sampled_relative_noise(im, c0, [](size_t, float) { return true; });
+    const double on_flat = sampled_relative_noise(im, c0, [&](size_t i, float) { return flat[i] != 0; });
+    // A volume's guides are the surfaces behind it, so the pixels flat in them need not hold
+    // its light (at 2 spp those of the fog lay outside its beam): where they give no figure,
+    // the pixels that hold its light do.
+    if (volume && on_flat == 0.0) return sampled_relative_noise(im, c0, lit);
+    return on_flat;
 }
 
 double relative_noise_from_halves(const Buffer& lum_diff, const Image& im, int c0) {
@@ -145,7 +160,7 @@ double relative_noise_from_halves(const Buffer& lum_diff, const Image& im, int c
             mean_d += v;
             mean += std::abs(l);
         }
-    if (d.size() < 16 || mean <= 0) return 0.0;
+    if (d.size() < kMinNoiseSamples || mean <= 0) return 0.0;
     mean /= double(d.size());
     mean_d /= double(d.size());
     return robust_sigma(d, mean_d) / mean;

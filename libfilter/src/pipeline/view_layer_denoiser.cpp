@@ -11,6 +11,7 @@
 
 #include "core/parallel.h"
 #include "filters/albedo_policy.h"
+#include "filters/auto.h"
 #include "filters/run_filter.h"
 #include "pipeline/half_variance.h"
 #include "pipeline/noise.h"
@@ -243,7 +244,7 @@ Stack build_stack(LoadedViewLayer& in, const FilterSettings& s, const SharedGuid
         const int c0 = int(3 * j);
         term_illumination(tr.term, in.px, {st.planes.plane(c0), st.planes.plane(c0 + 1), st.planes.plane(c0 + 2)});
         tr.fireflies = suppress_fireflies(st.planes, s.fireflies, c0);
-        tr.noise = relative_noise(st.planes, guides.flat, c0);
+        tr.noise = relative_noise(st.planes, guides.flat, c0, is_volume_light(tr.term.light));
     });
     measure_with_halves(in, s, todo, res, st);
     for (size_t j = 0; j < todo.size(); ++j) {
