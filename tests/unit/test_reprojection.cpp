@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <tuple>
 #include <limits>
 
 #include <tbb/task_arena.h>
@@ -11,6 +12,7 @@
 #include "cycles/camera_note.h"
 #include "pipeline/camera_motion.h"
 #include "pipeline/reprojection.h"
+#include "pipeline/statistics.h"
 #include "pipeline/temporal_window.h"
 
 namespace lf {
@@ -314,6 +316,41 @@ TEST(WindowMean, ANeighbourWhoseLightChangedIsRejected) {
     long long cleared = 0;
     for (unsigned char v : r.valid) cleared += v == 0;
     EXPECT_EQ(rejected, cleared);
+}
+
+TEST(SlidingBoxSums, AreTheWindowsSumsOnEveryBandAndThreadCount) {
+    // Bands of kSlidingBand rows, a window wider than the image's last band and its columns.
+    for (auto [W, H, r] : {std::tuple{37, 3 * kSlidingBand + 5, 2}, std::tuple{5, 40, 3}, std::tuple{64, 7, 4}}) {
+        std::vector<float> v(size_t(W) * H * 2);
+        for (size_t i = 0; i < v.size(); ++i) v[i] = float((i * 7919) % 101) / 7.0f - 5.0f;
+        auto at = [&](int m, int x, int y) { return v[(size_t(m) * H + size_t(y)) * W + size_t(x)]; };
+        auto run = [&](int threads) {
+            std::vector<double> out(v.size());
+            tbb::task_arena(threads).execute([&] {
+                sliding_box_sums(W, H, r, 2, [&](int y, float* const* rows) {
+                    for (int m = 0; m < 2; ++m)
+                        for (int x = 0; x < W; ++x) rows[m][x] = at(m, x, y);
+                }, [&](int y, const double* const* sums) {
+                    for (int m = 0; m < 2; ++m)
+                        for (int x = 0; x < W; ++x) out[(size_t(m) * H + size_t(y)) * W + size_t(x)] = sums[m][x];
+                });
+            });
+            return out;
+        };
+        const std::vector<double> one = run(1), two = run(2);
+        for (int m = 0; m < 2; ++m)
+            for (int y = 0; y < H; ++y)
+                for (int x = 0; x < W; ++x) {
+                    double want = 0;
+                    int n = 0;
+                    for (int yy = std::max(0, y - r); yy <= std::min(H - 1, y + r); ++yy)
+                        for (int xx = std::max(0, x - r); xx <= std::min(W - 1, x + r); ++xx) want += at(m, xx, yy), ++n;
+                    const size_t i = (size_t(m) * H + size_t(y)) * W + size_t(x);
+                    ASSERT_NEAR(one[i], want, 1e-9) << W << "x" << H << " r " << r << " at " << x << "," << y;
+                    ASSERT_EQ(one[i], two[i]);
+                    ASSERT_EQ(n, window_span(x, r, W) * window_span(y, r, H));
+                }
+    }
 }
 
 }  // namespace

@@ -185,7 +185,7 @@ GuideBounds guide_bounds(const Guides& g, int radius) {
 
 Reprojected reproject(const std::vector<const Image*>& there, const std::vector<const Image*>& chain, Towards towards,
                       const Guides& here, const GuideBounds& bounds, const Guides& there_guides,
-                      const ReprojectionTests& tests, const std::vector<Resample>& resample) {
+                      const ReprojectionTests& tests, const std::vector<Resample>& resample, Image storage) {
     const int W = there.front()->width, H = there.front()->height;
     std::vector<const float*> in;  // every plane fetched, in order
     std::vector<unsigned char> sharp_plane;  // 1: fetched Catmull-Rom
@@ -196,7 +196,12 @@ Reprojected reproject(const std::vector<const Image*>& there, const std::vector<
         }
     const bool any_sharp = std::find(sharp_plane.begin(), sharp_plane.end(), 1) != sharp_plane.end();
     Reprojected out;
-    out.planes = Image::uninitialized(W, H, int(in.size()));
+    if (storage.data.size() == size_t(W) * H * in.size()) {
+        out.planes = std::move(storage);
+        out.planes.width = W, out.planes.height = H, out.planes.channels = int(in.size());
+    } else {
+        out.planes = Image::uninitialized(W, H, int(in.size()));
+    }
     out.valid.assign(size_t(W) * H, 0);
     std::vector<ReprojectionCounts> rows(static_cast<size_t>(H));
     const int m0 = towards == Towards::Previous ? 0 : 2;  // the half of each vector that points there

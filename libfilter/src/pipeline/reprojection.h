@@ -96,9 +96,12 @@ enum class Resample {
 /// The same for the planes of several images of the neighbour at once (one fetch, their
 /// planes in order in the result), with this frame's bounds computed once by the caller
 /// (guide_bounds with tests.neighbourhood) for all its neighbours. `resample[k]` is how
-/// image k is fetched (bilinear where not given).
+/// image k is fetched (bilinear where not given). `storage`, where it holds as many values as
+/// the result's planes, becomes them (a window's neighbours in turn, each summed before the
+/// next is fetched: the pages of one are not faulted in again for the next).
 Reprojected reproject(const std::vector<const Image*>& there, const std::vector<const Image*>& chain, Towards towards,
                       const Guides& here, const GuideBounds& here_bounds, const Guides& there_guides,
-                      const ReprojectionTests& tests = {}, const std::vector<Resample>& resample = {});
+                      const ReprojectionTests& tests = {}, const std::vector<Resample>& resample = {},
+                      Image storage = {});
 
 }  // namespace lf

@@ -2,6 +2,9 @@
 // the same for any thread count, and a fast order statistic.
 #pragma once
 
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
 #include <vector>
 
 #include "core/image.h"
@@ -41,5 +44,60 @@ double mean_abs(const float* v, size_t n, const unsigned char* mask = nullptr);
 Buffer box_mean(const Buffer& v, int W, int H, int r);
 /// term_luminance, and its mean_abs where the mask is set, in one pass (the same values).
 Buffer term_luminance(const Image& stack, int k, const unsigned char* mask, float outside, double& mean_abs_on_mask);
+
+/// The rows of a band that sliding_box_sums runs as one task.
+constexpr int kSlidingBand = 32;
+
+/// The number of pixels of the (2r+1)-wide window at `at` inside [0, size).
+inline int window_span(int at, int r, int size) { return std::min(size - 1, at + r) - std::max(0, at - r) + 1; }
+
+/// Sums of M per-pixel values over each pixel's (2r+1)^2 neighbourhood, clipped at the
+/// image's borders, without a plane of them: `values(y, rows)` writes row y's values (rows[m]
+/// holds W floats of value m), and `use(y, sums)` takes row y's sums (sums[m][x], double).
+/// Column sums slide down bands of kSlidingBand rows (a ring of the 2r + 1 rows in the
+/// window), row sums along each row, in double. Bands run in parallel, each computing its own
+/// first rows' values again: values(y) may be called more than once for a row, and use(y)
+/// once, for any thread count and with the same sums.
+template <class Values, class Use>
+void sliding_box_sums(int W, int H, int r, int M, const Values& values, const Use& use) {
+    const int bands = (H + kSlidingBand - 1) / kSlidingBand, R = 2 * r + 1;
+    tbb::parallel_for(0, bands, [&](int band) {
+        const int y0 = band * kSlidingBand, y1 = std::min(H, y0 + kSlidingBand);
+        const size_t row_size = size_t(M) * size_t(W);
+        std::vector<float> ring(size_t(R) * row_size);
+        std::vector<double> col(row_size, 0.0), sums(row_size);
+        std::vector<float*> rows(static_cast<size_t>(M));
+        std::vector<const double*> sum_rows(static_cast<size_t>(M));
+        for (int m = 0; m < M; ++m) sum_rows[size_t(m)] = sums.data() + size_t(m) * W;
+        auto slot = [&](int y) { return ring.data() + size_t(y % R) * row_size; };
+        auto add = [&](int y) {
+            float* s = slot(y);
+            for (int m = 0; m < M; ++m) rows[size_t(m)] = s + size_t(m) * W;
+            values(y, rows.data());
+            for (size_t i = 0; i < row_size; ++i) col[i] += double(s[i]);
+        };
+        auto remove = [&](int y) {
+            const float* s = slot(y);
+            for (size_t i = 0; i < row_size; ++i) col[i] -= double(s[i]);
+        };
+        for (int y = std::max(0, y0 - r); y < std::min(H, y0 + r); ++y) add(y);  // the window of y0 but its last row
+        for (int y = y0; y < y1; ++y) {
+            if (y > y0 && y - r - 1 >= 0) remove(y - r - 1);  // its slot is the one row y + r takes
+            if (y + r < H) add(y + r);
+            for (int m = 0; m < M; ++m) {
+                const double* c = col.data() + size_t(m) * W;
+                double* out = sums.data() + size_t(m) * W;
+                double run = 0.0;
+                for (int x = 0; x < std::min(W, r); ++x) run += c[x];
+                for (int x = 0; x < W; ++x) {
+                    if (x + r < W) run += c[x + r];
+                    if (x - r - 1 >= 0) run -= c[x - r - 1];
+                    out[x] = run;
+                }
+            }
+            use(y, sum_rows.data());
+        }
+    });
+}
 
 }  // namespace lf

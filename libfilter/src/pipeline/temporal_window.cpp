@@ -8,61 +8,78 @@
 
 namespace lf {
 
+namespace {
+// Row y of term k's luminance (term_luminance: non-finite gives 0) into l.
+void luminance_row(const Image& im, int k, int y, float* l) {
+    const size_t o = size_t(y) * im.width;
+    const float *r = im.plane(3 * k) + o, *g = im.plane(3 * k + 1) + o, *b = im.plane(3 * k + 2) + o;
+    for (int x = 0; x < im.width; ++x) {
+        const float v = rec709(r[x], g[x], b[x]);
+        l[x] = std::isfinite(v) ? v : 0.0f;
+    }
+}
+}  // namespace
+
 LightBounds light_bounds(const Image& stack, int radius) {
     LightBounds b;
     b.radius = radius;
-    const int W = stack.width, H = stack.height;
-    for (int k = 0; 3 * k + 2 < stack.channels; ++k) {
-        const Buffer l = term_luminance(stack, k);
-        Buffer mean = box_mean(l, W, H, radius), sd = box_variance(l, mean, W, H, radius);
-        parallel_chunks(l.size(), size_t(W), [&](size_t b, size_t e) {
-            for (size_t i = b; i < e; ++i) sd[i] = std::sqrt(sd[i]);
-        });
-        b.mean.push_back(std::move(mean));
-        b.sd.push_back(std::move(sd));
-    }
+    const int W = stack.width, H = stack.height, L = stack.channels / 3;
+    for (int k = 0; k < L; ++k) b.mean.emplace_back(stack.pixels()), b.sd.emplace_back(stack.pixels());
+    // Per term its luminance and its square, summed over the neighbourhood.
+    sliding_box_sums(W, H, radius, 2 * L, [&](int y, float* const* rows) {
+        for (int k = 0; k < L; ++k) {
+            float *l = rows[2 * k], *sq = rows[2 * k + 1];
+            luminance_row(stack, k, y, l);
+            for (int x = 0; x < W; ++x) sq[x] = l[x] * l[x];
+        }
+    }, [&](int y, const double* const* sums) {
+        const double rows = window_span(y, radius, H);
+        for (int k = 0; k < L; ++k) {
+            float* mean = b.mean[size_t(k)].data() + size_t(y) * W;
+            float* sd = b.sd[size_t(k)].data() + size_t(y) * W;
+            for (int x = 0; x < W; ++x) {
+                const double n = rows * window_span(x, radius, W), m = sums[2 * k][x] / n;
+                mean[x] = float(m);
+                sd[x] = float(std::sqrt(std::max(0.0, sums[2 * k + 1][x] / n - m * m)));
+            }
+        }
+    });
     return b;
 }
 
 long long reject_changed_light(Reprojected& r, const LightBounds& bounds, float gamma) {
-    const int W = r.planes.width, H = r.planes.height;
-    const size_t N = r.valid.size();
-    const int rad = bounds.radius;
-    auto span = [rad](int at, int size) { return std::min(size - 1, at + rad) - std::max(0, at - rad) + 1; };
-    Buffer kept(N);
-    parallel_chunks(N, size_t(W), [&](size_t b, size_t e) {
-        for (size_t i = b; i < e; ++i) kept[i] = r.valid[i];
-    });
-    const Buffer kept_share = box_mean(kept, W, H, bounds.radius);
-    std::vector<unsigned char> changed(N, 0);
-    for (int k = 0; k < bounds.terms(); ++k) {
-        Buffer l = term_luminance(r.planes, k), sq(N);
-        parallel_chunks(N, size_t(W), [&](size_t b, size_t e) {
-            for (size_t i = b; i < e; ++i) l[i] *= kept[i], sq[i] = l[i] * l[i];
-        });
-        const Buffer sum_share = box_mean(l, W, H, bounds.radius), sq_share = box_mean(sq, W, H, bounds.radius);
-        const Buffer& mean = bounds.mean[size_t(k)];
-        const Buffer& sd = bounds.sd[size_t(k)];
-        parallel_chunks(N, size_t(W), [&](size_t b, size_t e) {  // whole rows
-            for (size_t row = b; row < e; row += size_t(W)) {
-                const int y = int(row / size_t(W));
-                const float rows = float(span(y, H));
-                for (int x = 0; x < W; ++x) {
-                    const size_t i = row + size_t(x);
-                    const float n = kept_share[i] * (float(span(x, W)) * rows);  // the neighbour's samples around it
-                    if (!r.valid[i] || n < 2.0f) continue;
-                    const float there = sum_share[i] / kept_share[i];
-                    const float there_var = std::max(0.0f, sq_share[i] / kept_share[i] - there * there);
-                    // Two means of about n samples each, each with its own spread: the brighter side
-                    // is the noisier one, and a tolerance from one side alone would reject more of
-                    // the neighbours brighter than this frame than of those darker.
-                    if (std::abs(there - mean[i]) > gamma * std::sqrt((sd[i] * sd[i] + there_var) / n)) changed[i] = 1;
-                }
+    const int W = r.planes.width, H = r.planes.height, L = bounds.terms();
+    std::vector<unsigned char> changed(r.valid.size(), 0);
+    // The neighbour's kept samples around each pixel: their count, then per term the sum of
+    // their luminance and of its square.
+    sliding_box_sums(W, H, bounds.radius, 1 + 2 * L, [&](int y, float* const* rows) {
+        const unsigned char* valid = r.valid.data() + size_t(y) * W;
+        for (int x = 0; x < W; ++x) rows[0][x] = valid[x] ? 1.0f : 0.0f;
+        for (int k = 0; k < L; ++k) {
+            float *l = rows[1 + 2 * k], *sq = rows[2 + 2 * k];
+            luminance_row(r.planes, k, y, l);
+            for (int x = 0; x < W; ++x) l[x] *= rows[0][x], sq[x] = l[x] * l[x];
+        }
+    }, [&](int y, const double* const* sums) {
+        const size_t row = size_t(y) * W;
+        for (int k = 0; k < L; ++k) {
+            const float* mean = bounds.mean[size_t(k)].data() + row;
+            const float* sd = bounds.sd[size_t(k)].data() + row;
+            for (int x = 0; x < W; ++x) {
+                const double n = sums[0][x];  // the neighbour's samples around it
+                if (!r.valid[row + size_t(x)] || n < 2.0) continue;
+                const double there = sums[1 + 2 * k][x] / n;
+                const double there_var = std::max(0.0, sums[2 + 2 * k][x] / n - there * there);
+                // Two means of about n samples each, each with its own spread: the brighter side
+                // is the noisier one, and a tolerance from one side alone would reject more of
+                // the neighbours brighter than this frame than of those darker.
+                if (std::abs(there - mean[x]) > gamma * std::sqrt((double(sd[x]) * sd[x] + there_var) / n))
+                    changed[row + size_t(x)] = 1;
             }
-        });
-    }
+        }
+    });
     long long rejected = 0;
-    for (size_t i = 0; i < N; ++i)
+    for (size_t i = 0; i < changed.size(); ++i)
         if (changed[i]) r.valid[i] = 0, ++rejected;
     return rejected;
 }

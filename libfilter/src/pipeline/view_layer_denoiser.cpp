@@ -402,6 +402,7 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
     std::vector<int> offsets;
     for (int d = 1; d <= w.radius; ++d) offsets.insert(offsets.end(), {-d, d});
     std::string left_out;
+    Image scratch;  // one neighbour's reprojected planes, reused for the next
     for (int d : offsets) {
         auto it = w.frames.find(d);
         if (it == w.frames.end()) continue;
@@ -419,12 +420,17 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
             left_out += (left_out.empty() ? "" : ", ") + std::to_string(d);
             continue;
         }
-        Reprojected r = reproject(lent_planes(f, false), chain, d < 0 ? Towards::Previous : Towards::Next, here, bounds, f.guides, w.tests);
+        Reprojected r = reproject(lent_planes(f, false), chain, d < 0 ? Towards::Previous : Towards::Next, here, bounds,
+                                  f.guides, w.tests, {}, std::move(scratch));
         const long long changed = reject_changed_light(r, light, w.light_gamma);
         r.counts.kept -= changed, r.counts.disagree += changed;
         rep.neighbours.push_back({d, r.counts});
-        if (h.count.empty()) start_sum(h.sum, h.count, std::move(r));
-        else add_to_sum(h.sum, h.count, r);
+        if (h.count.empty()) {
+            start_sum(h.sum, h.count, std::move(r));
+        } else {
+            add_to_sum(h.sum, h.count, r);
+            scratch = std::move(r.planes);  // the next neighbour's
+        }
     }
     if (!left_out.empty())
         rep.warnings.push_back("frames at offset " + left_out + " left out of the window: they filter other light terms, "
