@@ -2,10 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "filters/auto.h"
+#include "filters/run_filter.h"
 #include "pipeline/noise.h"
+#include "pipeline/shared_guides.h"
 
 using namespace lf;
 
@@ -71,4 +74,46 @@ TEST(NoiseFigure, AVolumesNoiseIsMeasuredWhereItsLightIsNotWhereItsGuidesAreFlat
     EXPECT_TRUE(choose_auto(Pass::VolumeDir, lit).filter);
     const Beam few = beam(kMinNoiseSamples - 1);  // too few flat pixels to give a figure
     EXPECT_NEAR(relative_noise(few.light, few.flat, 0, true), 0.4, 0.1);
+}
+
+namespace {
+// A flat, lit surface rendered at a few samples per pixel: most pixels hold none of the light
+// and a few hold a bright sample (mean 1, relative noise about 3).
+Image sparse_light(int S, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    Image im(S, S, 3);
+    for (size_t i = 0; i < im.pixels(); ++i) {
+        const float v = u(rng) < 0.1f ? 10.0f * (0.5f + u(rng)) : 0.0f;
+        for (int c = 0; c < 3; ++c) im.plane(c)[i] = v;
+    }
+    return im;
+}
+}  // namespace
+
+TEST(Auto, ANoisyPassIsSmoothedNotLeftInBlotches) {
+    // A pass this noisy: a 3x3 window's variance is mostly far below the pass's, and the
+    // luminance term would take the noise for edges and leave blotches. With its estimate
+    // held to at least half the cap, little of the input's error is left, and no 8x8 block
+    // is far from the light's mean (both bounds fail without the floor).
+    constexpr int S = 96;
+    const Image in = sparse_light(S, 5);
+    Guides flat{Image(S, S, 3, 0.5f), Image(S, S, 3, 0.0f), Image(S, S, 1, 2.0f)};
+    FilterSettings s;
+    const SharedGuides g = make_shared_guides(flat, s, S, S);
+    const double noise = relative_noise(in, g.flat);
+    ASSERT_GT(noise, 0.5);
+    const StackResult r = run_filter(s, {{Pass::DiffInd, noise}}, in, g);
+    double err_in = 0, err_out = 0, worst_block = 0;
+    for (size_t i = 0; i < in.pixels(); ++i)
+        err_in += std::pow(in.plane(1)[i] - 1.0, 2), err_out += std::pow(r.out.plane(1)[i] - 1.0, 2);
+    for (int by = 0; by < S; by += 8)
+        for (int bx = 0; bx < S; bx += 8) {
+            double m = 0;
+            for (int y = by; y < by + 8; ++y)
+                for (int x = bx; x < bx + 8; ++x) m += r.out.at(1, x, y);
+            worst_block = std::max(worst_block, std::abs(m / 64.0 - 1.0));
+        }
+    EXPECT_LT(err_out, 0.012 * err_in) << err_out / err_in;
+    EXPECT_LT(worst_block, 0.75) << worst_block;
 }

@@ -502,6 +502,27 @@ namespace {
 // (E, 9 W; and E_full after it, for the terms with the albedo term where some leave it out),
 // all the taps in one pass, then per term N pixels at a time with the sums in registers.
 // The 3x3 taps of one row of the variance estimate: those whose rows lie inside the image.
+// The range a term's estimated variance is held to, relative to the local mean: within
+// [(floor m)^2, (cap m)^2]; 0: no bound.
+struct VarianceLimits {
+    float floor = 0.0f, cap = 0.0f;
+};
+
+// A pass whose noise is at least half its light: a 3x3 window of it, nine samples of a
+// heavy-tailed distribution (a few bright paths among many dark ones), is far more often
+// below its variance than above, and the luminance term then takes noise for edges and
+// leaves blotches. Its noise figure is a median's spread, several times below the RMS of
+// such noise, so its estimate is held to at least half the cap.
+constexpr float kNoisyPass = 0.5f;
+
+VarianceLimits variance_limits(const AtrousParams& p, float noise) {
+    VarianceLimits lim;
+    if (p.variance_cap <= 0 || noise <= 0) return lim;
+    lim.cap = p.variance_cap * noise;
+    if (noise >= kNoisyPass) lim.floor = 0.5f * lim.cap;
+    return lim;
+}
+
 struct VarianceTaps {
     int n;
     size_t rj[9];
@@ -509,10 +530,10 @@ struct VarianceTaps {
 };
 
 // Term k's variance over row y (its ranges; 0 between them), from the taps' weights E (and
-// E_full): the moments of each tap's luminance about the centre's, weighted, capped at
-// (noise_cap * local mean)^2.
+// E_full): the moments of each tap's luminance about the centre's, weighted, held within its
+// limits.
 template <int N>
-LF_INLINE void term_variance_row(const std::vector<Buffer>& l, int W, const FeatureStack& fs, const std::vector<float>& noise_cap,
+LF_INLINE void term_variance_row(const std::vector<Buffer>& l, int W, const FeatureStack& fs, const std::vector<VarianceLimits>& limits,
                                  const Span* ranges, int R, std::vector<Buffer>& var, int y, const VarianceTaps& vt,
                                  const float* E, const float* E_full, int k) {
     using V = Vf<N>;
@@ -526,7 +547,7 @@ LF_INLINE void term_variance_row(const std::vector<Buffer>& l, int W, const Feat
     if (l[size_t(k)].empty()) return;  // no levels: no variance
     const float* lk = l[size_t(k)].data();
     float* v = var[size_t(k)].data() + ri;
-    const float cap = size_t(k) < noise_cap.size() ? noise_cap[size_t(k)] : 0.0f;
+    const VarianceLimits lim = size_t(k) < limits.size() ? limits[size_t(k)] : VarianceLimits{};
     // Row y's ranges of term k, 0 between them; in the blocks of N of the whole row, as
     // the vector and scalar sums below differ in the last bit.
     int done = 0;
@@ -571,9 +592,13 @@ LF_INLINE void term_variance_row(const std::vector<Buffer>& l, int W, const Feat
             V out = d > vsplat<V>(0.0f) ? d : vsplat<V>(0.0f);
             // No more than the noise measured in the term, at this pixel's level: the window's
             // variance also holds the signal's own variation.
-            if (cap > 0) {
-                const V c = cap * cap * m * m;
+            if (lim.cap > 0) {
+                const V c = lim.cap * lim.cap * m * m;
                 out = out < c ? out : c;
+            }
+            if (lim.floor > 0) {
+                const V f = lim.floor * lim.floor * m * m;
+                out = out > f ? out : f;
             }
             vstore_upto(v + x, out, n);
         }
@@ -582,7 +607,7 @@ LF_INLINE void term_variance_row(const std::vector<Buffer>& l, int W, const Feat
 }
 
 template <int N>
-LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs, const std::vector<float>& noise_cap,
+LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs, const std::vector<VarianceLimits>& limits,
                   const Span* ranges, int R, std::vector<Buffer>& var, int y, float* E) {
     using V = Vf<N>;
     const int L = int(l.size());
@@ -631,17 +656,17 @@ LF_INLINE void variance_row(const std::vector<Buffer>& l, int W, int H, const Fe
                           {dxs[0], dxs[1], dxs[2], dxs[3], dxs[4], dxs[5], dxs[6], dxs[7], dxs[8]},
                           {x0s[0], x0s[1], x0s[2], x0s[3], x0s[4], x0s[5], x0s[6], x0s[7], x0s[8]},
                           {x1s[0], x1s[1], x1s[2], x1s[3], x1s[4], x1s[5], x1s[6], x1s[7], x1s[8]}};
-    for (int k = 0; k < L; ++k) term_variance_row<N>(l, W, fs, noise_cap, ranges, R, var, y, vt, E, E_full, k);
+    for (int k = 0; k < L; ++k) term_variance_row<N>(l, W, fs, limits, ranges, R, var, y, vt, E, E_full, k);
 }
 
 // Per-pixel variance of each term's luminance plane l[k] (W x H), estimated from the image
 // itself (Cycles writes none): the variance over a 3x3 window weighted by how well each
 // pixel's features match the centre's, as SVGF estimates it spatially where it has no
-// temporal history. noise_cap[k] > 0 caps term k's variance at (noise_cap[k] * local mean)^2.
+// temporal history, held within term k's limits[k].
 // A luminance of kOutside marks a pixel off the term's mask: it takes no part in any window.
 // Computed where `ranges` (variance_ranges) reach, 0 elsewhere.
 std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs,
-                                                const std::vector<float>& noise_cap, const std::vector<Span>& ranges) {
+                                                const std::vector<VarianceLimits>& limits, const std::vector<Span>& ranges) {
     const int R = (W + kSegment - 1) / kSegment;
     const int L = int(l.size());
     std::vector<Buffer> var;
@@ -650,7 +675,7 @@ std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, in
         Buffer E(size_t(W) * 9 * (fs.splits_albedo() ? 2 : 1));
         for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
             for (int y = rg.begin(); y < rg.end(); ++y)
-                variance_row<decltype(lanes)::value>(l, W, H, fs, noise_cap, ranges.data(), R, var, y, E.data());
+                variance_row<decltype(lanes)::value>(l, W, H, fs, limits, ranges.data(), R, var, y, E.data());
         });
     });
     return var;
@@ -660,7 +685,7 @@ std::vector<Buffer> estimate_luminance_variance(const std::vector<Buffer>& l, in
 // estimated from its neighbourhood where its levels reach (none is estimated for a term
 // that was measured). A term without a luminance plane (no levels) gets none.
 std::vector<Buffer> term_variances(const std::vector<Buffer>& l, int W, int H, const FeatureStack& fs,
-                                   const std::vector<float>& cap, const std::vector<Span>& spans,
+                                   const std::vector<VarianceLimits>& limits, const std::vector<Span>& spans,
                                    const std::function<int(int)>& levels_of, const std::vector<const float*>& variances) {
     auto measured = [&](int k) { return size_t(k) < variances.size() ? variances[size_t(k)] : nullptr; };
     const int L = int(l.size());
@@ -668,7 +693,7 @@ std::vector<Buffer> term_variances(const std::vector<Buffer>& l, int W, int H, c
     for (int k = 0; k < L; ++k) estimate = estimate || (!measured(k) && levels_of(k) > 0);
     std::vector<Buffer> var;
     if (estimate) {
-        var = estimate_luminance_variance(l, W, H, fs, cap, variance_ranges(spans, W, H, [&](int k) {
+        var = estimate_luminance_variance(l, W, H, fs, limits, variance_ranges(spans, W, H, [&](int k) {
             return measured(k) ? 0 : levels_of(k);
         }));
     } else {
@@ -790,14 +815,14 @@ void atrous_levels(const Image& input, Image* consumed, const FeatureStack& fs, 
     const int W = color.width, H = color.height, C = color.channels, L = stack_terms(color);
     std::vector<const unsigned char*> masks(static_cast<size_t>(L), nullptr);
     for (int k = 0; k < L && size_t(k) < term_masks.size(); ++k) masks[size_t(k)] = term_masks[size_t(k)];
-    std::vector<float> cap;
-    for (float noise : term_noise) cap.push_back(p.variance_cap > 0 && noise > 0 ? p.variance_cap * noise : 0.0f);
+    std::vector<VarianceLimits> limits;
+    for (float noise : term_noise) limits.push_back(variance_limits(p, noise));
     std::vector<Buffer> l, l_next(static_cast<size_t>(L)), var_next;
     std::vector<float> lum_eps;
     const std::function<int(int)> levels_of = [&](int k) { return size_t(k) < term_levels.size() ? term_levels[size_t(k)] : p.levels; };
     luminance_of_terms(color, masks, levels_of, l, lum_eps);
     const std::vector<Span> spans = mask_spans(masks, W, H);
-    std::vector<Buffer> var = term_variances(l, W, H, fs, cap, spans, levels_of, variances);
+    std::vector<Buffer> var = term_variances(l, W, H, fs, limits, spans, levels_of, variances);
     // Not a copy of var: that is a serial memcpy each.
     for (int k = 0; k < L; ++k) var_next.emplace_back(levels_of(k) > 0 ? color.pixels() : 0);
     const Buffer inv_z = depth_scale(ld, W, H, p.sigma_depth);

@@ -22,7 +22,9 @@ struct AtrousParams {
     float sigma_depth = float(param_default(ParamId::SigmaDepth, kKind));
     float sigma_albedo = float(param_default(ParamId::SigmaAlbedo, kKind));  // Gaussian on albedo differences
     /// The variance estimate is capped at (variance_cap * relative noise of the term * local
-    /// mean)^2, so that a clean render's real detail is not taken for noise (0: no cap).
+    /// mean)^2, so that a clean render's real detail is not taken for noise; for a term whose
+    /// noise is at least half its light it is held to at least a quarter of that, so that the
+    /// noise is not taken for detail (0: neither).
     float variance_cap = float(param_default(ParamId::VarianceCap, kKind));
 };
 

@@ -143,8 +143,8 @@ inline constexpr ParamSpec kParams[] = {
     {ParamId::SigmaLuminance, "sigma_luminance", ParamType::Float, kAtrousFamily, 4, 0, kBig, kNone, ParamRole::Filter,
      "SVGF s_l: luminance difference over the standard deviation of the noise"},
     {ParamId::VarianceCap, "variance_cap", ParamType::Float, kAtrousFamily, 8, 0, kBig, kNone, ParamRole::Filter,
-     "the local variance estimate is at most (cap * the pass's measured relative noise * local mean)^2; "
-     "0 turns the cap off"},
+     "the local variance estimate is at most (cap * the pass's measured relative noise * local mean)^2, and "
+     "for a pass whose noise is at least half its light at least a quarter of that; 0 turns both off"},
     {ParamId::Strength, "strength", ParamType::Float, bit(FilterKind::Auto), 1, 0, kBig, kNone, ParamRole::Filter,
      "scales the measured noise the filter is sized to"},
     // Feature bandwidths: both families, with their own defaults where they differ.
