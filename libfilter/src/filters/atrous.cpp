@@ -498,10 +498,6 @@ LF_INLINE void atrous_segment(const Level& lv, int y, int xb, int xe, float* e, 
 }  // namespace
 
 namespace {
-// One row of estimate_luminance_variance: each of the 3x3 taps' feature weight over the row
-// (E, 9 W; and E_full after it, for the terms with the albedo term where some leave it out),
-// all the taps in one pass, then per term N pixels at a time with the sums in registers.
-// The 3x3 taps of one row of the variance estimate: those whose rows lie inside the image.
 // The range a term's estimated variance is held to, relative to the local mean: within
 // [(floor m)^2, (cap m)^2]; 0: no bound.
 struct VarianceLimits {
@@ -523,6 +519,10 @@ VarianceLimits variance_limits(const AtrousParams& p, float noise) {
     return lim;
 }
 
+// One row of estimate_luminance_variance: each of the 3x3 taps' feature weight over the row
+// (E, 9 W; and E_full after it, for the terms with the albedo term where some leave it out),
+// all the taps in one pass, then per term N pixels at a time with the sums in registers.
+// The 3x3 taps of one row of the variance estimate: those whose rows lie inside the image.
 struct VarianceTaps {
     int n;
     size_t rj[9];

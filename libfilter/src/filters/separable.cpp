@@ -32,9 +32,10 @@ struct PassPlanes {
 };
 
 // One tap of one RGB term over n pixels: the weight exp(-(e + ((l_i - l_j) s_i)^2)) (kColour,
-// s_i = 1 without a scale si; else the shared weight w), the weight sums, the mask sums (kMask), the colour sums (times the
-// mask, kPremultiply: the first pass of a masked filter). A function of its own so that
-// __restrict (distinct planes) lets each variant vectorise as one loop.
+// s_i = 1 without a scale si; else the shared weight w), the weight sums, the mask sums
+// (kMask), the colour sums (times the mask, kPremultiply: the first pass of a masked
+// filter). A function of its own so that __restrict (distinct planes) lets each variant
+// vectorise as one loop.
 template <bool kColour, bool kMask, bool kPremultiply = false>
 __attribute__((always_inline)) inline void accumulate_tap(
     float* __restrict wsum, float* __restrict msum, float* __restrict a0, float* __restrict a1,
