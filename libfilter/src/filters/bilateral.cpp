@@ -68,18 +68,10 @@ LF_INLINE void bilateral_row(const Image& color, const FeatureStack& fs, const C
                     if (per_layer) {
                         const float* li = lum.planes[size_t(k)].data() + ri;
                         const float* lj = lum.planes[size_t(k)].data() + rj;
-                        const float* si = lum.scale_of(size_t(k));
-                        if (si) {
-                            si += ri;
-                            for (int x = x0; x < x1; ++x) {
-                                const float t = (li[x] - lj[x + dx]) * si[x];
-                                w[x - xs] = fast_exp_neg(-(ek[x - xs] + t * t));
-                            }
-                        } else {
-                            for (int x = x0; x < x1; ++x) {
-                                const float t = li[x] - lj[x + dx];
-                                w[x - xs] = fast_exp_neg(-(ek[x - xs] + t * t));
-                            }
+                        const float* si = lum.scale_of(size_t(k));  // the centre's, or none (1)
+                        for (int x = x0; x < x1; ++x) {
+                            const float t = si ? (li[x] - lj[x + dx]) * si[ri + size_t(x)] : li[x] - lj[x + dx];
+                            w[x - xs] = fast_exp_neg(-(ek[x - xs] + t * t));
                         }
                     }
                     float* a = acc + S * size_t(k);

@@ -28,12 +28,16 @@ struct StackJob {
     const ProgressSink& progress;
 };
 
-// Each term's relative noise: as measured, or measured now.
+// Term k's relative noise: as measured, or measured now.
+double noise_of(const StackJob& j, size_t k) {
+    const StackTerm& t = j.terms[k];
+    return t.noise >= 0 ? t.noise : relative_noise(j.stack, j.guides.flat, int(3 * k), is_volume_light(t.light));
+}
+
+// Each term's relative noise.
 std::vector<float> term_noise(const StackJob& j) {
     std::vector<float> noise;
-    for (size_t k = 0; k < j.terms.size(); ++k)
-        noise.push_back(float(j.terms[k].noise >= 0 ? j.terms[k].noise
-                                                    : relative_noise(j.stack, j.guides.flat, int(3 * k), is_volume_light(j.terms[k].light))));
+    for (size_t k = 0; k < j.terms.size(); ++k) noise.push_back(float(noise_of(j, k)));
     return noise;
 }
 
@@ -59,9 +63,7 @@ void run_atrous(const StackJob& j, const std::vector<int>& levels, StackResult& 
 void run_auto(const StackJob& j, StackResult& r) {
     bool any = false;
     for (size_t k = 0; k < j.terms.size(); ++k) {
-        const StackTerm& t = j.terms[k];
-        const double noise = t.noise >= 0 ? t.noise : relative_noise(j.stack, j.guides.flat, int(3 * k), is_volume_light(t.light));
-        const AutoChoice c = choose_auto(t.light, noise, j.s.strength);
+        const AutoChoice c = choose_auto(j.terms[k].light, noise_of(j, k), j.s.strength);
         r.notes[k] = c.why;
         r.filtered[k] = c.filter;
         r.levels[k] = c.filter ? c.levels : 0;

@@ -12,25 +12,31 @@
 namespace lf {
 
 namespace {
-// term_luminance over [b, e).
-void luminance_range(const Image& im, int k, const unsigned char* mask, float outside, float* l, size_t b, size_t e) {
+// term_luminance over pixels [b, e), into out[0, e - b).
+void luminance_range(const Image& im, int k, const unsigned char* mask, float outside, float* out, size_t b, size_t e) {
     const int c0 = 3 * k, nc = std::min(3, im.channels - c0);
+    const size_t n = e - b;
     if (nc < 3) {
-        if (nc > 0) std::copy(im.plane(c0) + b, im.plane(c0) + e, l + b);
-        else std::fill(l + b, l + e, 0.0f);
+        if (nc > 0) std::copy(im.plane(c0) + b, im.plane(c0) + e, out);
+        else std::fill(out, out + n, 0.0f);
     } else {
-        const float *r = im.plane(c0), *g = im.plane(c0 + 1), *bl = im.plane(c0 + 2);
-        for (size_t i = b; i < e; ++i) l[i] = rec709(r[i], g[i], bl[i]);
+        const float *r = im.plane(c0) + b, *g = im.plane(c0 + 1) + b, *bl = im.plane(c0 + 2) + b;
+        for (size_t i = 0; i < n; ++i) out[i] = rec709(r[i], g[i], bl[i]);
     }
-    for (size_t i = b; i < e; ++i) l[i] = std::isfinite(l[i]) ? l[i] : 0.0f;
+    for (size_t i = 0; i < n; ++i) out[i] = std::isfinite(out[i]) ? out[i] : 0.0f;
     if (mask)
-        for (size_t i = b; i < e; ++i) l[i] = mask[i] ? l[i] : outside;
+        for (size_t i = 0; i < n; ++i) out[i] = mask[b + i] ? out[i] : outside;
 }
 }  // namespace
 
+void term_luminance_row(const Image& im, int k, int y, float* row) {
+    const size_t b = size_t(y) * im.width;
+    luminance_range(im, k, nullptr, 0.0f, row, b, b + size_t(im.width));
+}
+
 Buffer term_luminance(const Image& im, int k, const unsigned char* mask, float outside) {
     Buffer l(im.pixels());  // written in full below, by all threads
-    parallel_chunks(l.size(), size_t(im.width), [&](size_t b, size_t e) { luminance_range(im, k, mask, outside, l.data(), b, e); });
+    parallel_chunks(l.size(), size_t(im.width), [&](size_t b, size_t e) { luminance_range(im, k, mask, outside, l.data() + b, b, e); });
     return l;
 }
 
@@ -104,7 +110,7 @@ double mean_abs(const float* l, size_t n, const unsigned char* mask) {
 Buffer term_luminance(const Image& im, int k, const unsigned char* mask, float outside, double& mean_abs_on_mask) {
     Buffer l(im.pixels());  // written in full below, by all threads
     mean_abs_on_mask = block_mean_abs(l.data(), l.size(), mask,
-                                      [&](size_t b, size_t e) { luminance_range(im, k, mask, outside, l.data(), b, e); });
+                                      [&](size_t b, size_t e) { luminance_range(im, k, mask, outside, l.data() + b, b, e); });
     return l;
 }
 

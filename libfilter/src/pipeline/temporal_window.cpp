@@ -8,18 +8,6 @@
 
 namespace lf {
 
-namespace {
-// Row y of term k's luminance (term_luminance: non-finite gives 0) into l.
-void luminance_row(const Image& im, int k, int y, float* l) {
-    const size_t o = size_t(y) * im.width;
-    const float *r = im.plane(3 * k) + o, *g = im.plane(3 * k + 1) + o, *b = im.plane(3 * k + 2) + o;
-    for (int x = 0; x < im.width; ++x) {
-        const float v = rec709(r[x], g[x], b[x]);
-        l[x] = std::isfinite(v) ? v : 0.0f;
-    }
-}
-}  // namespace
-
 LightBounds light_bounds(const Image& stack, int radius) {
     LightBounds b;
     b.radius = radius;
@@ -29,7 +17,7 @@ LightBounds light_bounds(const Image& stack, int radius) {
     sliding_box_sums(W, H, radius, 2 * L, [&](int y, float* const* rows) {
         for (int k = 0; k < L; ++k) {
             float *l = rows[2 * k], *sq = rows[2 * k + 1];
-            luminance_row(stack, k, y, l);
+            term_luminance_row(stack, k, y, l);
             for (int x = 0; x < W; ++x) sq[x] = l[x] * l[x];
         }
     }, [&](int y, const double* const* sums) {
@@ -57,7 +45,7 @@ long long reject_changed_light(Reprojected& r, const LightBounds& bounds, float 
         for (int x = 0; x < W; ++x) rows[0][x] = valid[x] ? 1.0f : 0.0f;
         for (int k = 0; k < L; ++k) {
             float *l = rows[1 + 2 * k], *sq = rows[2 + 2 * k];
-            luminance_row(r.planes, k, y, l);
+            term_luminance_row(r.planes, k, y, l);
             for (int x = 0; x < W; ++x) l[x] *= rows[0][x], sq[x] = l[x] * l[x];
         }
     }, [&](int y, const double* const* sums) {
