@@ -185,6 +185,16 @@ TEST(WindowOnARender, ThreeFramesHoldMoreSamplesThanOne) {
     EXPECT_LT(own, static_cast<long long>(w.samples.size() / 10));
 }
 
+// The pixels of `here` that frame `there` cannot lend a sample by its guides, silhouettes
+// against the background tested as any other edge (ReprojectionTests::silhouettes off): those
+// the cube uncovered or that entered the view, and the silhouette pixels whose coverage
+// changed, where a hit is taken for a miss. The ghosts' place, taken wide.
+Reprojected strictly_reprojected(const Frame& there, const Frame& here) {
+    ReprojectionTests strict;
+    strict.silhouettes = false;
+    return reproject(there.albedo, here.vector, Towards::Previous, here.guides, there.guides, strict);
+}
+
 // One view layer of a fixture frame, loaded with its Vector pass.
 LoadedViewLayer loaded(const std::string& name) {
     const ExrFile f = open_exr(std::string(LF_FIXTURES) + "/" + name);
@@ -206,7 +216,7 @@ TEST(WindowOnARender, UncoveredPixelsAreNoWorseThanFrameByFrame) {
     EXPECT_FALSE(alone.window.used);
 
     const Frame one = frame(1), two = frame(2), ref = frame(2, "moving_ref_");
-    const Reprojected from_one = reproject(one.albedo, two.vector, Towards::Previous, two.guides, one.guides);
+    const Reprojected from_one = strictly_reprojected(one, two);
     auto uncovered = [&](size_t i) { return from_one.valid[i] == 0; };
     auto everywhere = [](size_t) { return true; };
     long long n = 0;
@@ -255,7 +265,7 @@ TEST(OnlineOnARender, UncoveredPixelsAreNoWorseThanFrameByFrame) {
     EXPECT_EQ(two, online.window.neighbours[0].counts.kept);
 
     const Frame one = frame(1), here = frame(2), ref = frame(2, "moving_ref_");
-    const Reprojected from_one = reproject(one.albedo, here.vector, Towards::Previous, here.guides, one.guides);
+    const Reprojected from_one = strictly_reprojected(one, here);
     auto uncovered = [&](size_t i) { return from_one.valid[i] == 0; };
     const double ghost = relmse(online.denoised, ref.combined, uncovered);
     const double own = relmse(alone.denoised, ref.combined, uncovered);

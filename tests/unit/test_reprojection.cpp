@@ -288,6 +288,42 @@ TEST(Reprojection, AnEdgeMixesItsSurfacesAndStillPasses) {
     EXPECT_EQ(reproject(there, still, Towards::Previous, here, before, own_value).valid[edge], 0);
 }
 
+TEST(Reprojection, ASilhouetteAgainstTheBackgroundIsOnePartCoveredSurface) {
+    // A surface (depth 5, normal +z) on columns 0-15, the background (misses: depth 0, no
+    // normal) from 16. Cycles averages the guides over a pixel's samples, a miss adding 0, so
+    // a silhouette pixel's depth and normal length are its coverage times the surface's, and
+    // the coverage changes with each frame's samples: here column 16 caught no sample of the
+    // surface, the neighbour's a quarter; here column 15 half, the neighbour's none. Both are
+    // the same surface. A hit deep in the background (column 25, nothing hit around it here)
+    // is another surface, and so is column 16 with silhouettes tested as any other edge.
+    const Image there = frame_of();
+    auto frame_guides = [] {
+        Guides g;
+        g.depth = Image(W, H, 1);
+        g.normal = Image(W, H, 3);
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < 16; ++x) g.depth.plane(0)[size_t(y) * W + x] = 5.0f, g.normal.plane(2)[size_t(y) * W + x] = 1.0f;
+        return g;
+    };
+    Guides here = frame_guides(), before = frame_guides();
+    const size_t missed = size_t(8) * W + 16, half = size_t(8) * W + 15, deep = size_t(8) * W + 25;
+    before.depth.plane(0)[missed] = 1.25f, before.normal.plane(2)[missed] = 0.25f;
+    here.depth.plane(0)[half] = 2.5f, here.normal.plane(2)[half] = 0.5f;
+    before.depth.plane(0)[half] = 0.0f, before.normal.plane(2)[half] = 0.0f;
+    before.depth.plane(0)[deep] = 5.0f, before.normal.plane(2)[deep] = 1.0f;
+    const Image still = vectors(0, 0, 0, 0);
+    const Reprojected r = reproject(there, still, Towards::Previous, here, before);
+    EXPECT_EQ(r.valid[missed], 1);
+    EXPECT_EQ(r.valid[half], 1);
+    EXPECT_EQ(r.valid[deep], 0);
+    ReprojectionTests as_any_edge;
+    as_any_edge.silhouettes = false;
+    const Reprojected strict = reproject(there, still, Towards::Previous, here, before, as_any_edge);
+    EXPECT_EQ(strict.valid[missed], 0);
+    EXPECT_EQ(strict.valid[half], 0);
+    EXPECT_EQ(strict.valid[deep], 0);
+}
+
 TEST(WindowMean, ANeighbourWhoseLightChangedIsRejected) {
     // A still surface whose light is 1 +- 0.2 here. In the neighbour a highlight has moved
     // onto columns 12 and up (light 4 there); elsewhere its light is here's, with one bright

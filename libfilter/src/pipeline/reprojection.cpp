@@ -95,14 +95,19 @@ bool within(float v, float lo, float hi, float tol) { return v >= lo - tol && v 
 // Whether the neighbour's guides at the taps describe this pixel's surface.
 bool same_surface(const Guides& here, const GuideBounds& bounds, const Guides& there, size_t i, const Bilinear& b,
                   const ReprojectionTests& t) {
+    // On a silhouette against the background a hit and a miss, and any depth up to the
+    // neighbourhood's greatest, are the pixel's part-covered surface (GuideBounds::silhouette).
+    const bool silhouette = t.silhouettes && !bounds.silhouette.empty() && bounds.silhouette[i];
     if (!here.depth.empty() && !there.depth.empty()) {
         const float d = here.depth.plane(0)[i];
         const float* dp = there.depth.plane(0);
         // Every tap that weighs on the same side of a miss as this pixel, and their depth near its.
         const std::pair<size_t, float> taps[] = {{b.i00, b.w00}, {b.i10, b.w10}, {b.i01, b.w01}, {b.i11, b.w11}};
-        for (const auto& [k, w] : taps)
-            if (w > 0.0f && (dp[k] == 0.0f) != (d == 0.0f)) return false;
-        const float lo = bounds.lo.depth.plane(0)[i], hi = bounds.hi.depth.plane(0)[i], there_d = b.at(dp);
+        if (!silhouette)
+            for (const auto& [k, w] : taps)
+                if (w > 0.0f && (dp[k] == 0.0f) != (d == 0.0f)) return false;
+        const float lo = silhouette ? 0.0f : bounds.lo.depth.plane(0)[i], hi = bounds.hi.depth.plane(0)[i];
+        const float there_d = b.at(dp);
         if (d != 0.0f && !(there_d >= lo * (1 - t.depth_relative) && there_d <= hi * (1 + t.depth_relative))) return false;
     }
     if (!here.normal.empty() && !there.normal.empty()) {
@@ -114,7 +119,7 @@ bool same_surface(const Guides& here, const GuideBounds& bounds, const Guides& t
             dot += a * n[c], len_here += a * a, len_there += n[c] * n[c];
             in_range = in_range && within(n[c], bounds.lo.normal.plane(c)[i], bounds.hi.normal.plane(c)[i], t.normal);
         }
-        if ((len_here > 0) != (len_there > 0)) return false;
+        if ((len_here > 0) != (len_there > 0) && !silhouette) return false;
         if (len_here > 0 && len_there > 0 && dot < t.normal_cos * std::sqrt(len_here * len_there) && !in_range) return false;
     }
     if (!here.albedo.empty() && !there.albedo.empty())
@@ -180,6 +185,13 @@ GuideBounds guide_bounds(const Guides& g, int radius) {
     image_bounds(g.albedo, radius, false, b.lo.albedo, b.hi.albedo);
     image_bounds(g.normal, radius, false, b.lo.normal, b.hi.normal);
     image_bounds(g.depth, radius, true, b.lo.depth, b.hi.depth);
+    if (!g.depth.empty()) {  // a miss nearby (the least depth with misses counted is 0) and a hit
+        Image lo, hi;
+        image_bounds(g.depth, radius, false, lo, hi);
+        b.silhouette.resize(g.depth.pixels());
+        for (size_t i = 0; i < b.silhouette.size(); ++i)
+            b.silhouette[i] = lo.plane(0)[i] == 0.0f && b.hi.depth.plane(0)[i] > 0.0f;
+    }
     return b;
 }
 

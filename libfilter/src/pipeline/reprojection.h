@@ -40,6 +40,9 @@ struct ReprojectionTests {
     /// edge mixes the surfaces either side in proportions that change with each frame's
     /// samples. 0 tests against the pixel's own value.
     int neighbourhood = 1;
+    /// Where the neighbourhood is a silhouette against the background (GuideBounds::silhouette),
+    /// a hit and a miss are the same part-covered surface.
+    bool silhouettes = true;
     float max_motion = 4096.0f;  // pixels; a vector longer than this is not a motion
 };
 
@@ -52,6 +55,12 @@ struct ReprojectionCounts {
 /// Per pixel, the least and greatest value of each guide channel over a neighbourhood.
 struct GuideBounds {
     Guides lo, hi;
+    /// 1 where the neighbourhood holds both hits and misses (depth 0): a silhouette against
+    /// the background. Its pixels are part covered, by as many of each frame's samples as hit,
+    /// and Cycles averages the guides over all samples (a miss adds 0): from frame to frame
+    /// one of them is a miss, a hit, or a hit of another depth and normal length, and each is
+    /// the same surface.
+    std::vector<unsigned char> silhouette;
 };
 
 /// The bounds of `g` over each pixel's (2 radius + 1)^2 neighbourhood (depth: over the hits
