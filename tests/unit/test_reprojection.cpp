@@ -243,6 +243,22 @@ TEST(WindowMean, TheFirstNeighbourStartsTheSumAsAZeroedSumWouldTakeIt) {
     EXPECT_EQ(count_started, count_added);
     EXPECT_EQ(started.data, added.data);
     EXPECT_EQ(started.data[2], 30.0f);  // the NaN's pixel holds the second neighbour's alone
+
+    // Term by term: the second neighbour's light of its one term (planes 0-2, here both)
+    // changed at pixel 0, which keeps it out of that term there.
+    const TermMasks changed = {{1, 0, 0}};
+    TermMasks terms_added(1, std::vector<unsigned char>(3, 0)), terms_started;
+    Image added_t = Image::zeros(3, 1, 2), started_t;
+    std::vector<unsigned char> count_added_t(3, 0), count_started_t;
+    add_to_sum(added_t, count_added_t, second, &changed, &terms_added);
+    start_sum(started_t, count_started_t, Reprojected(second), &changed, &terms_started);
+    EXPECT_EQ(started_t.data, added_t.data);
+    EXPECT_EQ(terms_started, terms_added);
+    EXPECT_EQ(terms_started[0], (std::vector<unsigned char>{0, 1, 1}));
+    EXPECT_EQ(count_started_t, (std::vector<unsigned char>{1, 1, 1}));  // its guides agreed everywhere
+    EXPECT_EQ(started_t.data[0], 0.0f);
+    EXPECT_EQ(started_t.data[3], 0.0f);
+    EXPECT_EQ(started_t.data[4], 50.0f);
 }
 
 TEST(Reprojection, AChainAddsTheMotionOfEachFrameOnTheWay) {
@@ -352,6 +368,76 @@ TEST(WindowMean, ANeighbourWhoseLightChangedIsRejected) {
     long long cleared = 0;
     for (unsigned char v : r.valid) cleared += v == 0;
     EXPECT_EQ(rejected, cleared);
+}
+
+TEST(WindowMean, ATermWhoseLightChangedIsLeftOutAloneTheOthersKept) {
+    // Two terms: in the neighbour the first one's light (a shadow's, say) has changed on
+    // columns 12 and up; the second one's is this frame's. Term by term, only the first is
+    // left out there, and only of its own triple; a whole-pixel test takes both out.
+    constexpr int S = 24;
+    Image here(S, S, 6);
+    for (size_t i = 0; i < here.pixels(); ++i)
+        for (int c = 0; c < 6; ++c) here.plane(c)[i] = (i % 2) ? 1.2f : 0.8f;
+    Reprojected r;
+    r.planes = here;
+    r.valid.assign(here.pixels(), 1);
+    for (int y = 0; y < S; ++y)
+        for (int x = 12; x < S; ++x)
+            for (int c = 0; c < 3; ++c) r.planes.plane(c)[size_t(y) * S + x] = 4.0f;
+    const LightBounds b = light_bounds(here, 2);
+    ASSERT_EQ(b.terms(), 2);
+    const TermMasks changed = changed_light(r, b, 2.0f, true);
+    ASSERT_EQ(changed.size(), 2u);
+    const size_t moved = size_t(10) * S + 16, same = size_t(10) * S + 4;
+    EXPECT_EQ(changed[0][moved], 1);
+    EXPECT_EQ(changed[0][same], 0);
+    for (unsigned char c : changed[1]) EXPECT_EQ(c, 0);
+
+    Image sum = Image(S, S, 6);
+    std::vector<unsigned char> count(here.pixels(), 0);
+    TermMasks terms(2, std::vector<unsigned char>(here.pixels(), 0));
+    add_to_sum(sum, count, r, &changed, &terms);
+    EXPECT_EQ(count[moved], 1);  // its guides agree: the colours and guides are summed
+    EXPECT_EQ(terms[0][moved], 0);
+    EXPECT_EQ(terms[1][moved], 1);
+    EXPECT_EQ(terms[0][same], 1);
+    EXPECT_EQ(sum.plane(0)[moved], 0.0f);
+    EXPECT_EQ(sum.plane(3)[moved], r.planes.plane(3)[moved]);
+
+    Reprojected whole = r;
+    reject_changed_light(whole, b, 2.0f);
+    EXPECT_EQ(whole.valid[moved], 0);
+}
+
+TEST(WindowMean, AShadowEdgeThatMovedIsChangedLightOffThePlane) {
+    // A clean shadow edge: light rising from 0 to 1 over columns 8-16, with a little noise
+    // (a checkerboard of +-0.01). In the neighbour it lies half a pixel further right. The
+    // spread of a window on the edge is mostly the edge's gradient, and a tolerance from it
+    // lets the moved edge through; off the plane, what is left is the noise, and the moved
+    // edge is another light. The same edge where it was, with the other half of the noise,
+    // is kept either way.
+    constexpr int S = 24;
+    auto edge = [](float shift, float sign) {
+        Image im(S, S, 3);
+        for (int y = 0; y < S; ++y)
+            for (int x = 0; x < S; ++x) {
+                const float v = std::clamp((float(x) - shift - 8.0f) / 8.0f, 0.0f, 1.0f) + 0.2f;
+                for (int c = 0; c < 3; ++c) im.plane(c)[size_t(y) * S + x] = v + sign * ((x + y) % 2 ? 0.01f : -0.01f);
+            }
+        return im;
+    };
+    const Image here = edge(0.0f, 1.0f);
+    const LightBounds b = light_bounds(here, 2);
+    auto neighbour = [&](float shift) {
+        Reprojected r;
+        r.planes = edge(shift, -1.0f);
+        r.valid.assign(here.pixels(), 1);
+        return r;
+    };
+    const size_t on_edge = size_t(12) * S + 12;
+    EXPECT_EQ(changed_light(neighbour(0.5f), b, 2.0f, false)[0][on_edge], 0);
+    EXPECT_EQ(changed_light(neighbour(0.5f), b, 2.0f, true)[0][on_edge], 1);
+    EXPECT_EQ(changed_light(neighbour(0.0f), b, 2.0f, true)[0][on_edge], 0);
 }
 
 TEST(SlidingBoxSums, AreTheWindowsSumsOnEveryBandAndThreadCount) {

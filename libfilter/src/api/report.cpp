@@ -33,11 +33,14 @@ nlohmann::json view_layer_report(const std::string& name, const ViewLayerResult&
     if (!r.variance.empty()) jl["variance"] = r.variance;
     if (r.window.used || r.window.history > 0 || !r.window.warnings.empty()) {
         nlohmann::json frames = nlohmann::json::array();
-        for (const auto& n : r.window.neighbours)
+        for (const auto& n : r.window.neighbours) {
             frames.push_back({{"offset", n.offset},
                               {"kept", n.counts.kept},
                               {"rejected", {{"vector", n.counts.nonfinite}, {"outside", n.counts.outside},
                                             {"other_surface", n.counts.disagree}}}});
+            // A window: of the pixels kept, per light term filtered, those whose light of it changed.
+            if (!n.light_changed.empty()) frames.back()["light_changed"] = n.light_changed;
+        }
         jl["window"] = {{"used", r.window.used}, {"frames", frames}, {"mean_samples", r.window.mean_samples},
                         {"neighbours_bytes", r.window.bytes}, {"warnings", r.window.warnings}};
         if (r.window.history > 0) jl["window"]["history"] = r.window.history;  // online

@@ -67,6 +67,9 @@ struct WindowReport {
     struct Neighbour {
         int offset = 0;
         ReprojectionCounts counts;
+        /// A window: per stack term, the pixels kept by the guides whose light of that term
+        /// changed, left out of that term alone (changed_light).
+        std::vector<long long> light_changed;
     };
     bool used = false;
     int history = 0;                    // online: the longest history (FrameWindow::history); 0: a window

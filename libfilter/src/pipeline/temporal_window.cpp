@@ -8,36 +8,68 @@
 
 namespace lf {
 
-LightBounds light_bounds(const Image& stack, int radius) {
+namespace {
+
+// The positions of the (2r+1)-wide window at `at` inside [0, size): how many, their mean and
+// their variance.
+struct Span {
+    int count;
+    double mean, var;
+};
+Span span_moments(int at, int r, int size) {
+    const int lo = std::max(0, at - r), hi = std::min(size - 1, at + r), n = hi - lo + 1;
+    return {n, 0.5 * (lo + hi), (double(n) * n - 1) / 12.0};
+}
+
+}  // namespace
+
+LightBounds light_bounds(const Image& stack, int radius, bool off_plane) {
     LightBounds b;
     b.radius = radius;
-    const int W = stack.width, H = stack.height, L = stack.channels / 3;
-    for (int k = 0; k < L; ++k) b.mean.emplace_back(stack.pixels()), b.sd.emplace_back(stack.pixels());
-    // Per term its luminance and its square, summed over the neighbourhood.
-    sliding_box_sums(W, H, radius, 2 * L, [&](int y, float* const* rows) {
+    const int W = stack.width, H = stack.height, L = stack.channels / 3, M = off_plane ? 4 : 2;
+    for (int k = 0; k < L; ++k) {
+        b.mean.emplace_back(stack.pixels()), b.sd.emplace_back(stack.pixels());
+        if (off_plane) b.off_plane.emplace_back(stack.pixels());
+    }
+    // Per term its luminance, its square and (off_plane) its products with x and y, from the
+    // image's centre to keep the sums small, summed over the neighbourhood.
+    sliding_box_sums(W, H, radius, M * L, [&](int y, float* const* rows) {
         for (int k = 0; k < L; ++k) {
-            float *l = rows[2 * k], *sq = rows[2 * k + 1];
+            float *l = rows[M * k], *sq = rows[M * k + 1];
             term_luminance_row(stack, k, y, l);
             for (int x = 0; x < W; ++x) sq[x] = l[x] * l[x];
+            if (!off_plane) continue;
+            float *lx = rows[M * k + 2], *ly = rows[M * k + 3];
+            for (int x = 0; x < W; ++x) lx[x] = l[x] * float(x - W / 2), ly[x] = l[x] * float(y - H / 2);
         }
     }, [&](int y, const double* const* sums) {
-        const double rows = window_span(y, radius, H);
+        const Span ys = span_moments(y, radius, H);
         for (int k = 0; k < L; ++k) {
-            float* mean = b.mean[size_t(k)].data() + size_t(y) * W;
-            float* sd = b.sd[size_t(k)].data() + size_t(y) * W;
+            const size_t row = size_t(y) * W;
+            float* mean = b.mean[size_t(k)].data() + row;
+            float* sd = b.sd[size_t(k)].data() + row;
             for (int x = 0; x < W; ++x) {
-                const double n = rows * window_span(x, radius, W), m = sums[2 * k][x] / n;
+                const Span xs = span_moments(x, radius, W);
+                const double n = double(ys.count) * xs.count, m = sums[M * k][x] / n;
+                const double v = std::max(0.0, sums[M * k + 1][x] / n - m * m);
                 mean[x] = float(m);
-                sd[x] = float(std::sqrt(std::max(0.0, sums[2 * k + 1][x] / n - m * m)));
+                sd[x] = float(std::sqrt(v));
+                if (!off_plane) continue;
+                // A plane over a rectangle: its x and y slopes are the covariances over the
+                // positions' variances, and what it explains is cov^2 / var of each.
+                const double cx = sums[M * k + 2][x] / n - m * (xs.mean - W / 2);
+                const double cy = sums[M * k + 3][x] / n - m * (ys.mean - H / 2);
+                const double plane = (xs.var > 0 ? cx * cx / xs.var : 0.0) + (ys.var > 0 ? cy * cy / ys.var : 0.0);
+                b.off_plane[size_t(k)][row + size_t(x)] = v > 0 ? float(std::max(0.0, v - plane) / v) : 1.0f;
             }
         }
     });
     return b;
 }
 
-long long reject_changed_light(Reprojected& r, const LightBounds& bounds, float gamma) {
+TermMasks changed_light(const Reprojected& r, const LightBounds& bounds, float gamma, bool off_plane) {
     const int W = r.planes.width, H = r.planes.height, L = bounds.terms();
-    std::vector<unsigned char> changed(r.valid.size(), 0);
+    TermMasks changed(size_t(L), std::vector<unsigned char>(r.valid.size(), 0));
     // The neighbour's kept samples around each pixel: their count, then per term the sum of
     // their luminance and of its square.
     sliding_box_sums(W, H, bounds.radius, 1 + 2 * L, [&](int y, float* const* rows) {
@@ -61,14 +93,29 @@ long long reject_changed_light(Reprojected& r, const LightBounds& bounds, float 
                 // Two means of about n samples each, each with its own spread: the brighter side
                 // is the noisier one, and a tolerance from one side alone would reject more of
                 // the neighbours brighter than this frame than of those darker.
-                if (std::abs(there - mean[x]) > gamma * std::sqrt((double(sd[x]) * sd[x] + there_var) / n))
-                    changed[row + size_t(x)] = 1;
+                const double share = off_plane ? double(bounds.off_plane[size_t(k)][row + size_t(x)]) : 1.0;
+                if (std::abs(there - mean[x]) > gamma * std::sqrt(share * (double(sd[x]) * sd[x] + there_var) / n))
+                    changed[size_t(k)][row + size_t(x)] = 1;
             }
         }
     });
+    return changed;
+}
+
+long long changed_where_kept(const std::vector<unsigned char>& changed, const std::vector<unsigned char>& valid) {
+    long long n = 0;
+    for (size_t i = 0; i < changed.size(); ++i) n += changed[i] & valid[i];
+    return n;
+}
+
+long long reject_changed_light(Reprojected& r, const LightBounds& bounds, float gamma) {
+    const TermMasks changed = changed_light(r, bounds, gamma, false);
     long long rejected = 0;
-    for (size_t i = 0; i < changed.size(); ++i)
-        if (changed[i]) r.valid[i] = 0, ++rejected;
+    for (size_t i = 0; i < r.valid.size(); ++i) {
+        bool any = false;
+        for (const auto& term : changed) any = any || term[i];
+        if (any) r.valid[i] = 0, ++rejected;
+    }
     return rejected;
 }
 
@@ -90,31 +137,61 @@ std::vector<unsigned char> counted(const std::vector<unsigned char>& valid, cons
     return ok;
 }
 
-void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected& n) {
+namespace {
+
+// The mask of the pixels whose light of plane c's term changed (its triple's), or null: a
+// plane after the terms' triples, or no masks.
+const unsigned char* changed_of(const TermMasks* changed, int c) {
+    return changed && size_t(c / 3) < changed->size() ? (*changed)[size_t(c / 3)].data() : nullptr;
+}
+
+// The terms' counts over pixels [b, e) where `ok` (from b) holds.
+void count_terms(const TermMasks* changed, TermMasks* term_counts, const std::vector<unsigned char>& ok, size_t b,
+                 size_t e) {
+    if (!changed || !term_counts) return;
+    for (size_t k = 0; k < changed->size(); ++k) {
+        const unsigned char* ch = (*changed)[k].data();
+        unsigned char* n = (*term_counts)[k].data();
+        for (size_t i = b; i < e; ++i) n[i] += ok[i - b] && !ch[i];
+    }
+}
+
+}  // namespace
+
+void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected& n, const TermMasks* changed,
+                TermMasks* term_counts) {
     // Plane by plane over each chunk: first which pixels count, then their values.
     parallel_chunks(sum.pixels(), size_t(sum.width), [&](size_t b, size_t e) {
         const std::vector<unsigned char> ok = counted(n.valid, n.planes, b, e);
         for (int c = 0; c < sum.channels; ++c) {
             const float* v = n.planes.plane(c);
             float* s = sum.plane(c);
-            for (size_t i = b; i < e; ++i)
-                if (ok[i - b]) s[i] += v[i];
+            if (const unsigned char* ch = changed_of(changed, c))
+                for (size_t i = b; i < e; ++i) s[i] += ok[i - b] && !ch[i] ? v[i] : 0.0f;
+            else
+                for (size_t i = b; i < e; ++i)
+                    if (ok[i - b]) s[i] += v[i];
         }
         for (size_t i = b; i < e; ++i) count[i] += ok[i - b];
+        count_terms(changed, term_counts, ok, b, e);
     });
 }
 
-void start_sum(Image& sum, std::vector<unsigned char>& count, Reprojected&& n) {
+void start_sum(Image& sum, std::vector<unsigned char>& count, Reprojected&& n, const TermMasks* changed,
+               TermMasks* term_counts) {
     sum = std::move(n.planes);
     count.assign(n.valid.size(), 0);
+    if (changed && term_counts) term_counts->assign(changed->size(), std::vector<unsigned char>(n.valid.size(), 0));
     parallel_chunks(sum.pixels(), size_t(sum.width), [&](size_t b, size_t e) {
         const std::vector<unsigned char> ok = counted(n.valid, sum, b, e);
         for (int c = 0; c < sum.channels; ++c) {
             float* v = sum.plane(c);
+            const unsigned char* ch = changed_of(changed, c);
             for (size_t i = b; i < e; ++i)
-                if (!ok[i - b]) v[i] = 0.0f;
+                if (!ok[i - b] || (ch && ch[i])) v[i] = 0.0f;
         }
         for (size_t i = b; i < e; ++i) count[i] = ok[i - b];
+        count_terms(changed, term_counts, ok, b, e);
     });
 }
 

@@ -18,13 +18,17 @@ struct WindowMean {
 
 /// This frame's light as a neighbour's sample is tested against it: per term (RGB triple k of a
 /// stack), the mean and standard deviation of its luminance over each pixel's (2r+1)^2
-/// neighbourhood.
+/// neighbourhood, and the share of its variance off a plane fitted there.
 struct LightBounds {
     std::vector<Buffer> mean, sd;
+    /// Per term, the share of the variance that a plane fitted over the neighbourhood leaves
+    /// (1 where it has none): the part of the spread that is not the light's gradient.
+    std::vector<Buffer> off_plane;
     int radius = 0;
     int terms() const { return int(mean.size()); }
 };
-LightBounds light_bounds(const Image& stack, int radius);
+/// `off_plane` false leaves LightBounds::off_plane empty (a whole-pixel test needs none).
+LightBounds light_bounds(const Image& stack, int radius, bool off_plane = true);
 
 /// Rejects (clears `valid`) the pixels of a reprojected neighbour whose light differs from
 /// this frame's: where, for a term of its first bounds.terms() triples, the mean luminance of
@@ -37,6 +41,21 @@ LightBounds light_bounds(const Image& stack, int radius);
 /// few bright samples), and a test of each sample would reject the bright ones and darken
 /// the window. Returns how many it rejected.
 long long reject_changed_light(Reprojected& r, const LightBounds& bounds, float gamma);
+
+/// The same test term by term, rejecting nothing: per term k, 1 at the pixels where its
+/// light changed. A window leaves out of a term only the samples whose light of that term
+/// changed: a shadow that moved changes the direct light, and the indirect light there may
+/// still be the same. With `off_plane`, each side's spread is taken less the light's
+/// gradient over the neighbourhood (LightBounds::off_plane, the neighbour's by this frame's
+/// share): a light that moved across the pixel (a shadow's edge) changes the mean by its
+/// gradient times the motion, which a spread holding the gradient itself lets through. A
+/// test that rejects whole pixels (reject_changed_light) keeps the whole spread: there a
+/// clean term's tighter test would take the noisy terms' samples with it.
+using TermMasks = std::vector<std::vector<unsigned char>>;
+TermMasks changed_light(const Reprojected& r, const LightBounds& bounds, float gamma, bool off_plane);
+
+/// How many pixels are set in `changed` and kept in `valid`.
+long long changed_where_kept(const std::vector<unsigned char>& changed, const std::vector<unsigned char>& valid);
 
 /// A window holding this frame's planes alone (consumed): one sample per pixel.
 WindowMean begin_window(Image here);
@@ -52,10 +71,15 @@ std::vector<unsigned char> counted(const std::vector<unsigned char>& valid, cons
 
 /// Adds a neighbour's reprojected planes into `sum` (their size and channel count) where they
 /// are valid and every channel is finite, and counts them in `count`.
-void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected& neighbour);
+/// With `changed` (changed_light's, for the first changed.size() triples), triple k counts
+/// only where its light did not change, and is counted per pixel in (*term_counts)[k] (as
+/// many masks as `changed`).
+void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected& neighbour,
+                const TermMasks* changed = nullptr, TermMasks* term_counts = nullptr);
 /// The same into an empty sum, taking the neighbour's planes as the sum (0 where they do not
 /// count): the first neighbour of a window, whose planes need no zeroed sum to go into.
-void start_sum(Image& sum, std::vector<unsigned char>& count, Reprojected&& neighbour);
+void start_sum(Image& sum, std::vector<unsigned char>& count, Reprojected&& neighbour,
+               const TermMasks* changed = nullptr, TermMasks* term_counts = nullptr);
 
 /// Divides each pixel's sum by its samples: every sample weighs 1.
 void finish_window(WindowMean& w);

@@ -318,7 +318,9 @@ Image this_light(const LoadedViewLayer& in, const TermChoice& choice, const View
 struct WindowHistory {
     Image sum;  // the stack's planes, the colour planes, then the albedo, normal and depth planes this frame has
     std::vector<unsigned char> count;  // a window: the neighbours summed in at each pixel
+    TermMasks term_count;  // a window: per stack term, the neighbours whose light of it is summed in
     Buffer weight;  // per pixel, the weight of the sum; this frame's own samples weigh 1
+    std::vector<Buffer> term_weight;  // a window: per stack term, the weight of its triple's sum
     Buffer frames;  // per pixel, the frames its mean is worth: 1 over its variance in units of one frame's
     Buffer length;  // online: the frames each pixel's mean now holds (the next frame's history)
     bool used() const { return !weight.empty(); }
@@ -329,11 +331,27 @@ void finish_counts(WindowHistory& h) {
     h.weight.resize(h.count.size());
     h.frames.resize(h.count.size());
     for (size_t i = 0; i < h.count.size(); ++i) h.weight[i] = float(h.count[i]), h.frames[i] = 1.0f + float(h.count[i]);
+    for (const auto& term : h.term_count) {
+        Buffer& w = h.term_weight.emplace_back(term.size());
+        for (size_t i = 0; i < term.size(); ++i) w[i] = float(term[i]);
+    }
 }
 
-// The mean of the frames each pixel's mean is worth, for the report.
+// The mean over the image of 1 + `weight`: the frames a pixel's mean is worth.
+double mean_frames(const Buffer& weight) {
+    double total = 0;
+    for (float w : weight) total += 1.0 + double(w);
+    return total / double(weight.size());
+}
+
+// The frames the stack's pixels average, for the report: over the terms, else (online) over
+// each pixel's frames.
 double mean_frames(const WindowHistory& h) {
     double total = 0;
+    if (!h.term_weight.empty()) {
+        for (const Buffer& w : h.term_weight) total += mean_frames(w);
+        return total / double(h.term_weight.size());
+    }
     for (float f : h.frames) total += f;
     return total / double(h.frames.size());
 }
@@ -422,13 +440,13 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
         }
         Reprojected r = reproject(lent_planes(f, false), chain, d < 0 ? Towards::Previous : Towards::Next, here, bounds,
                                   f.guides, w.tests, {}, std::move(scratch));
-        const long long changed = reject_changed_light(r, light, w.light_gamma);
-        r.counts.kept -= changed, r.counts.disagree += changed;
-        rep.neighbours.push_back({d, r.counts});
+        const TermMasks changed = changed_light(r, light, w.light_gamma, true);
+        WindowReport::Neighbour& n = rep.neighbours.emplace_back(WindowReport::Neighbour{d, r.counts, {}});
+        for (const auto& term : changed) n.light_changed.push_back(changed_where_kept(term, r.valid));
         if (h.count.empty()) {
-            start_sum(h.sum, h.count, std::move(r));
+            start_sum(h.sum, h.count, std::move(r), &changed, &h.term_count);
         } else {
-            add_to_sum(h.sum, h.count, r);
+            add_to_sum(h.sum, h.count, r, &changed, &h.term_count);
             scratch = std::move(r.planes);  // the next neighbour's
         }
     }
@@ -500,7 +518,7 @@ WindowHistory gather_online(const FrameWindow& w, const Image& vector, const Gui
                               guide_bounds(here, w.tests.neighbourhood), f.guides, w.tests, how);
     const long long changed = reject_changed_light(r, light, w.light_gamma);
     r.counts.kept -= changed, r.counts.disagree += changed;
-    rep.neighbours.push_back({-1, r.counts});
+    rep.neighbours.push_back({-1, r.counts, {}});
     blend_history(std::move(r), !f.history.empty(), w.history, h);
     rep.used = true;
     rep.mean_samples = mean_frames(h);
@@ -516,6 +534,20 @@ void mean_with_history(const WindowHistory& h, int c0, Image& planes) {
             const float* sum = h.sum.plane(c0 + c);
             for (size_t i = b; i < e; ++i)
                 if (h.weight[i] > 0.0f) v[i] = (v[i] + sum[i]) / (1.0f + h.weight[i]);
+        }
+    });
+}
+
+// The stack's mean over the window, each term's triple with its own weights (online: each
+// pixel's).
+void mean_stack_with_history(const WindowHistory& h, Image& planes) {
+    parallel_chunks(planes.pixels(), size_t(planes.width), [&](size_t b, size_t e) {
+        for (int c = 0; c < planes.channels; ++c) {
+            const Buffer& weight = size_t(c / 3) < h.term_weight.size() ? h.term_weight[size_t(c / 3)] : h.weight;
+            float* v = planes.plane(c);
+            const float* sum = h.sum.plane(c);
+            for (size_t i = b; i < e; ++i)
+                if (weight[i] > 0.0f) v[i] = (v[i] + sum[i]) / (1.0f + weight[i]);
         }
     });
 }
@@ -537,12 +569,13 @@ void average_guides(const WindowHistory& h, size_t first_plane, Guides& g) {
 // reprojection's bilinear fetches smooth the noise between pixels, so measuring it again from
 // the averaged planes would find less than is there), a measured variance over them.
 void average_stack(const WindowHistory& h, const WindowReport& rep, Stack& st) {
-    mean_with_history(h, 0, st.planes);
+    mean_stack_with_history(h, st.planes);
     for (size_t j = 0; j < st.terms.size(); ++j) {
-        st.terms[j].noise /= std::sqrt(rep.mean_samples);
+        const bool own = j < h.term_weight.size();  // a window: the term's own frames
+        st.terms[j].noise /= std::sqrt(own ? mean_frames(h.term_weight[j]) : rep.mean_samples);
         if (st.variances[j].empty()) continue;
         float* v = st.variances[j].data();
-        for (size_t i = 0; i < h.frames.size(); ++i) v[i] /= h.frames[i];
+        for (size_t i = 0; i < h.frames.size(); ++i) v[i] /= own ? 1.0f + h.term_weight[j][i] : h.frames[i];
     }
 }
 
@@ -687,7 +720,8 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     const std::vector<Pass> colours = window ? stack_colours(choice, res) : std::vector<Pass>();
     if (window) {
         const bool lent = !motion_of(*window, vector, raw).empty() && !window->frames.empty();  // else nothing to test
-        const LightBounds light = lent ? light_bounds(this_light(in, choice, res), window->light_radius) : LightBounds();
+        const LightBounds light =
+            lent ? light_bounds(this_light(in, choice, res), window->light_radius, !online) : LightBounds();
         history = online ? gather_online(*window, vector, raw, light, stack_terms(choice, res), colours, res)
                          : gather_history(*window, vector, raw, light, stack_terms(choice, res), colours, res);
         if (history.used()) average_guides(history, 3 * (choice.to_filter.size() + colours.size()), raw);
