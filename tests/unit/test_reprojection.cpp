@@ -440,6 +440,41 @@ TEST(WindowMean, AShadowEdgeThatMovedIsChangedLightOffThePlane) {
     EXPECT_EQ(changed_light(neighbour(0.0f), b, 2.0f, true)[0][on_edge], 0);
 }
 
+TEST(WindowMean, ASharpShadowThatMovedIsChangedLightByTheTermsTypicalNoise) {
+    // A contact shadow's sharp edge, light 0.2 left of column 12 and 1.2 from it, with a
+    // little noise (a checkerboard of +-1%); in the neighbour the edge lies half a pixel
+    // further left (column 11 half lit). Two pixels from the edge, its window holds one
+    // column of the light: a step is no plane, and off the plane the spread there is still
+    // mostly the step, which lets the moved edge through; held to kTypicalNoiseCap times the
+    // term's typical relative noise (here 1%, the flat pixels'), it is another light. The
+    // edge where it was, with the other half of the noise, is kept.
+    constexpr int S = 24;
+    auto step = [](float at, float sign) {
+        Image im(S, S, 3);
+        for (int y = 0; y < S; ++y)
+            for (int x = 0; x < S; ++x) {
+                const float lit = std::clamp(float(x) + 1.0f - at, 0.0f, 1.0f);  // the share of the pixel right of `at`
+                const float v = 0.2f + lit;
+                for (int c = 0; c < 3; ++c) im.plane(c)[size_t(y) * S + x] = v * (1.0f + sign * ((x + y) % 2 ? 0.01f : -0.01f));
+            }
+        return im;
+    };
+    const Image here = step(12.0f, 1.0f);
+    const LightBounds b = light_bounds(here, 2);
+    ASSERT_EQ(b.typical_noise.size(), 1u);
+    EXPECT_NEAR(b.typical_noise[0], 0.01f, 0.005f);
+    auto neighbour = [&](float at) {
+        Reprojected r;
+        r.planes = step(at, -1.0f);
+        r.valid.assign(here.pixels(), 1);
+        return r;
+    };
+    const size_t near_edge = size_t(12) * S + 10;
+    EXPECT_EQ(changed_light(neighbour(11.5f), b, 2.0f, false)[0][near_edge], 0);
+    EXPECT_EQ(changed_light(neighbour(11.5f), b, 2.0f, true)[0][near_edge], 1);
+    EXPECT_EQ(changed_light(neighbour(12.0f), b, 2.0f, true)[0][near_edge], 0);
+}
+
 TEST(SlidingBoxSums, AreTheWindowsSumsOnEveryBandAndThreadCount) {
     // Bands of kSlidingBand rows, a window wider than the image's last band and its columns.
     for (auto [W, H, r] : {std::tuple{37, 3 * kSlidingBand + 5, 2}, std::tuple{5, 40, 3}, std::tuple{64, 7, 4}}) {

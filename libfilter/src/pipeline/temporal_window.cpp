@@ -21,24 +21,36 @@ Span span_moments(int at, int r, int size) {
     return {n, 0.5 * (lo + hi), (double(n) * n - 1) / 12.0};
 }
 
+// The median over every third pixel (whose mean is above 1e-6) of term k's spread off the
+// plane over its mean; 0 if there is none.
+float median_relative_noise(const LightBounds& b, int k) {
+    std::vector<float> r;
+    const float *m = b.mean[size_t(k)].data(), *sd = b.sd[size_t(k)].data(), *off = b.off_plane[size_t(k)].data();
+    for (size_t i = 0; i < b.mean[size_t(k)].size(); i += 3)
+        if (m[i] > 1e-6f) r.push_back(sd[i] * std::sqrt(off[i]) / m[i]);
+    if (r.empty()) return 0.0f;
+    std::nth_element(r.begin(), r.begin() + long(r.size() / 2), r.end());
+    return r[r.size() / 2];
+}
+
 }  // namespace
 
-LightBounds light_bounds(const Image& stack, int radius, bool off_plane) {
+LightBounds light_bounds(const Image& stack, int radius, bool noise) {
     LightBounds b;
     b.radius = radius;
-    const int W = stack.width, H = stack.height, L = stack.channels / 3, M = off_plane ? 4 : 2;
+    const int W = stack.width, H = stack.height, L = stack.channels / 3, M = noise ? 4 : 2;
     for (int k = 0; k < L; ++k) {
         b.mean.emplace_back(stack.pixels()), b.sd.emplace_back(stack.pixels());
-        if (off_plane) b.off_plane.emplace_back(stack.pixels());
+        if (noise) b.off_plane.emplace_back(stack.pixels());
     }
-    // Per term its luminance, its square and (off_plane) its products with x and y, from the
+    // Per term its luminance, its square and (noise) its products with x and y, from the
     // image's centre to keep the sums small, summed over the neighbourhood.
     sliding_box_sums(W, H, radius, M * L, [&](int y, float* const* rows) {
         for (int k = 0; k < L; ++k) {
             float *l = rows[M * k], *sq = rows[M * k + 1];
             term_luminance_row(stack, k, y, l);
             for (int x = 0; x < W; ++x) sq[x] = l[x] * l[x];
-            if (!off_plane) continue;
+            if (!noise) continue;
             float *lx = rows[M * k + 2], *ly = rows[M * k + 3];
             for (int x = 0; x < W; ++x) lx[x] = l[x] * float(x - W / 2), ly[x] = l[x] * float(y - H / 2);
         }
@@ -54,7 +66,7 @@ LightBounds light_bounds(const Image& stack, int radius, bool off_plane) {
                 const double v = std::max(0.0, sums[M * k + 1][x] / n - m * m);
                 mean[x] = float(m);
                 sd[x] = float(std::sqrt(v));
-                if (!off_plane) continue;
+                if (!noise) continue;
                 // A plane over a rectangle: its x and y slopes are the covariances over the
                 // positions' variances, and what it explains is cov^2 / var of each.
                 const double cx = sums[M * k + 2][x] / n - m * (xs.mean - W / 2);
@@ -64,10 +76,11 @@ LightBounds light_bounds(const Image& stack, int radius, bool off_plane) {
             }
         }
     });
+    for (int k = 0; noise && k < L; ++k) b.typical_noise.push_back(median_relative_noise(b, k));
     return b;
 }
 
-TermMasks changed_light(const Reprojected& r, const LightBounds& bounds, float gamma, bool off_plane) {
+TermMasks changed_light(const Reprojected& r, const LightBounds& bounds, float gamma, bool noise) {
     const int W = r.planes.width, H = r.planes.height, L = bounds.terms();
     TermMasks changed(size_t(L), std::vector<unsigned char>(r.valid.size(), 0));
     // The neighbour's kept samples around each pixel: their count, then per term the sum of
@@ -93,8 +106,13 @@ TermMasks changed_light(const Reprojected& r, const LightBounds& bounds, float g
                 // Two means of about n samples each, each with its own spread: the brighter side
                 // is the noisier one, and a tolerance from one side alone would reject more of
                 // the neighbours brighter than this frame than of those darker.
-                const double share = off_plane ? double(bounds.off_plane[size_t(k)][row + size_t(x)]) : 1.0;
-                if (std::abs(there - mean[x]) > gamma * std::sqrt(share * (double(sd[x]) * sd[x] + there_var) / n))
+                double var = double(sd[x]) * sd[x] + there_var;
+                if (noise) {
+                    const double cap = kTypicalNoiseCap * bounds.typical_noise[size_t(k)];
+                    var = std::min(var * bounds.off_plane[size_t(k)][row + size_t(x)],
+                                   cap * cap * (double(mean[x]) * mean[x] + there * there));
+                }
+                if (std::abs(there - mean[x]) > gamma * std::sqrt(var / n))
                     changed[size_t(k)][row + size_t(x)] = 1;
             }
         }

@@ -18,17 +18,24 @@ struct WindowMean {
 
 /// This frame's light as a neighbour's sample is tested against it: per term (RGB triple k of a
 /// stack), the mean and standard deviation of its luminance over each pixel's (2r+1)^2
-/// neighbourhood, and the share of its variance off a plane fitted there.
+/// neighbourhood, and what of that spread is noise.
 struct LightBounds {
     std::vector<Buffer> mean, sd;
     /// Per term, the share of the variance that a plane fitted over the neighbourhood leaves
     /// (1 where it has none): the part of the spread that is not the light's gradient.
     std::vector<Buffer> off_plane;
+    /// Per term, the median pixel's spread off the plane over its mean: the term's typical
+    /// relative noise (every third pixel, where the mean is above 1e-6).
+    std::vector<float> typical_noise;
     int radius = 0;
     int terms() const { return int(mean.size()); }
 };
-/// `off_plane` false leaves LightBounds::off_plane empty (a whole-pixel test needs none).
-LightBounds light_bounds(const Image& stack, int radius, bool off_plane = true);
+/// `noise` false leaves off_plane and typical_noise empty (a whole-pixel test needs neither).
+LightBounds light_bounds(const Image& stack, int radius, bool noise = true);
+
+/// The spread a term-by-term test takes for noise is at most this many times the term's
+/// typical relative noise, times the light: more is the light's structure (an edge).
+constexpr double kTypicalNoiseCap = 3.0;
 
 /// Rejects (clears `valid`) the pixels of a reprojected neighbour whose light differs from
 /// this frame's: where, for a term of its first bounds.terms() triples, the mean luminance of
@@ -45,14 +52,16 @@ long long reject_changed_light(Reprojected& r, const LightBounds& bounds, float 
 /// The same test term by term, rejecting nothing: per term k, 1 at the pixels where its
 /// light changed. A window leaves out of a term only the samples whose light of that term
 /// changed: a shadow that moved changes the direct light, and the indirect light there may
-/// still be the same. With `off_plane`, each side's spread is taken less the light's
-/// gradient over the neighbourhood (LightBounds::off_plane, the neighbour's by this frame's
-/// share): a light that moved across the pixel (a shadow's edge) changes the mean by its
-/// gradient times the motion, which a spread holding the gradient itself lets through. A
-/// test that rejects whole pixels (reject_changed_light) keeps the whole spread: there a
-/// clean term's tighter test would take the noisy terms' samples with it.
+/// still be the same. With `noise`, each side's spread is taken for its noise only: less the
+/// light's gradient over the neighbourhood (LightBounds::off_plane, the neighbour's by this
+/// frame's share), and at most kTypicalNoiseCap times the term's typical relative noise times
+/// each side's light. A light that moved across the pixel (a shadow's edge) changes the mean
+/// by its step or gradient times the motion, which a spread holding that edge lets through;
+/// a clean term's shadows are where this matters. A test that rejects whole pixels
+/// (reject_changed_light) keeps the whole spread: there a clean term's tighter test would
+/// take the noisy terms' samples with it.
 using TermMasks = std::vector<std::vector<unsigned char>>;
-TermMasks changed_light(const Reprojected& r, const LightBounds& bounds, float gamma, bool off_plane);
+TermMasks changed_light(const Reprojected& r, const LightBounds& bounds, float gamma, bool noise);
 
 /// How many pixels are set in `changed` and kept in `valid`.
 long long changed_where_kept(const std::vector<unsigned char>& changed, const std::vector<unsigned char>& valid);
