@@ -340,21 +340,33 @@ TEST(Reprojection, ASilhouetteAgainstTheBackgroundIsOnePartCoveredSurface) {
     EXPECT_EQ(strict.valid[deep], 0);
 }
 
-TEST(WindowMean, ANeighbourWhoseLightChangedIsRejected) {
-    // A still surface whose light is 1 +- 0.2 here. In the neighbour a highlight has moved
-    // onto columns 12 and up (light 4 there); elsewhere its light is here's, with one bright
-    // sample (3), as a few samples per pixel give. The moved light is rejected; the bright
-    // sample is not (a test of single samples would take such samples out, and darken).
-    constexpr int S = 24;
-    Image here(S, S, 3);
-    for (size_t i = 0; i < here.pixels(); ++i)
-        for (int c = 0; c < 3; ++c) here.plane(c)[i] = (i % 2) ? 1.2f : 0.8f;
-    Reprojected r;
-    r.planes = here;
-    r.valid.assign(here.pixels(), 1);
+// A still surface of `channels` planes whose light is 1 +- 0.2 here, and a neighbour's
+// reprojected planes: the same, but the first term's light (planes 0-2) is 4 on columns 12
+// and up (a highlight, or the light beside a shadow, moved there).
+constexpr int S = 24;
+struct MovedLight {
+    Image here;
+    Reprojected there;
+};
+MovedLight moved_light(int channels) {
+    MovedLight m;
+    m.here = Image(S, S, channels);
+    for (size_t i = 0; i < m.here.pixels(); ++i)
+        for (int c = 0; c < channels; ++c) m.here.plane(c)[i] = (i % 2) ? 1.2f : 0.8f;
+    m.there.planes = m.here;
+    m.there.valid.assign(m.here.pixels(), 1);
     for (int y = 0; y < S; ++y)
         for (int x = 12; x < S; ++x)
-            for (int c = 0; c < 3; ++c) r.planes.plane(c)[size_t(y) * S + x] = 4.0f;
+            for (int c = 0; c < 3; ++c) m.there.planes.plane(c)[size_t(y) * S + x] = 4.0f;
+    return m;
+}
+
+TEST(WindowMean, ANeighbourWhoseLightChangedIsRejected) {
+    // In the neighbour a highlight has moved onto columns 12 and up; elsewhere its light is
+    // here's, with one bright sample (3), as a few samples per pixel give. The moved light is
+    // rejected; the bright sample is not (a test of single samples would take such samples
+    // out, and darken).
+    auto [here, r] = moved_light(3);
     const size_t bright = size_t(10) * S + 4;
     for (int c = 0; c < 3; ++c) r.planes.plane(c)[bright] = 3.0f;
     const LightBounds b = light_bounds(here, 2);
@@ -371,19 +383,10 @@ TEST(WindowMean, ANeighbourWhoseLightChangedIsRejected) {
 }
 
 TEST(WindowMean, ATermWhoseLightChangedIsLeftOutAloneTheOthersKept) {
-    // Two terms: in the neighbour the first one's light (a shadow's, say) has changed on
-    // columns 12 and up; the second one's is this frame's. Term by term, only the first is
-    // left out there, and only of its own triple; a whole-pixel test takes both out.
-    constexpr int S = 24;
-    Image here(S, S, 6);
-    for (size_t i = 0; i < here.pixels(); ++i)
-        for (int c = 0; c < 6; ++c) here.plane(c)[i] = (i % 2) ? 1.2f : 0.8f;
-    Reprojected r;
-    r.planes = here;
-    r.valid.assign(here.pixels(), 1);
-    for (int y = 0; y < S; ++y)
-        for (int x = 12; x < S; ++x)
-            for (int c = 0; c < 3; ++c) r.planes.plane(c)[size_t(y) * S + x] = 4.0f;
+    // Two terms: in the neighbour the first one's light has changed on columns 12 and up;
+    // the second one's is this frame's. Term by term, only the first is left out there, and
+    // only of its own triple; a whole-pixel test takes both out.
+    const auto [here, r] = moved_light(6);
     const LightBounds b = light_bounds(here, 2);
     ASSERT_EQ(b.terms(), 2);
     const TermMasks changed = changed_light(r, b, 2.0f, true);
@@ -416,7 +419,6 @@ TEST(WindowMean, AShadowEdgeThatMovedIsChangedLightOffThePlane) {
     // lets the moved edge through; off the plane, what is left is the noise, and the moved
     // edge is another light. The same edge where it was, with the other half of the noise,
     // is kept either way.
-    constexpr int S = 24;
     auto edge = [](float shift, float sign) {
         Image im(S, S, 3);
         for (int y = 0; y < S; ++y)
@@ -448,7 +450,6 @@ TEST(WindowMean, ASharpShadowThatMovedIsChangedLightByTheTermsTypicalNoise) {
     // mostly the step, which lets the moved edge through; held to kTypicalNoiseCap times the
     // term's typical relative noise (here 1%, the flat pixels'), it is another light. The
     // edge where it was, with the other half of the noise, is kept.
-    constexpr int S = 24;
     auto step = [](float at, float sign) {
         Image im(S, S, 3);
         for (int y = 0; y < S; ++y)
