@@ -348,13 +348,30 @@ struct MovedLight {
     Image here;
     Reprojected there;
 };
+// A neighbour's reprojected planes, every pixel kept.
+Reprojected all_kept(Image planes) {
+    Reprojected r;
+    r.valid.assign(planes.pixels(), 1);
+    r.planes = std::move(planes);
+    return r;
+}
+
+// An S x S light of one term: value(x, y) in each of its three planes.
+template <class F>
+Image grey(const F& value) {
+    Image im(S, S, 3);
+    for (int y = 0; y < S; ++y)
+        for (int x = 0; x < S; ++x)
+            for (int c = 0; c < 3; ++c) im.plane(c)[size_t(y) * S + x] = value(x, y);
+    return im;
+}
+
 MovedLight moved_light(int channels) {
     MovedLight m;
     m.here = Image(S, S, channels);
     for (size_t i = 0; i < m.here.pixels(); ++i)
         for (int c = 0; c < channels; ++c) m.here.plane(c)[i] = (i % 2) ? 1.2f : 0.8f;
-    m.there.planes = m.here;
-    m.there.valid.assign(m.here.pixels(), 1);
+    m.there = all_kept(m.here);
     for (int y = 0; y < S; ++y)
         for (int x = 12; x < S; ++x)
             for (int c = 0; c < 3; ++c) m.there.planes.plane(c)[size_t(y) * S + x] = 4.0f;
@@ -420,22 +437,13 @@ TEST(WindowMean, AShadowEdgeThatMovedIsChangedLightOffThePlane) {
     // edge is another light. The same edge where it was, with the other half of the noise,
     // is kept either way.
     auto edge = [](float shift, float sign) {
-        Image im(S, S, 3);
-        for (int y = 0; y < S; ++y)
-            for (int x = 0; x < S; ++x) {
-                const float v = std::clamp((float(x) - shift - 8.0f) / 8.0f, 0.0f, 1.0f) + 0.2f;
-                for (int c = 0; c < 3; ++c) im.plane(c)[size_t(y) * S + x] = v + sign * ((x + y) % 2 ? 0.01f : -0.01f);
-            }
-        return im;
+        return grey([&](int x, int y) {
+            const float v = std::clamp((float(x) - shift - 8.0f) / 8.0f, 0.0f, 1.0f) + 0.2f;
+            return v + sign * ((x + y) % 2 ? 0.01f : -0.01f);
+        });
     };
-    const Image here = edge(0.0f, 1.0f);
-    const LightBounds b = light_bounds(here, 2);
-    auto neighbour = [&](float shift) {
-        Reprojected r;
-        r.planes = edge(shift, -1.0f);
-        r.valid.assign(here.pixels(), 1);
-        return r;
-    };
+    const LightBounds b = light_bounds(edge(0.0f, 1.0f), 2);
+    auto neighbour = [&](float shift) { return all_kept(edge(shift, -1.0f)); };
     const size_t on_edge = size_t(12) * S + 12;
     EXPECT_EQ(changed_light(neighbour(0.5f), b, 2.0f, false)[0][on_edge], 0);
     EXPECT_EQ(changed_light(neighbour(0.5f), b, 2.0f, true)[0][on_edge], 1);
@@ -451,25 +459,15 @@ TEST(WindowMean, ASharpShadowThatMovedIsChangedLightByTheTermsTypicalNoise) {
     // term's typical relative noise (here 1%, the flat pixels'), it is another light. The
     // edge where it was, with the other half of the noise, is kept.
     auto step = [](float at, float sign) {
-        Image im(S, S, 3);
-        for (int y = 0; y < S; ++y)
-            for (int x = 0; x < S; ++x) {
-                const float lit = std::clamp(float(x) + 1.0f - at, 0.0f, 1.0f);  // the share of the pixel right of `at`
-                const float v = 0.2f + lit;
-                for (int c = 0; c < 3; ++c) im.plane(c)[size_t(y) * S + x] = v * (1.0f + sign * ((x + y) % 2 ? 0.01f : -0.01f));
-            }
-        return im;
+        return grey([&](int x, int y) {
+            const float lit = std::clamp(float(x) + 1.0f - at, 0.0f, 1.0f);  // the share of the pixel right of `at`
+            return (0.2f + lit) * (1.0f + sign * ((x + y) % 2 ? 0.01f : -0.01f));
+        });
     };
-    const Image here = step(12.0f, 1.0f);
-    const LightBounds b = light_bounds(here, 2);
+    const LightBounds b = light_bounds(step(12.0f, 1.0f), 2);
     ASSERT_EQ(b.typical_noise.size(), 1u);
     EXPECT_NEAR(b.typical_noise[0], 0.01f, 0.005f);
-    auto neighbour = [&](float at) {
-        Reprojected r;
-        r.planes = step(at, -1.0f);
-        r.valid.assign(here.pixels(), 1);
-        return r;
-    };
+    auto neighbour = [&](float at) { return all_kept(step(at, -1.0f)); };
     const size_t near_edge = size_t(12) * S + 10;
     EXPECT_EQ(changed_light(neighbour(11.5f), b, 2.0f, false)[0][near_edge], 0);
     EXPECT_EQ(changed_light(neighbour(11.5f), b, 2.0f, true)[0][near_edge], 1);

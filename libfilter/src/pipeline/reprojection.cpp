@@ -131,10 +131,13 @@ bool same_surface(const Guides& here, const GuideBounds& bounds, const Guides& t
 
 // The least and greatest of plane `p` over each pixel's (2r+1)^2 neighbourhood, rows then
 // columns, tap by tap across a whole row; `skip_zero` leaves zeros out (misses of a depth
-// plane) where anything else is there.
-void plane_bounds(const float* p, int W, int H, int r, bool skip_zero, float* lo, float* hi) {
+// plane) where anything else is there, and marks in `zero_near` (where given) the pixels
+// whose neighbourhood holds one.
+void plane_bounds(const float* p, int W, int H, int r, bool skip_zero, float* lo, float* hi,
+                  unsigned char* zero_near = nullptr) {
     const float inf = std::numeric_limits<float>::infinity();
     Buffer row_lo(size_t(W) * H), row_hi(size_t(W) * H);
+    std::vector<unsigned char> row_zero(zero_near ? size_t(W) * H : 0, 0);
     tbb::parallel_for(0, H, [&](int y) {
         const float* in = p + size_t(y) * W;
         float* a = row_lo.data() + size_t(y) * W;
@@ -146,26 +149,36 @@ void plane_bounds(const float* p, int W, int H, int r, bool skip_zero, float* lo
                 const bool skip = skip_zero && v == 0.0f;
                 a[x] = std::min(a[x], skip ? inf : v), z[x] = std::max(z[x], skip ? -inf : v);
             }
+        if (zero_near)
+            for (int k = -r; k <= r; ++k)
+                for (int x = std::max(0, -k); x < std::min(W, W - k); ++x) row_zero[size_t(y) * W + x] |= in[x + k] == 0.0f;
     });
     tbb::parallel_for(0, H, [&](int y) {
         float* a = lo + size_t(y) * W;
         float* z = hi + size_t(y) * W;
         std::fill(a, a + W, inf), std::fill(z, z + W, -inf);
+        if (zero_near) std::fill(zero_near + size_t(y) * W, zero_near + size_t(y + 1) * W, 0);
         for (int k = std::max(0, y - r); k <= std::min(H - 1, y + r); ++k) {
             const float* ra = row_lo.data() + size_t(k) * W;
             const float* rz = row_hi.data() + size_t(k) * W;
             for (int x = 0; x < W; ++x) a[x] = std::min(a[x], ra[x]), z[x] = std::max(z[x], rz[x]);
+            if (zero_near)
+                for (int x = 0; x < W; ++x) zero_near[size_t(y) * W + x] |= row_zero[size_t(k) * W + x];
         }
         for (int x = 0; x < W; ++x) a[x] = a[x] == inf ? 0.0f : a[x], z[x] = z[x] == -inf ? 0.0f : z[x];
     });
 }
 
-// The bounds of one guide image.
-void image_bounds(const Image& g, int r, bool skip_zero, Image& lo, Image& hi) {
+// The bounds of one guide image; `zero_near` as plane_bounds' (one channel only).
+void image_bounds(const Image& g, int r, bool skip_zero, Image& lo, Image& hi,
+                  std::vector<unsigned char>* zero_near = nullptr) {
     if (g.empty()) return;
     lo = Image::uninitialized(g.width, g.height, g.channels);
     hi = Image::uninitialized(g.width, g.height, g.channels);
-    for (int c = 0; c < g.channels; ++c) plane_bounds(g.plane(c), g.width, g.height, r, skip_zero, lo.plane(c), hi.plane(c));
+    if (zero_near) zero_near->resize(g.pixels());
+    for (int c = 0; c < g.channels; ++c)
+        plane_bounds(g.plane(c), g.width, g.height, r, skip_zero, lo.plane(c), hi.plane(c),
+                     zero_near && c == 0 ? zero_near->data() : nullptr);
 }
 
 // Whether vector value pair m is a motion: finite, and no longer than max_motion.
@@ -184,13 +197,11 @@ GuideBounds guide_bounds(const Guides& g, int radius) {
     GuideBounds b;
     image_bounds(g.albedo, radius, false, b.lo.albedo, b.hi.albedo);
     image_bounds(g.normal, radius, false, b.lo.normal, b.hi.normal);
-    image_bounds(g.depth, radius, true, b.lo.depth, b.hi.depth);
-    if (!g.depth.empty()) {  // a miss nearby (the least depth with misses counted is 0) and a hit
-        Image lo, hi;
-        image_bounds(g.depth, radius, false, lo, hi);
+    std::vector<unsigned char> miss_near;
+    image_bounds(g.depth, radius, true, b.lo.depth, b.hi.depth, &miss_near);
+    if (!g.depth.empty()) {  // a miss nearby, and a hit
         b.silhouette.resize(g.depth.pixels());
-        for (size_t i = 0; i < b.silhouette.size(); ++i)
-            b.silhouette[i] = lo.plane(0)[i] == 0.0f && b.hi.depth.plane(0)[i] > 0.0f;
+        for (size_t i = 0; i < b.silhouette.size(); ++i) b.silhouette[i] = miss_near[i] && b.hi.depth.plane(0)[i] > 0.0f;
     }
     return b;
 }

@@ -50,8 +50,18 @@ Buffer term_luminance(const Image& stack, int k, const unsigned char* mask, floa
 /// The rows of a band that sliding_box_sums runs as one task.
 constexpr int kSlidingBand = 32;
 
+/// The positions of the (2r+1)-wide window at `at` inside [0, size): the first and last.
+struct WindowPositions {
+    int lo, hi;
+    int count() const { return hi - lo + 1; }
+    double mean() const { return 0.5 * (lo + hi); }
+    /// The variance of the positions (whole numbers lo..hi).
+    double variance() const { return (double(count()) * count() - 1) / 12.0; }
+};
+inline WindowPositions window_positions(int at, int r, int size) { return {std::max(0, at - r), std::min(size - 1, at + r)}; }
+
 /// The number of pixels of the (2r+1)-wide window at `at` inside [0, size).
-inline int window_span(int at, int r, int size) { return std::min(size - 1, at + r) - std::max(0, at - r) + 1; }
+inline int window_span(int at, int r, int size) { return window_positions(at, r, size).count(); }
 
 /// Sums of M per-pixel values over each pixel's (2r+1)^2 neighbourhood, clipped at the
 /// image's borders, without a plane of them: `values(y, rows)` writes row y's values (rows[m]

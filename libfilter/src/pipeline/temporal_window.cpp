@@ -10,17 +10,6 @@ namespace lf {
 
 namespace {
 
-// The positions of the (2r+1)-wide window at `at` inside [0, size): how many, their mean and
-// their variance.
-struct Span {
-    int count;
-    double mean, var;
-};
-Span span_moments(int at, int r, int size) {
-    const int lo = std::max(0, at - r), hi = std::min(size - 1, at + r), n = hi - lo + 1;
-    return {n, 0.5 * (lo + hi), (double(n) * n - 1) / 12.0};
-}
-
 // The median over every third pixel (whose mean is above 1e-6) of term k's spread off the
 // plane over its mean; 0 if there is none.
 float median_relative_noise(const LightBounds& b, int k) {
@@ -55,23 +44,24 @@ LightBounds light_bounds(const Image& stack, int radius, bool noise) {
             for (int x = 0; x < W; ++x) lx[x] = l[x] * float(x - W / 2), ly[x] = l[x] * float(y - H / 2);
         }
     }, [&](int y, const double* const* sums) {
-        const Span ys = span_moments(y, radius, H);
+        const WindowPositions ys = window_positions(y, radius, H);
         for (int k = 0; k < L; ++k) {
             const size_t row = size_t(y) * W;
             float* mean = b.mean[size_t(k)].data() + row;
             float* sd = b.sd[size_t(k)].data() + row;
             for (int x = 0; x < W; ++x) {
-                const Span xs = span_moments(x, radius, W);
-                const double n = double(ys.count) * xs.count, m = sums[M * k][x] / n;
+                const WindowPositions xs = window_positions(x, radius, W);
+                const double n = double(ys.count()) * xs.count(), m = sums[M * k][x] / n;
                 const double v = std::max(0.0, sums[M * k + 1][x] / n - m * m);
                 mean[x] = float(m);
                 sd[x] = float(std::sqrt(v));
                 if (!noise) continue;
                 // A plane over a rectangle: its x and y slopes are the covariances over the
                 // positions' variances, and what it explains is cov^2 / var of each.
-                const double cx = sums[M * k + 2][x] / n - m * (xs.mean - W / 2);
-                const double cy = sums[M * k + 3][x] / n - m * (ys.mean - H / 2);
-                const double plane = (xs.var > 0 ? cx * cx / xs.var : 0.0) + (ys.var > 0 ? cy * cy / ys.var : 0.0);
+                const double cx = sums[M * k + 2][x] / n - m * (xs.mean() - W / 2);
+                const double cy = sums[M * k + 3][x] / n - m * (ys.mean() - H / 2);
+                const double vx = xs.variance(), vy = ys.variance();
+                const double plane = (vx > 0 ? cx * cx / vx : 0.0) + (vy > 0 ? cy * cy / vy : 0.0);
                 b.off_plane[size_t(k)][row + size_t(x)] = v > 0 ? float(std::max(0.0, v - plane) / v) : 1.0f;
             }
         }

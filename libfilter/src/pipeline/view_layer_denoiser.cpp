@@ -321,6 +321,7 @@ struct WindowHistory {
     TermMasks term_count;  // a window: per stack term, the neighbours whose light of it is summed in
     Buffer weight;  // per pixel, the weight of the sum; this frame's own samples weigh 1
     std::vector<Buffer> term_weight;  // a window: per stack term, the weight of its triple's sum
+    std::vector<double> term_frames;  // a window: per stack term, the mean over the image of 1 + its weight
     Buffer frames;  // per pixel, the frames its mean is worth: 1 over its variance in units of one frame's
     Buffer length;  // online: the frames each pixel's mean now holds (the next frame's history)
     bool used() const { return !weight.empty(); }
@@ -333,24 +334,19 @@ void finish_counts(WindowHistory& h) {
     for (size_t i = 0; i < h.count.size(); ++i) h.weight[i] = float(h.count[i]), h.frames[i] = 1.0f + float(h.count[i]);
     for (const auto& term : h.term_count) {
         Buffer& w = h.term_weight.emplace_back(term.size());
-        for (size_t i = 0; i < term.size(); ++i) w[i] = float(term[i]);
+        double total = 0;
+        for (size_t i = 0; i < term.size(); ++i) w[i] = float(term[i]), total += 1.0 + double(term[i]);
+        h.term_frames.push_back(total / double(term.size()));
     }
-}
-
-// The mean over the image of 1 + `weight`: the frames a pixel's mean is worth.
-double mean_frames(const Buffer& weight) {
-    double total = 0;
-    for (float w : weight) total += 1.0 + double(w);
-    return total / double(weight.size());
 }
 
 // The frames the stack's pixels average, for the report: over the terms, else (online) over
 // each pixel's frames.
 double mean_frames(const WindowHistory& h) {
     double total = 0;
-    if (!h.term_weight.empty()) {
-        for (const Buffer& w : h.term_weight) total += mean_frames(w);
-        return total / double(h.term_weight.size());
+    if (!h.term_frames.empty()) {
+        for (double f : h.term_frames) total += f;
+        return total / double(h.term_frames.size());
     }
     for (float f : h.frames) total += f;
     return total / double(h.frames.size());
@@ -572,7 +568,7 @@ void average_stack(const WindowHistory& h, const WindowReport& rep, Stack& st) {
     mean_stack_with_history(h, st.planes);
     for (size_t j = 0; j < st.terms.size(); ++j) {
         const bool own = j < h.term_weight.size();  // a window: the term's own frames
-        st.terms[j].noise /= std::sqrt(own ? mean_frames(h.term_weight[j]) : rep.mean_samples);
+        st.terms[j].noise /= std::sqrt(own ? h.term_frames[j] : rep.mean_samples);
         if (st.variances[j].empty()) continue;
         float* v = st.variances[j].data();
         for (size_t i = 0; i < h.frames.size(); ++i) v[i] /= own ? 1.0f + h.term_weight[j][i] : h.frames[i];
