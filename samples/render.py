@@ -11,6 +11,7 @@ N/2 (Cycles' sample_offset): <scene>_<N>spp_A.exr and _B.exr, together the N-sam
 sampling off.
 """
 import argparse
+import math
 import os
 import sys
 
@@ -46,9 +47,40 @@ def parse_args():
                    help="render frames A to B of the scene's animation, with the Vector pass (motion "
                         "blur off) and each frame's camera in the header; --out is a pattern such as "
                         "DIR/moving_####.exr")
+    p.add_argument("--camera", choices=("perspective", "orthographic", "panoramic"), default="perspective",
+                   help="the scene camera's projection: orthographic sees as wide as the perspective one "
+                        "does 4 m ahead; panoramic is an equirectangular one")
+    p.add_argument("--turn", type=float, default=0.0, metavar="DEG",
+                   help="with --frames: the camera also turns DEG degrees up and to the side from the "
+                        "first frame to the last (a motion that depends on each surface's depth)")
     p.add_argument("--halves", action="store_true",
                    help="render each sample count N as halves A and B of N/2 samples each")
     return p.parse_args(argv)
+
+
+def set_projection(kind):
+    """The scene camera's projection. An orthographic camera sees as wide a view as the
+    perspective one does 4 m ahead (the scenes' cameras stand about 4 m from their target)."""
+    cam = bpy.context.scene.camera.data
+    if kind == "orthographic":
+        cam.type = 'ORTHO'
+        cam.ortho_scale = 4.0 * cam.sensor_width / cam.lens
+    elif kind == "panoramic":
+        cam.type = 'PANO'
+        cam.cycles.panorama_type = 'EQUIRECTANGULAR'
+
+
+def turn_camera(scene, first, last, angle):
+    """Keys the camera's rotation: angle / 2 down and to one side at frame `first`, as much up and
+    to the other at `last`, in even steps."""
+    cam = scene.camera
+    start = cam.rotation_euler.copy()
+    for frame, s in ((first, -0.5), (last, 0.5)):
+        cam.rotation_euler = (start[0] + s * angle, start[1], start[2] + s * angle)
+        cam.keyframe_insert("rotation_euler", frame=frame)
+    for curve in cam.animation_data.action.fcurves:
+        for key in curve.keyframe_points:
+            key.interpolation = 'LINEAR'
 
 
 def render_to(path):
@@ -65,6 +97,7 @@ def main():
     depth = '16' if args.half else '32'
     scenes.configure_render(spps[0], args.res, light_passes=not args.no_light_passes,
                             float_depth=depth)
+    set_projection(args.camera)
     if args.width:
         bpy.context.scene.render.resolution_x = args.width
     if args.height:
@@ -125,6 +158,8 @@ def render_frames(args):
         sys.exit("render.py: --frames needs --out with a '#' pattern, such as DIR/moving_####.exr")
     scene = bpy.context.scene
     scene.frame_start, scene.frame_end = first, last
+    if args.turn:
+        turn_camera(scene, first, last, math.radians(args.turn))
     scene.render.use_motion_blur = args.motion_blur  # Cycles writes no Vector pass with it
     bpy.context.view_layer.use_pass_vector = True
     camera_note = add_on_module("camera_note")  # each frame's camera, for a render without vectors

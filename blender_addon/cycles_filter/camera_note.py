@@ -10,7 +10,8 @@ PREFIX = "cycles_filter.camera "
 
 def note_text(scene, depsgraph):
     """The note for the frame now evaluated: the camera's matrix_world and its projection at
-    the render's size, row-major, after PREFIX."""
+    the render's size, row-major, and its type (PERSP, ORTHO or PANO: a panoramic camera's
+    matrix is a perspective one's, which it does not see by), after PREFIX."""
     cam = scene.camera.evaluated_get(depsgraph)
     r = scene.render
     width = r.resolution_x * r.resolution_percentage // 100
@@ -19,6 +20,7 @@ def note_text(scene, depsgraph):
                                         scale_y=r.pixel_aspect_y)
     return PREFIX + json.dumps({"world": [v for row in cam.matrix_world for v in row],
                                 "projection": [v for row in projection for v in row],
+                                "type": cam.data.type,
                                 # With motion blur Blender writes a Vector pass of zeros, not motions.
                                 "motion_blur": bool(r.use_motion_blur)})
 

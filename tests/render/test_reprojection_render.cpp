@@ -24,8 +24,13 @@ struct Frame {
     Guides guides;
 };
 
+// Frame n (1-9) of a fixture sequence `name`####.exr.
+ExrFile fixture(const std::string& name, int n) {
+    return open_exr(std::string(LF_FIXTURES) + "/" + name + "000" + std::to_string(n) + ".exr");
+}
+
 Frame frame(int n, const std::string& name = "moving_") {
-    const ExrFile f = open_exr(std::string(LF_FIXTURES) + "/" + name + "000" + std::to_string(n) + ".exr");
+    const ExrFile f = fixture(name, n);
     const ViewLayerPasses layer = f.layers().at(0);
     Frame fr;
     fr.vector = load_pass(f, layer, Pass::Vector, 4);
@@ -126,9 +131,9 @@ std::vector<double> vector_errors(const Image& a, const Image& b, const Image& d
 // still surfaces the motion Cycles' Vector pass gives them: frame 2 of "moving" towards frames
 // 1 and 3. The cube slides, so its pixels differ; the rest is the box, which stands still.
 TEST(CameraMotionOnARender, MatchesTheVectorPassWhereNothingMoves) {
-    auto file = [](int n) { return open_exr(std::string(LF_FIXTURES) + "/moving_000" + std::to_string(n) + ".exr"); };
-    const ExrFile one = file(1), two = file(2), three = file(3);
-    const std::optional<Camera> c1 = camera_of(one), c2 = camera_of(two), c3 = camera_of(three);
+    const ExrFile two = fixture("moving_", 2);
+    const std::optional<Camera> c1 = camera_of(fixture("moving_", 1)), c2 = camera_of(two),
+                                c3 = camera_of(fixture("moving_", 3));
     ASSERT_TRUE(c1 && c2 && c3) << "the fixtures carry no camera note";
     EXPECT_TRUE(c2->perspective());
     EXPECT_NE(c1->world, c2->world);  // the camera moves
@@ -159,6 +164,46 @@ TEST(CameraMotionOnARender, MatchesTheVectorPassWhereNothingMoves) {
     z.depth = load_pass(two, two.layers().at(0), Pass::Depth, 1);
     sanitize_guides(z);  // the background's 1e10 becomes a miss
     const std::vector<double> z_err = vector_errors(camera_vectors(*c2, &*c1, &*c3, z.depth, DepthKind::AlongAxis), here.vector, z.depth);
+    RecordProperty("median_px_z_pass", std::to_string(z_err[z_err.size() / 2]));
+    EXPECT_LT(z_err[z_err.size() / 2], 0.005);
+}
+
+// The same through an orthographic camera that also turns (render.py --camera orthographic
+// --turn 6): each pixel looks along the camera's axis from its own place on the near plane, and
+// its Denoising Depth runs from there; its Depth (Z) pass from the camera's origin.
+TEST(CameraMotionOnARender, AnOrthographicCameraMatchesTheVectorPassWhereNothingMoves) {
+    const ExrFile two = fixture("moving_ortho_", 2);
+    const std::optional<Camera> c1 = camera_of(fixture("moving_ortho_", 1)), c2 = camera_of(two),
+                                c3 = camera_of(fixture("moving_ortho_", 3));
+    ASSERT_TRUE(c1 && c2 && c3) << "the fixtures carry no camera note";
+    EXPECT_TRUE(c2->orthographic());
+    EXPECT_NE(c1->world, c2->world);
+    const Frame here = frame(2, "moving_ortho_");
+    const Image& depth = here.guides.depth;
+    auto errors = [&](const Camera& c, const Image& d, DepthKind kind) {
+        return vector_errors(camera_vectors(c, &*c1, &*c3, d, kind), here.vector, d);
+    };
+    const std::vector<double> err = errors(*c2, depth, DepthKind::RayFromNearPlane);
+    ASSERT_GT(err.size(), 4u * 1000);
+    const double median = err[err.size() / 2], p80 = err[err.size() * 8 / 10];
+    RecordProperty("median_px", std::to_string(median));
+    RecordProperty("p80_px", std::to_string(p80));
+    EXPECT_LT(median, 0.005) << "median |camera - Vector pass| " << median << " px";
+    EXPECT_LT(p80, 0.01) << "80th percentile " << p80 << " px";
+    // The same depths from the camera's origin put the points elsewhere, and so does the
+    // matrix taken as a perspective one's.
+    const double axis = errors(*c2, depth, DepthKind::AlongAxis)[err.size() / 2];
+    RecordProperty("median_px_along_axis", std::to_string(axis));
+    EXPECT_GT(axis, 10 * median);
+    Camera as_perspective = *c2;
+    as_perspective.projection[14] = -1.0, as_perspective.projection[15] = 0.0;
+    const double wrong = errors(as_perspective, depth, DepthKind::RayFromNearPlane)[err.size() / 2];
+    RecordProperty("median_px_as_perspective", std::to_string(wrong));
+    EXPECT_GT(wrong, 10 * median);
+    Guides z;
+    z.depth = load_pass(two, two.layers().at(0), Pass::Depth, 1);
+    sanitize_guides(z);
+    const std::vector<double> z_err = errors(*c2, z.depth, DepthKind::AlongAxis);
     RecordProperty("median_px_z_pass", std::to_string(z_err[z_err.size() / 2]));
     EXPECT_LT(z_err[z_err.size() / 2], 0.005);
 }

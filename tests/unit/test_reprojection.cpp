@@ -126,12 +126,20 @@ TEST(CameraNote, ReadWhereWholeAndRefusedOtherwise) {
     EXPECT_EQ(c->projection[11], -0.2);
     EXPECT_TRUE(c->motion_blur);
     EXPECT_TRUE(c->perspective());
+    EXPECT_FALSE(c->panoramic);
+    // A panoramic camera's note carries a perspective matrix, which is not how it sees.
+    const auto pano = camera_of(file_with(prefix + R"({"world": )" + m16 + R"(, "projection": )" + p16 +
+                                          R"(, "type": "PANO"})"));
+    ASSERT_TRUE(pano);
+    EXPECT_TRUE(pano->panoramic);
+    EXPECT_FALSE(pano->projects());
     for (const std::string& bad : {
              std::string("a note of the user's own"),
              prefix + "{not json",
              prefix + R"({"world": [1, 2, 3], "projection": )" + p16 + "}",
              prefix + R"({"world": )" + m16 + "}",
              prefix + R"({"world": )" + m16 + R"(, "projection": )" + p16 + R"(, "motion_blur": "yes"})",
+             prefix + R"({"world": )" + m16 + R"(, "projection": )" + p16 + R"(, "type": 1})",
              prefix + R"({"world": ["a",0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1], "projection": )" + p16 + "}",
          })
         EXPECT_FALSE(camera_of(file_with(bad))) << bad;
@@ -162,6 +170,36 @@ TEST(CameraMotion, AStillCameraGivesNoMotion) {
     const Image m = camera_vectors(c, &moved, nullptr, depth, DepthKind::AlongAxis);
     const size_t centre = size_t(H / 2) * W + W / 2;
     EXPECT_NEAR(m.plane(0)[centre], -0.1 * 2.0 / 3.0 * W / 2.0, 0.05);
+}
+
+// An orthographic camera moved sideways moves every surface alike, however far: by the move
+// times P00 * W / 2 px; a panoramic one gives no motion.
+TEST(CameraMotion, AnOrthographicCameraMovedSidewaysMovesEverySurfaceAlike) {
+    Camera c;
+    c.world = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    c.projection = {0.5, 0, 0, 0, 0, 0.5, 0, 0, 0, 0, -0.002, -1.0002, 0, 0, 0, 1};  // 4 units wide, near 0.1
+    ASSERT_TRUE(c.orthographic());
+    EXPECT_FALSE(c.perspective());
+    Image depth(W, H, 1, 3.0f);
+    for (size_t i = 0; i < depth.pixels(); i += 3) depth.plane(0)[i] = 30.0f;  // a far surface between
+    Camera moved = c;
+    moved.world[3] = 0.1;
+    for (DepthKind kind : {DepthKind::RayFromNearPlane, DepthKind::AlongAxis}) {
+        const Image m = camera_vectors(c, &moved, nullptr, depth, kind);
+        for (size_t i = 0; i < m.pixels(); ++i) {
+            EXPECT_NEAR(m.plane(0)[i], -0.1 * 0.5 * W / 2.0, 1e-4) << i;
+            EXPECT_NEAR(m.plane(1)[i], 0.0, 1e-4) << i;
+        }
+    }
+    // Moved along its axis, it sees every surface where it was.
+    Camera nearer = c;
+    nearer.world[11] = -0.5;
+    const Image still = camera_vectors(c, &nearer, nullptr, depth, DepthKind::RayFromNearPlane);
+    for (size_t i = 0; i < still.pixels(); ++i) EXPECT_NEAR(still.plane(0)[i], 0.0f, 1e-4f) << i;
+    Camera pano = c;
+    pano.panoramic = true;
+    const Image none = camera_vectors(pano, &moved, nullptr, depth, DepthKind::RayFromNearPlane);
+    for (float v : none.data) EXPECT_TRUE(std::isnan(v));
 }
 
 TEST(Reprojection, RejectsBadVectorsAndOtherSurfaces) {

@@ -27,6 +27,9 @@ std::optional<Camera> camera_of(const ExrFile& file) {
     const auto blur = j.find("motion_blur");
     if (blur != j.end() && !blur->is_boolean()) return std::nullopt;
     c.motion_blur = blur != j.end() && blur->get<bool>();
+    const auto type = j.find("type");
+    if (type != j.end() && !type->is_string()) return std::nullopt;
+    c.panoramic = type != j.end() && type->get<std::string>() == "PANO";
     return c;
 }
 

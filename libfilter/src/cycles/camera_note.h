@@ -13,8 +13,9 @@ namespace lf {
 constexpr const char* kCameraNotePrefix = "cycles_filter.camera ";
 
 /// The file's camera: its Note attribute, kCameraNotePrefix and a JSON object of the
-/// row-major "world" and "projection" matrices (16 numbers each) and "motion_blur" (true or
-/// false; absent: false). None where there is no such note, or it does not parse.
+/// row-major "world" and "projection" matrices (16 numbers each), "motion_blur" (true or
+/// false; absent: false) and "type", Blender's camera type (PERSP, ORTHO or PANO; absent: the
+/// projection tells). None where there is no such note, or it does not parse.
 std::optional<Camera> camera_of(const ExrFile& file);
 
 }  // namespace lf

@@ -47,7 +47,7 @@ struct Viewer {
 };
 Viewer viewer_of(const Camera* c) {
     Viewer v;
-    if (c && c->perspective() && invert(c->world, v.to_camera)) v.projection = c->projection, v.ok = true;
+    if (c && c->projects() && invert(c->world, v.to_camera)) v.projection = c->projection, v.ok = true;
     return v;
 }
 
@@ -68,30 +68,60 @@ bool project(const Viewer& v, const double p[3], int W, int H, double& x, double
 }  // namespace
 
 bool Camera::perspective() const {
-    return projection[12] == 0.0 && projection[13] == 0.0 && projection[14] == -1.0 && projection[15] == 0.0 &&
-           projection[0] != 0.0 && projection[5] != 0.0;
+    return !panoramic && projection[12] == 0.0 && projection[13] == 0.0 && projection[14] == -1.0 &&
+           projection[15] == 0.0 && projection[0] != 0.0 && projection[5] != 0.0;
 }
+
+bool Camera::orthographic() const {
+    return !panoramic && projection[12] == 0.0 && projection[13] == 0.0 && projection[14] == 0.0 &&
+           projection[15] == 1.0 && projection[0] != 0.0 && projection[5] != 0.0 && projection[10] != 0.0;
+}
+
+namespace {
+
+// The near clip plane's distance: OpenGL's perspective P22 = (f + n) / (n - f), P23 = 2 f n /
+// (n - f); orthographic P22 = -2 / (f - n), P23 = -(f + n) / (f - n).
+double near_plane(const Camera& c) {
+    const std::array<double, 16>& P = c.projection;
+    return c.perspective() ? P[11] / (P[10] - 1.0) : (P[11] + 1.0) / P[10];
+}
+
+// The camera-space point of pixel (x, row)'s surface at depth d (what `kind` measures).
+// Perspective: along the ray through the pixel's centre (ndc = P00 xc / -zc - P02 at z = -1),
+// which starts on the near plane. Orthographic: from the pixel's point on the near plane
+// (ndc = P00 xc + P03) along the camera's axis.
+void surface_point(const Camera& c, int x, int row, int W, int H, double d, DepthKind kind, double near,
+                   double out[3]) {
+    const std::array<double, 16>& P = c.projection;
+    const double nx = (x + 0.5) / W * 2.0 - 1.0, ny = 1.0 - (row + 0.5) / H * 2.0;
+    if (c.orthographic()) {
+        out[0] = (nx - P[3]) / P[0], out[1] = (ny - P[7]) / P[5];
+        out[2] = -(kind == DepthKind::RayFromNearPlane ? near + d : d);
+        return;
+    }
+    const double ray[2] = {(nx + P[2]) / P[0], (ny + P[6]) / P[5]};
+    // The point at z = -scale: the ray starts at z = -near, and runs d further.
+    const double len = std::sqrt(ray[0] * ray[0] + ray[1] * ray[1] + 1.0);
+    const double scale = kind == DepthKind::RayFromNearPlane ? near + d / len : d;
+    out[0] = ray[0] * scale, out[1] = ray[1] * scale, out[2] = -scale;
+}
+
+}  // namespace
 
 Image camera_vectors(const Camera& here, const Camera* previous, const Camera* next, const Image& depth, DepthKind kind) {
     const int W = depth.width, H = depth.height;
     const float nan = std::numeric_limits<float>::quiet_NaN();
     Image out(W, H, 4, nan);
-    if (!here.perspective()) return out;
+    if (!here.projects()) return out;
     const Viewer before = viewer_of(previous), after = viewer_of(next);
-    const Matrix& P = here.projection;
-    const double near = P[11] / (P[10] - 1.0);  // OpenGL's P22 = (f + n) / (n - f), P23 = 2 f n / (n - f)
+    const double near = near_plane(here);
     tbb::parallel_for(0, H, [&](int row) {
         for (int x = 0; x < W; ++x) {
             const size_t i = size_t(row) * W + x;
             const double d = depth.plane(0)[i];
             if (!(d > 0.0) || !std::isfinite(d)) continue;
-            // The pixel's ray in camera space, through its centre: ndc = P00 xc / -zc - P02 at z = -1.
-            const double nx = (x + 0.5) / W * 2.0 - 1.0, ny = 1.0 - (row + 0.5) / H * 2.0;
-            double ray[3] = {(nx + P[2]) / P[0], (ny + P[6]) / P[5], -1.0};
-            // The point at z = -scale: the ray starts at z = -near, and runs d further.
-            const double len = std::sqrt(ray[0] * ray[0] + ray[1] * ray[1] + 1.0);
-            const double scale = kind == DepthKind::RayFromNearPlane ? near + d / len : d;
-            const double cam[3] = {ray[0] * scale, ray[1] * scale, -scale};
+            double cam[3];
+            surface_point(here, x, row, W, H, d, kind, near, cam);
             double world[4];
             transform(here.world, cam, world);
             double px, prow;

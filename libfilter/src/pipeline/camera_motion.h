@@ -18,8 +18,15 @@ struct Camera {
     /// The frame was rendered with motion blur: Blender 3.4 then writes a Vector pass of
     /// zeros, which is no motion and must not be read as one.
     bool motion_blur = false;
-    /// Perspective: the projection's last row is (0, 0, -1, 0). Only these are supported.
+    /// A panoramic camera (Blender's PANO): its projection matrix is a perspective one's, which
+    /// is not how it sees, so no motion is taken from it.
+    bool panoramic = false;
+    /// Perspective: the projection's last row is (0, 0, -1, 0).
     bool perspective() const;
+    /// Orthographic: the projection's last row is (0, 0, 0, 1).
+    bool orthographic() const;
+    /// The cameras camera_vectors follows: perspective or orthographic, not panoramic.
+    bool projects() const { return perspective() || orthographic(); }
 };
 
 /// What a depth plane measures. Cycles' Denoising Depth (0 where nothing was hit) is the
@@ -31,8 +38,10 @@ enum class DepthKind { RayFromNearPlane, AlongAxis };
 /// A Vector pass (4 planes, the convention of reprojection.h) for a still scene: per pixel of
 /// this frame (`here`, the size of `depth`), where its surface point lies in the frame before
 /// (`previous`: X and Y) and after (`next`: Z and W). A half whose camera is not given, and a
-/// pixel with no depth, or whose point lies behind the other camera, are NaN: not a motion.
-/// Rows run in parallel.
+/// pixel with no depth, or whose point lies behind the other camera, are NaN: not a motion;
+/// all of it where `here` does not project. A perspective camera's pixel looks along its ray
+/// from the centre of projection; an orthographic one's along the camera's axis, from its
+/// place on the near plane. Rows run in parallel.
 Image camera_vectors(const Camera& here, const Camera* previous, const Camera* next, const Image& depth, DepthKind kind);
 
 }  // namespace lf

@@ -381,11 +381,17 @@ Image colour_planes_of(const std::vector<Pass>& colours, const PassImages& px) {
 // on) the cameras of this frame and its neighbours with this frame's depth; "" if neither.
 std::string motion_of(const FrameWindow& w, const Image& vector, const Guides& here) {
     if (!vector.empty()) return "vector";
-    return w.camera && w.camera->perspective() && !here.depth.empty() ? "camera" : "";
+    return w.camera && w.camera->projects() && !here.depth.empty() ? "camera" : "";
 }
 
 const char* kNoVector = "no Vector pass: the frame is denoised alone (render with Passes > Data > Vector on and "
                         "motion blur off, or with the add-on, which writes each frame's camera for motion blur)";
+const char* kPanoramic = "no Vector pass, and the camera is panoramic, whose motion its matrices do not give: the "
+                         "frame is denoised alone (render with motion blur off for a Vector pass)";
+
+// The warning for a frame that no motion reprojects.
+const char* no_motion(const FrameWindow& w) { return w.camera && w.camera->panoramic ? kPanoramic : kNoVector; }
+
 const char* kByCamera = "no Vector pass: the neighbours reprojected by the cameras in the frames' headers and this "
                         "frame's depth (right for what stands still; a moving object's samples are left out where "
                         "the guides tell)";
@@ -407,7 +413,7 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
     WindowHistory h;
     rep.motion = motion_of(w, vector, here);
     if (rep.motion.empty()) {
-        rep.warnings.push_back(kNoVector);
+        rep.warnings.push_back(no_motion(w));
         return h;
     }
     if (rep.motion == "camera") rep.warnings.push_back(kByCamera);
@@ -498,7 +504,7 @@ WindowHistory gather_online(const FrameWindow& w, const Image& vector, const Gui
     rep.motion = motion_of(w, vector, here);
     if (rep.motion == "camera" && !f.camera) rep.motion.clear();
     if (rep.motion.empty()) {
-        rep.warnings.push_back(kNoVector);
+        rep.warnings.push_back(no_motion(w));
         return h;
     }
     if (rep.motion == "camera") rep.warnings.push_back(kByCamera);
