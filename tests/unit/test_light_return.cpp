@@ -2,9 +2,12 @@
 // bright samples over black.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "pipeline/light_return.h"
+#include "quality/metrics.h"
 #include "pipeline/view_layer_denoiser.h"
 #include "support/filter_one.h"
 
@@ -50,6 +53,35 @@ TEST(LightReturn, GivesBackWhatTheOutputLostWhereLightIs) {
     const LightReturn none = return_light(same, input, 0);
     EXPECT_EQ(none.returned, 0.0);
     EXPECT_EQ(same.data, input.data);
+}
+
+// A filter's blotches on a render of many samples: its output is 3% too bright or too dark in
+// blocks of 8x8, where the input's noise makes each block's mean wrong by 0.1%. The light
+// return at its radius alone leaves about half of their error in the blocks' means (a blur of
+// sigma 4.5 passes a fifth of a pattern of 16 px period); the fine scales find them standing
+// out of the noise and give the input's light back there, but for what their kernels carry
+// across the blocks' edges.
+TEST(LightReturn, BlotchesOverTheInputsNoiseGoBackAtTheFineScales) {
+    constexpr int kSize = 64;
+    Image clean(kSize, kSize, 3, 0.5f), input(kSize, kSize, 3), blotched(kSize, kSize, 3);
+    std::mt19937 rng(3);
+    std::normal_distribution<float> noise(0.0f, 0.01f);
+    std::vector<float> sign(64);
+    for (float& v : sign) v = rng() % 2 ? 1.0f : -1.0f;
+    for (int c = 0; c < 3; ++c)
+        for (int y = 0; y < kSize; ++y)
+            for (int x = 0; x < kSize; ++x) {
+                input.at(c, x, y) = 0.5f + noise(rng);
+                blotched.at(c, x, y) = 0.5f * (1.0f + 0.03f * sign[size_t(y / 8 * 8 + x / 8)]);
+            }
+    const double input_lf = relmse_low_frequency(input, clean), blotched_lf = relmse_low_frequency(blotched, clean);
+    ASSERT_GT(blotched_lf, 10 * input_lf);
+    Image out = blotched;
+    const LightReturn lr = return_light(out, input, 4);
+    EXPECT_NEAR(lr.balance, 0.0, 1e-6);
+    EXPECT_LT(relmse_low_frequency(out, clean), 0.15 * blotched_lf);
+    EXPECT_LT(relmse(out, clean), 0.5 * relmse(blotched, clean));
+    EXPECT_LT(relmse(out, clean), 0.5 * relmse(input, clean));  // the noise is not given back
 }
 
 TEST(LightReturn, HoldsBackABrokenSample) {

@@ -4,6 +4,7 @@
 #include <tbb/parallel_for.h>
 
 #include "core/parallel.h"
+#include "simd/dispatch.h"
 #include "pipeline/statistics.h"
 
 #include <algorithm>
@@ -17,20 +18,22 @@ namespace {
 // serve again rather than new memory being faulted in beside them.
 using Doubles = std::vector<double, PageAllocator<double>>;
 
-// The most one pixel's returned light may change any pixel around it, as a multiple of that
-// pixel's own light.
+// The most one pixel's returned light may change any pixel around it over the scales the
+// whole residual goes back at, as a multiple of that pixel's own light: each scale takes a
+// third of it (the fine scales too).
 constexpr double kMaxGain = 8.0;
-// The scales the light goes back at: the radius, then twice and four times it.
+// The scales the whole residual goes back at: the radius, then twice and four times it.
 constexpr int kScales = 3;
 
 // One box of half width r along a row of n values (stride apart), zero outside: out[i] =
-// sum of in[i - r .. i + r] inside, in double. in and out may not alias.
-void box_line(const double* in, double* out, int n, size_t stride, int r) {
+// sum of in[i - r .. i + r] inside, summed in double. in and out may not alias.
+template <class T>
+void box_line(const T* in, T* out, int n, size_t stride, int r) {
     double sum = 0.0;
     for (int i = 0; i < std::min(n, r); ++i) sum += in[size_t(i) * stride];
     for (int i = 0; i < n; ++i) {
         if (i + r < n) sum += in[size_t(i + r) * stride];
-        out[size_t(i) * stride] = sum;
+        out[size_t(i) * stride] = T(sum);
         if (i - r >= 0) sum -= in[size_t(i - r) * stride];
     }
 }
@@ -38,12 +41,14 @@ void box_line(const double* in, double* out, int n, size_t stride, int r) {
 // Three boxes along x, then three along y: a symmetric operator, so its scatter and gather
 // forms are the same. Rows in parallel, each blurred three times in a row of scratch; then
 // blocks of columns in parallel, each pass a running sum per column down the rows (rows of
-// the block are contiguous, so the passes stay in cache). Each sum has a fixed order.
-void blur3(Doubles& p, int W, int H, int r) {
+// the block are contiguous, so the passes stay in cache). Each sum has a fixed order, in
+// double; planes of float (the statistics of filter_error_share) are stored as float.
+template <class T>
+void blur3(std::vector<T, PageAllocator<T>>& p, int W, int H, int r) {
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-        std::vector<double> a(static_cast<size_t>(W)), b(static_cast<size_t>(W));
+        std::vector<T> a(static_cast<size_t>(W)), b(static_cast<size_t>(W));
         for (int y = rg.begin(); y < rg.end(); ++y) {
-            double* row = p.data() + size_t(y) * W;
+            T* row = p.data() + size_t(y) * W;
             box_line(row, a.data(), W, 1, r);
             box_line(a.data(), b.data(), W, 1, r);
             box_line(b.data(), row, W, 1, r);
@@ -52,7 +57,7 @@ void blur3(Doubles& p, int W, int H, int r) {
     constexpr int kBlock = 64;
     tbb::parallel_for(0, (W + kBlock - 1) / kBlock, [&](int blk) {
         const int x0 = blk * kBlock, n = std::min(kBlock, W - x0);
-        std::vector<double> a(size_t(n) * H), b(size_t(n) * H);
+        std::vector<T> a(size_t(n) * H), b(size_t(n) * H);
         for (int y = 0; y < H; ++y) std::copy_n(p.data() + size_t(y) * W + x0, n, a.data() + size_t(y) * n);
         for (int pass = 0; pass < 3; ++pass) {
             double sum[kBlock] = {};
@@ -61,7 +66,7 @@ void blur3(Doubles& p, int W, int H, int r) {
             for (int y = 0; y < H; ++y) {
                 if (y + r < H)
                     for (int x = 0; x < n; ++x) sum[x] += a[size_t(y + r) * n + x];
-                for (int x = 0; x < n; ++x) b[size_t(y) * n + x] = sum[x];
+                for (int x = 0; x < n; ++x) b[size_t(y) * n + x] = T(sum[x]);
                 if (y - r >= 0)
                     for (int x = 0; x < n; ++x) sum[x] -= a[size_t(y - r) * n + x];
             }
@@ -69,6 +74,68 @@ void blur3(Doubles& p, int W, int H, int r) {
         }
         for (int y = 0; y < H; ++y) std::copy_n(a.data() + size_t(y) * n, n, p.data() + size_t(y) * W + x0);
     });
+}
+
+// The weights of three boxes of half width r in a row: 6r + 1 integers, (2r + 1)^3 in all.
+std::vector<double> three_box_kernel(int r) {
+    std::vector<double> k(size_t(6 * r + 1), 0.0), t(k.size());
+    k[size_t(3 * r)] = 1.0;
+    for (int pass = 0; pass < 3; ++pass) {
+        box_line(k.data(), t.data(), int(k.size()), 1, r);
+        k.swap(t);
+    }
+    return k;
+}
+
+// out[x] = sum over j of k[j] in[j][x], j in order, for x < n: one row of a separable
+// convolution (in[j] the rows, or the shifted places of one row, under tap j).
+template <class T>
+LF_INLINE void taps_row(const T* const* in, const double* k, int taps, T* out, int n) {
+    for (int x = 0; x < n; ++x) out[x] = T(0);
+    for (int j = 0; j < taps; ++j) {
+        const T w = T(k[j]), *src = in[j];
+        for (int x = 0; x < n; ++x) out[x] += w * src[x];
+    }
+}
+LF_ROW_KERNEL void taps_row_of(const double* const* in, const double* k, int taps, double* out, int n) {
+    taps_row(in, k, taps, out, n);
+}
+LF_ROW_KERNEL void taps_row_of(const float* const* in, const double* k, int taps, float* out, int n) {
+    taps_row(in, k, taps, out, n);
+}
+
+// The fine scales' blur: the same three boxes as one kernel of 6r + 1 taps, along the rows and
+// then down the columns, zero outside the image (so that near the borders it sums less than
+// blur3, which cuts each box there). Symmetric, as blur3. Loops along the rows, which
+// vectorise, where blur3's running sums do not; for a small r they cost less. Rows in
+// parallel; each sum has a fixed order.
+template <class T>
+void blur_taps(std::vector<T, PageAllocator<T>>& p, int W, int H, int r) {
+    const std::vector<double> k = three_box_kernel(r);
+    const int taps = int(k.size()), half = 3 * r;
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+        std::vector<T> pad(size_t(W + 2 * half), T(0));
+        std::vector<const T*> at(static_cast<size_t>(taps));
+        for (int j = 0; j < taps; ++j) at[size_t(j)] = pad.data() + j;
+        for (int y = rg.begin(); y < rg.end(); ++y) {
+            T* row = p.data() + size_t(y) * W;
+            std::copy_n(row, W, pad.data() + half);
+            taps_row_of(at.data(), k.data(), taps, row, W);
+        }
+    });
+    std::vector<T, PageAllocator<T>> out(p.size());
+    const std::vector<T> zeros(static_cast<size_t>(W), T(0));
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+        std::vector<const T*> rows(static_cast<size_t>(taps));
+        for (int y = rg.begin(); y < rg.end(); ++y) {
+            for (int j = 0; j < taps; ++j) {
+                const int yy = y + j - half;
+                rows[size_t(j)] = yy >= 0 && yy < H ? p.data() + size_t(yy) * W : zeros.data();
+            }
+            taps_row_of(rows.data(), k.data(), taps, out.data() + size_t(y) * W, W);
+        }
+    });
+    p.swap(out);
 }
 
 // The largest weight of K (three boxes of half width r, in x and in y): at the centre of a
@@ -138,14 +205,17 @@ Image return_guide(const Image& filtered, const Image& input) {
     return guide;
 }
 
-// One scale of the return: each pixel's residual res (per channel, n each) goes to the pixels
-// around it in proportion to the light the guide has there (the normalised scatter
-// g * K (res / K g), K symmetric): back where light is, never lighting up what is black.
-// No pixel's return raises (or lowers) any pixel around it by more than kMaxGain times its
-// light over all the scales (each takes a third of the bound), the light being the guide's;
-// what it cannot return is left in res for a wider scale. Adds the light returned.
-void return_at(Image& denoised, const Image& guide, Doubles& res, int radius, std::vector<double>& returned) {
+// One scale of the return: each pixel's residual res (per channel, n each), or the part
+// `share` gives of it (one per pixel; all of it if null), goes to the pixels around it in
+// proportion to the light the guide has there (the normalised scatter g * K (res / K g), K
+// symmetric): back where light is, never lighting up what is black. No pixel's return at one
+// scale raises (or lowers) any pixel around it by more than kMaxGain / kScales times its
+// light, the light being the guide's; what it does not return is left in res for a wider
+// scale. Adds the light returned.
+void return_at(Image& denoised, const Image& guide, Doubles& res, int radius, std::vector<double>& returned,
+               const Buffer* share = nullptr) {
     const int W = denoised.width, H = denoised.height;
+    auto blur = [&](Doubles& p) { share ? blur_taps(p, W, H, radius) : blur3(p, W, H, radius); };
     const double peak = centre_weight(radius);
     const size_t n = denoised.pixels(), chunk = size_t(W) * 16, chunks = (n + chunk - 1) / chunk;
     Doubles light(n), r(n);  // each written in full before it is read
@@ -156,15 +226,16 @@ void return_at(Image& denoised, const Image& guide, Doubles& res, int radius, st
         tbb::parallel_for(size_t(0), chunks, [&](size_t k) {
             for (size_t i = k * chunk; i < std::min(n, (k + 1) * chunk); ++i) light[i] = std::max(0.0, double(base[i]));
         });
-        blur3(light, W, H, radius);
+        blur(light);
         tbb::parallel_for(size_t(0), chunks, [&](size_t k) {
             for (size_t i = k * chunk; i < std::min(n, (k + 1) * chunk); ++i) {
-                const double cap = kMaxGain / kScales * light[i] / peak, back = std::clamp(rc[i], -cap, cap);
+                const double cap = kMaxGain / kScales * light[i] / peak,
+                             back = std::clamp(share ? (*share)[i] * rc[i] : rc[i], -cap, cap);
                 rc[i] -= back;
                 r[i] = light[i] > 0.0 ? back / light[i] : 0.0;
             }
         });
-        blur3(r, W, H, radius);
+        blur(r);
         tbb::parallel_for(size_t(0), chunks, [&](size_t k) {
             for (size_t i = k * chunk; i < std::min(n, (k + 1) * chunk); ++i) {
                 const double add = std::max(0.0, double(base[i])) * r[i];
@@ -175,6 +246,109 @@ void return_at(Image& denoised, const Image& guide, Doubles& res, int radius, st
     }
 }
 
+// The fine scales: radius / 4 and radius / 2, those of at least a pixel.
+std::vector<int> fine_scales(int radius) {
+    std::vector<int> out;
+    for (int r = std::max(1, radius / 4); r < radius; r *= 2) out.push_back(r);
+    return out;
+}
+
+// A fine scale returns the share of a pixel's residual that is the filters' error rather than
+// the input's noise, where it stands out of that noise by this margin or more (in variance).
+constexpr double kNoiseMargin = 1.25;
+// ... and only where the input's noise is at most this share of the output's light: where it
+// is more (sparse bright samples, a volume at a few samples), one bright sample stands out as
+// much as the filters' error does.
+constexpr double kMaxRelativeNoise = 0.5;
+
+// What blur3 (or blur_taps, `taps`) sums along a line of n ones at half width r: the
+// kernel's weight at each position, less near the ends.
+std::vector<double> line_weights(int n, int r, bool taps) {
+    std::vector<double> ones(static_cast<size_t>(n), 1.0), a(static_cast<size_t>(n)), b(static_cast<size_t>(n));
+    if (taps) {
+        const std::vector<double> k = three_box_kernel(r);
+        for (int x = 0; x < n; ++x) {
+            double w = 0.0;
+            for (int j = 0; j < int(k.size()); ++j)
+                if (const int at = x + j - 3 * r; at >= 0 && at < n) w += k[size_t(j)];
+            ones[size_t(x)] = w;
+        }
+        return ones;
+    }
+    box_line(ones.data(), a.data(), n, 1, r);
+    box_line(a.data(), b.data(), n, 1, r);
+    box_line(b.data(), ones.data(), n, 1, r);
+    return ones;
+}
+
+// The sum of squares of blur3's kernel at half width r, normalised, away from the borders: the
+// variance of a K-weighted mean of unit-variance independent noise.
+double kernel_energy(int r) {
+    const int n = 6 * r + 1;
+    std::vector<double> a(static_cast<size_t>(n), 0.0), b(static_cast<size_t>(n));
+    a[size_t(3 * r)] = 1.0;
+    for (int pass = 0; pass < 3; ++pass) {
+        box_line(a.data(), b.data(), n, 1, r);
+        a.swap(b);
+    }
+    double sum = 0.0, sq = 0.0;
+    for (double v : a) sum += v, sq += v * v;
+    const double line = sq / (sum * sum);
+    return line * line;
+}
+
+// Per pixel, the share of the residual at scale r that is the filters' error: a Wiener
+// estimate, 1 - noise / (error + noise), from the residual s (over RGB) around the pixel. Its
+// K-weighted mean m holds the error and the input's noise; the noise is the local variance of
+// s times kernel_energy(r) (the residual is mostly the input's noise), and m^2 is averaged over
+// `wide` (the return's radius), so that one noise-made mean is not taken for an error. 0 where
+// the noise falls short of kNoiseMargin, or the pixel's noise exceeds kMaxRelativeNoise of the
+// output's light there. The same for any thread count.
+Buffer filter_error_share(const Doubles& res, const Image& output, int r, int wide) {
+    const int W = output.width, H = output.height;
+    const size_t n = output.pixels();
+    // In float: planes of the image's size, which the buffer pool holds from the filters.
+    Buffer mean(n), square(n), light(n), evidence(n);
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+        for (size_t i = size_t(rg.begin()) * W; i < size_t(rg.end()) * W; ++i) {
+            const double v = res[i] + res[n + i] + res[2 * n + i];
+            mean[i] = float(v), square[i] = float(v * v);
+            float l = 0.0f;
+            for (int c = 0; c < 3; ++c) l += std::max(0.0f, output.plane(c)[i]);
+            light[i] = l;
+        }
+    });
+    blur_taps(mean, W, H, r);
+    blur_taps(square, W, H, r);
+    blur_taps(light, W, H, r);
+    const std::vector<double> wx = line_weights(W, r, true), wy = line_weights(H, r, true);
+    const double energy = kernel_energy(r);
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+        for (int y = rg.begin(); y < rg.end(); ++y)
+            for (int x = 0; x < W; ++x) {
+                const size_t i = size_t(y) * W + x;
+                const double w = wx[size_t(x)] * wy[size_t(y)], m = mean[i] / w;
+                const double var = std::max(0.0, square[i] / w - m * m);
+                evidence[i] = float(m * m);
+                square[i] = float(var);  // from here on, the pixel's noise variance
+                light[i] = float(light[i] / w);
+            }
+    });
+    blur3(evidence, W, H, wide);
+    const std::vector<double> vx = line_weights(W, wide, false), vy = line_weights(H, wide, false);
+    Buffer& share = mean;
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
+        for (int y = rg.begin(); y < rg.end(); ++y)
+            for (int x = 0; x < W; ++x) {
+                const size_t i = size_t(y) * W + x;
+                const double e = evidence[i] / (vx[size_t(x)] * vy[size_t(y)]), noise = square[i] * energy;
+                const bool quiet = std::sqrt(square[i]) < kMaxRelativeNoise * light[i];
+                share[i] = quiet && e > 0.0 ? float(std::clamp(1.0 - kNoiseMargin * noise / e, 0.0, 1.0)) : 0.0f;
+            }
+    });
+    return share;
+}
+
 }  // namespace
 
 LightReturn return_light(Image& denoised, const Image& input, int radius) {
@@ -182,14 +356,19 @@ LightReturn return_light(Image& denoised, const Image& input, int radius) {
     lr.input_total = total(input);
     const int W = denoised.width, H = denoised.height;
     if (radius > 0 && W > 0 && H > 0) {
-        // The residual at the radius, then what that could not return at twice and four
-        // times it: light goes back as near to where it was taken as the bound allows.
+        // Light goes back as near to where it was taken as the noise and the bound allow.
         const size_t n = denoised.pixels(), chunks = (n + size_t(W) * 16 - 1) / (size_t(W) * 16);
         Doubles res(3 * n);
         std::vector<double> returned(3 * chunks, 0.0);  // per chunk: the same sum for any thread count
         for (int c = 0; c < 3; ++c)
             for (size_t i = 0; i < n; ++i) res[size_t(c) * n + i] = double(input.plane(c)[i]) - double(denoised.plane(c)[i]);
         const Image guide = return_guide(denoised, input);
+        // First the fine scales, each the share of the residual that is the filters' error;
+        // then all that is left at the radius, and what that could not return wider.
+        for (int scale : fine_scales(radius)) {
+            const Buffer share = filter_error_share(res, denoised, scale, radius);
+            return_at(denoised, guide, res, scale, returned, &share);
+        }
         for (int scale = radius, k = 0; k < kScales; ++k, scale *= 2) {
             return_at(denoised, guide, res, scale, returned);
             double left = 0.0;

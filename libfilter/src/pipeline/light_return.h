@@ -19,13 +19,18 @@ struct LightReturn {
 /// Adds to `denoised` the low frequencies of the residual input - denoised: the residual
 /// blurred by three boxes of `radius` pixels (about a Gaussian of sigma = radius), in its
 /// normalised-scatter form, so that the light returned is the residual's total exactly and the
-/// output's total is the input's. Scales under the radius (noise, detail) stay the filter's.
+/// output's total is the input's. Scales under the radius (noise, detail) stay the filter's,
+/// but where the filters' error there stands out of the input's noise: first, at radius / 4
+/// and radius / 2, each pixel returns the share of its residual that a Wiener estimate over
+/// its neighbourhood gives the filters' error (the mean residual's square against the
+/// input's noise in it, from the residual's local variance), where the input's noise is at
+/// most half the output's light (a few bright samples are noise that stands out too).
 /// The light goes back in proportion to the output's light around it (raised, where the
 /// filters left a lit pixel far darker than its input around it, to 0.2 of the input's 3x3
-/// mean), and no
-/// pixel's return may change another pixel by more than 8 times its light; what a neighbourhood cannot take
-/// goes back at twice and four times the radius, and what is left then is held back (and
-/// counted): a broken sample is not light to give back.
+/// mean), and no pixel's return at one scale may change another pixel by more than 8/3 times
+/// its light; what a neighbourhood cannot take at the radius goes back at twice and four times
+/// it, and what is left then is held back (and counted): a broken sample is not light to give
+/// back.
 /// radius 0 returns nothing. RGB only; the same result for any thread count.
 LightReturn return_light(Image& denoised, const Image& input, int radius);
 
