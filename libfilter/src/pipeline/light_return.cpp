@@ -254,7 +254,8 @@ std::vector<int> fine_scales(int radius) {
 }
 
 // A fine scale returns the share of a pixel's residual that is the filters' error rather than
-// the input's noise, where it stands out of that noise by this margin or more (in variance).
+// the input's noise, 1 - kNoiseMargin * noise / (error + noise): the noise counted a quarter
+// more than its estimate, so that the share is 0 until the mean's square exceeds 1.25 times it.
 constexpr double kNoiseMargin = 1.25;
 // ... and only where the input's noise is at most this share of the output's light: where it
 // is more (sparse bright samples, a volume at a few samples), one bright sample stands out as
@@ -281,29 +282,22 @@ std::vector<double> line_weights(int n, int r, bool taps) {
     return ones;
 }
 
-// The sum of squares of blur3's kernel at half width r, normalised, away from the borders: the
-// variance of a K-weighted mean of unit-variance independent noise.
+// The sum of squares of the kernel of three boxes of half width r in x and y, normalised, away
+// from the borders: the variance of a K-weighted mean of unit-variance independent noise.
 double kernel_energy(int r) {
-    const int n = 6 * r + 1;
-    std::vector<double> a(static_cast<size_t>(n), 0.0), b(static_cast<size_t>(n));
-    a[size_t(3 * r)] = 1.0;
-    for (int pass = 0; pass < 3; ++pass) {
-        box_line(a.data(), b.data(), n, 1, r);
-        a.swap(b);
-    }
     double sum = 0.0, sq = 0.0;
-    for (double v : a) sum += v, sq += v * v;
+    for (double v : three_box_kernel(r)) sum += v, sq += v * v;
     const double line = sq / (sum * sum);
     return line * line;
 }
 
 // Per pixel, the share of the residual at scale r that is the filters' error: a Wiener
-// estimate, 1 - noise / (error + noise), from the residual s (over RGB) around the pixel. Its
+// estimate (kNoiseMargin) from the residual s (over RGB) around the pixel. Its
 // K-weighted mean m holds the error and the input's noise; the noise is the local variance of
 // s times kernel_energy(r) (the residual is mostly the input's noise), and m^2 is averaged over
 // `wide` (the return's radius), so that one noise-made mean is not taken for an error. 0 where
-// the noise falls short of kNoiseMargin, or the pixel's noise exceeds kMaxRelativeNoise of the
-// output's light there. The same for any thread count.
+// the pixel's noise exceeds kMaxRelativeNoise of the output's light there. The same for any
+// thread count.
 Buffer filter_error_share(const Doubles& res, const Image& output, int r, int wide) {
     const int W = output.width, H = output.height;
     const size_t n = output.pixels();
