@@ -4,8 +4,10 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "cycles/camera_note.h"
@@ -27,6 +29,11 @@ struct Frame {
 // Frame n (1-9) of a fixture sequence `name`####.exr.
 ExrFile fixture(const std::string& name, int n) {
     return open_exr(std::string(LF_FIXTURES) + "/" + name + "000" + std::to_string(n) + ".exr");
+}
+
+// The cameras of frames 1, 2 and 3 of a fixture sequence, from their headers' notes.
+std::array<std::optional<Camera>, 3> cameras(const std::string& name) {
+    return {camera_of(fixture(name, 1)), camera_of(fixture(name, 2)), camera_of(fixture(name, 3))};
 }
 
 Frame frame(int n, const std::string& name = "moving_") {
@@ -132,8 +139,7 @@ std::vector<double> vector_errors(const Image& a, const Image& b, const Image& d
 // 1 and 3. The cube slides, so its pixels differ; the rest is the box, which stands still.
 TEST(CameraMotionOnARender, MatchesTheVectorPassWhereNothingMoves) {
     const ExrFile two = fixture("moving_", 2);
-    const std::optional<Camera> c1 = camera_of(fixture("moving_", 1)), c2 = camera_of(two),
-                                c3 = camera_of(fixture("moving_", 3));
+    const auto [c1, c2, c3] = cameras("moving_");
     ASSERT_TRUE(c1 && c2 && c3) << "the fixtures carry no camera note";
     EXPECT_TRUE(c2->perspective());
     EXPECT_NE(c1->world, c2->world);  // the camera moves
@@ -173,8 +179,7 @@ TEST(CameraMotionOnARender, MatchesTheVectorPassWhereNothingMoves) {
 // its Denoising Depth runs from there; its Depth (Z) pass from the camera's origin.
 TEST(CameraMotionOnARender, AnOrthographicCameraMatchesTheVectorPassWhereNothingMoves) {
     const ExrFile two = fixture("moving_ortho_", 2);
-    const std::optional<Camera> c1 = camera_of(fixture("moving_ortho_", 1)), c2 = camera_of(two),
-                                c3 = camera_of(fixture("moving_ortho_", 3));
+    const auto [c1, c2, c3] = cameras("moving_ortho_");
     ASSERT_TRUE(c1 && c2 && c3) << "the fixtures carry no camera note";
     EXPECT_TRUE(c2->orthographic());
     EXPECT_NE(c1->world, c2->world);

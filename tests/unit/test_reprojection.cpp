@@ -467,6 +467,14 @@ TEST(WindowMean, ATermWhoseLightChangedIsLeftOutAloneTheOthersKept) {
     EXPECT_EQ(whole.valid[moved], 0);
 }
 
+// At pixel i, the neighbour whose edge `moved` is another light to the per-term test
+// (noise: true), not to the whole-spread one; the one whose edge stayed is kept.
+void expect_moved_light_changed(const Reprojected& moved, const Reprojected& stayed, const LightBounds& b, size_t i) {
+    EXPECT_EQ(changed_light(moved, b, 2.0f, false)[0][i], 0);
+    EXPECT_EQ(changed_light(moved, b, 2.0f, true)[0][i], 1);
+    EXPECT_EQ(changed_light(stayed, b, 2.0f, true)[0][i], 0);
+}
+
 TEST(WindowMean, AShadowEdgeThatMovedIsChangedLightOffThePlane) {
     // A clean shadow edge: light rising from 0 to 1 over columns 8-16, with a little noise
     // (a checkerboard of +-0.01). In the neighbour it lies half a pixel further right. The
@@ -481,11 +489,7 @@ TEST(WindowMean, AShadowEdgeThatMovedIsChangedLightOffThePlane) {
         });
     };
     const LightBounds b = light_bounds(edge(0.0f, 1.0f), 2);
-    auto neighbour = [&](float shift) { return all_kept(edge(shift, -1.0f)); };
-    const size_t on_edge = size_t(12) * S + 12;
-    EXPECT_EQ(changed_light(neighbour(0.5f), b, 2.0f, false)[0][on_edge], 0);
-    EXPECT_EQ(changed_light(neighbour(0.5f), b, 2.0f, true)[0][on_edge], 1);
-    EXPECT_EQ(changed_light(neighbour(0.0f), b, 2.0f, true)[0][on_edge], 0);
+    expect_moved_light_changed(all_kept(edge(0.5f, -1.0f)), all_kept(edge(0.0f, -1.0f)), b, size_t(12) * S + 12);
 }
 
 TEST(WindowMean, ASharpShadowThatMovedIsChangedLightByTheTermsTypicalNoise) {
@@ -505,11 +509,7 @@ TEST(WindowMean, ASharpShadowThatMovedIsChangedLightByTheTermsTypicalNoise) {
     const LightBounds b = light_bounds(step(12.0f, 1.0f), 2);
     ASSERT_EQ(b.typical_noise.size(), 1u);
     EXPECT_NEAR(b.typical_noise[0], 0.01f, 0.005f);
-    auto neighbour = [&](float at) { return all_kept(step(at, -1.0f)); };
-    const size_t near_edge = size_t(12) * S + 10;
-    EXPECT_EQ(changed_light(neighbour(11.5f), b, 2.0f, false)[0][near_edge], 0);
-    EXPECT_EQ(changed_light(neighbour(11.5f), b, 2.0f, true)[0][near_edge], 1);
-    EXPECT_EQ(changed_light(neighbour(12.0f), b, 2.0f, true)[0][near_edge], 0);
+    expect_moved_light_changed(all_kept(step(11.5f, -1.0f)), all_kept(step(12.0f, -1.0f)), b, size_t(12) * S + 10);
 }
 
 TEST(SlidingBoxSums, AreTheWindowsSumsOnEveryBandAndThreadCount) {

@@ -86,15 +86,16 @@ double near_plane(const Camera& c) {
     return c.perspective() ? P[11] / (P[10] - 1.0) : (P[11] + 1.0) / P[10];
 }
 
-// The camera-space point of pixel (x, row)'s surface at depth d (what `kind` measures).
+// The camera-space point of pixel (x, row)'s surface at depth d (what `kind` measures), through
+// c (`orthographic`: c.orthographic(), found once per image).
 // Perspective: along the ray through the pixel's centre (ndc = P00 xc / -zc - P02 at z = -1),
 // which starts on the near plane. Orthographic: from the pixel's point on the near plane
 // (ndc = P00 xc + P03) along the camera's axis.
-void surface_point(const Camera& c, int x, int row, int W, int H, double d, DepthKind kind, double near,
-                   double out[3]) {
+void surface_point(const Camera& c, bool orthographic, int x, int row, int W, int H, double d, DepthKind kind,
+                   double near, double out[3]) {
     const std::array<double, 16>& P = c.projection;
     const double nx = (x + 0.5) / W * 2.0 - 1.0, ny = 1.0 - (row + 0.5) / H * 2.0;
-    if (c.orthographic()) {
+    if (orthographic) {
         out[0] = (nx - P[3]) / P[0], out[1] = (ny - P[7]) / P[5];
         out[2] = -(kind == DepthKind::RayFromNearPlane ? near + d : d);
         return;
@@ -115,13 +116,14 @@ Image camera_vectors(const Camera& here, const Camera* previous, const Camera* n
     if (!here.projects()) return out;
     const Viewer before = viewer_of(previous), after = viewer_of(next);
     const double near = near_plane(here);
+    const bool orthographic = here.orthographic();
     tbb::parallel_for(0, H, [&](int row) {
         for (int x = 0; x < W; ++x) {
             const size_t i = size_t(row) * W + x;
             const double d = depth.plane(0)[i];
             if (!(d > 0.0) || !std::isfinite(d)) continue;
             double cam[3];
-            surface_point(here, x, row, W, H, d, kind, near, cam);
+            surface_point(here, orthographic, x, row, W, H, d, kind, near, cam);
             double world[4];
             transform(here.world, cam, world);
             double px, prow;

@@ -141,14 +141,8 @@ void blur_taps(std::vector<T, PageAllocator<T>>& p, int W, int H, int r) {
 // The largest weight of K (three boxes of half width r, in x and in y): at the centre of a
 // pixel's footprint away from the borders.
 double centre_weight(int r) {
-    const int w = 2 * r + 1, n = 3 * w;
-    std::vector<double> a(size_t(n), 0.0), b(size_t(n), 0.0);
-    a[size_t(n / 2)] = 1.0;
-    for (int pass = 0; pass < 3; ++pass) {
-        box_line(a.data(), b.data(), n, 1, r);
-        a.swap(b);
-    }
-    return a[size_t(n / 2)] * a[size_t(n / 2)];
+    const std::vector<double> k = three_box_kernel(r);
+    return k[size_t(3 * r)] * k[size_t(3 * r)];
 }
 
 double total(const Image& im) {
@@ -215,6 +209,7 @@ Image return_guide(const Image& filtered, const Image& input) {
 void return_at(Image& denoised, const Image& guide, Doubles& res, int radius, std::vector<double>& returned,
                const Buffer* share = nullptr) {
     const int W = denoised.width, H = denoised.height;
+    // A fine scale (one given a share) blurs with blur_taps, as its statistics did.
     auto blur = [&](Doubles& p) { share ? blur_taps(p, W, H, radius) : blur3(p, W, H, radius); };
     const double peak = centre_weight(radius);
     const size_t n = denoised.pixels(), chunk = size_t(W) * 16, chunks = (n + chunk - 1) / chunk;
