@@ -47,9 +47,10 @@ def parse_args():
                    help="render frames A to B of the scene's animation, with the Vector pass (motion "
                         "blur off) and each frame's camera in the header; --out is a pattern such as "
                         "DIR/moving_####.exr")
-    p.add_argument("--camera", choices=("perspective", "orthographic", "panoramic"), default="perspective",
+    p.add_argument("--camera", choices=("perspective", "orthographic", "panoramic", "fisheye"),
+                   default="perspective",
                    help="the scene camera's projection: orthographic sees as wide as the perspective one "
-                        "does 4 m ahead; panoramic is an equirectangular one")
+                        "does 4 m ahead; panoramic is an equirectangular one; fisheye an equidistant one")
     p.add_argument("--turn", type=float, default=0.0, metavar="DEG",
                    help="with --frames: the camera also turns DEG degrees up and to the side from the "
                         "first frame to the last (a motion that depends on each surface's depth)")
@@ -60,7 +61,9 @@ def parse_args():
 
 def set_projection(kind):
     """The scene camera's projection. An orthographic camera sees as wide a view as the
-    perspective one does 4 m ahead (the scenes' cameras stand about 4 m from their target)."""
+    perspective one does 4 m ahead (the scenes' cameras stand about 4 m from their target); an
+    equirectangular one 35 degrees either side and up and down, about as far as the box, and a
+    fisheye one 90 degrees across."""
     cam = bpy.context.scene.camera.data
     if kind == "orthographic":
         cam.type = 'ORTHO'
@@ -68,6 +71,12 @@ def set_projection(kind):
     elif kind == "panoramic":
         cam.type = 'PANO'
         cam.cycles.panorama_type = 'EQUIRECTANGULAR'
+        cam.cycles.longitude_min, cam.cycles.longitude_max = math.radians(-35), math.radians(35)
+        cam.cycles.latitude_min, cam.cycles.latitude_max = math.radians(-35), math.radians(35)
+    elif kind == "fisheye":
+        cam.type = 'PANO'
+        cam.cycles.panorama_type = 'FISHEYE_EQUIDISTANT'
+        cam.cycles.fisheye_fov = math.radians(90)
 
 
 def turn_camera(scene, first, last, angle):

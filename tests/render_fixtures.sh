@@ -54,5 +54,7 @@ rf "static_ref_####.exr" 3 3 --scene box --res 64 --spp 256
 rf "moving_blur_####.exr" 1 3 --scene moving --res 64 --spp 4 --motion-blur
 rf "moving_ortho_####.exr" 1 3 --scene moving --res 64 --spp 4 --camera orthographic --turn 6
 rf "moving_ortho_blur_####.exr" 1 3 --scene moving --res 48 --spp 2 --camera orthographic --turn 6 --motion-blur
-rf "moving_pano_blur_####.exr" 1 3 --scene moving --res 48 --spp 2 --camera panoramic --motion-blur
+rf "moving_pano_####.exr" 1 3 --scene moving --res 64 --spp 4 --camera panoramic --turn 6
+rf "moving_pano_blur_####.exr" 1 3 --scene moving --res 48 --spp 2 --camera panoramic --turn 6 --motion-blur
+rf "moving_fisheye_blur_####.exr" 1 3 --scene moving --res 48 --spp 2 --camera fisheye --motion-blur
 echo "fixtures in $out"

@@ -142,8 +142,11 @@ class Addon(unittest.TestCase):
     def test_a_window_under_motion_blur_reprojects_by_the_cameras(self):
         # Motion blur on: Blender's Vector pass holds zeros, so each frame's camera goes into its
         # header, and the window reprojects by the cameras (the camera turns here).
+        # Tilted off the axes, every entry of its matrix has all its digits: the note still fits
+        # the 511 characters Blender keeps of it.
         expr = ("import bpy; s = bpy.context.scene; s.frame_end = 3; s.cycles_filter.window = 1; "
-                "s.render.use_motion_blur = True; c = s.camera; c.rotation_euler[2] += 0.0; "
+                "s.render.use_motion_blur = True; c = s.camera; c.rotation_euler[0] += 0.0123; "
+                "c.rotation_euler[1] += 0.0234; c.location[0] += 0.0345; "
                 "c.keyframe_insert('rotation_euler', frame=1); c.rotation_euler[2] += 0.05; "
                 "c.keyframe_insert('rotation_euler', frame=3)")
         out = self.animation("blur", expr)
@@ -153,11 +156,31 @@ class Addon(unittest.TestCase):
             info = subprocess.run(["iinfo", "-v", w(f"blur_000{f}.exr")], capture_output=True, text=True).stdout
             note = next(l for l in info.splitlines() if l.strip().startswith("Note:"))
             self.assertIn("cycles_filter.camera", note)
-            self.assertIn('motion_blur\\": true', note)
+            self.assertIn('motion_blur\\":true}', note)  # whole
             notes.append(note)
         self.assertEqual(len(set(notes)), 3)  # a camera per frame, as it turns
         self.assertIn(f"denoised {w('blur_0002.exr')} -> {w('blur_0002.denoised.exr')} (auto, window: frames -1, +1, "
                       "by the cameras)", out)
+        self.assertNotIn("error", out)
+
+    def test_an_equirectangular_camera_under_motion_blur_reprojects_and_a_fisheye_is_said_to_not(self):
+        # The equirectangular camera's range goes into the note, and the window follows it.
+        turn = ("c = s.camera; c.keyframe_insert('rotation_euler', frame=1); c.rotation_euler[2] += 0.05; "
+                "c.keyframe_insert('rotation_euler', frame=3); c.data.type = 'PANO'; ")
+        expr = ("import bpy; s = bpy.context.scene; s.frame_end = 3; s.cycles_filter.window = 1; "
+                "s.render.use_motion_blur = True; " + turn + "c.data.cycles.panorama_type = 'EQUIRECTANGULAR'")
+        out = self.animation("equirect", expr)
+        info = subprocess.run(["iinfo", "-v", w("equirect_0002.exr")], capture_output=True, text=True).stdout
+        self.assertIn('\\"type\\":\\"EQUIRECTANGULAR\\",\\"longitude\\":[', info)
+        self.assertIn(f"denoised {w('equirect_0002.exr')} -> {w('equirect_0002.denoised.exr')} (auto, window: frames "
+                      "-1, +1, by the cameras)", out)
+        self.assertNotIn("error", out)
+        # A fisheye's motion is not in its note: the add-on says so before it renders.
+        expr = ("import bpy; s = bpy.context.scene; s.frame_end = 2; s.cycles_filter.window = 1; "
+                "s.render.use_motion_blur = True; " + turn + "c.data.cycles.panorama_type = 'FISHEYE_EQUIDISTANT'")
+        out = self.animation("fisheye", expr)
+        self.assertIn("each frame is denoised alone: turn motion blur off", out)
+        self.assertNotIn("by the cameras)", out)
         self.assertNotIn("error", out)
 
     def test_a_still_is_denoised_alone_and_its_passes_kept(self):

@@ -171,21 +171,22 @@ class ByTheCamera(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(reports(r.stdout)[1]["layers"][0]["window"]["motion"], "vector")
 
-    def test_an_orthographic_camera_reprojects_and_a_panoramic_one_leaves_the_frame_alone(self):
-        r = run(fx("moving_ortho_blur_####.exr"), "-o", out("blur_ortho/o_####.exr"), "-q", "--json")
-        self.assertEqual(r.returncode, 0, r.stderr)
-        w = reports(r.stdout)[1]["layers"][0]["window"]
-        self.assertTrue(w["used"], w)
-        self.assertEqual(w["motion"], "camera")
-        for n in w["frames"]:
-            self.assertGreater(n["kept"], 0.6 * (n["kept"] + n["rejected"]["other_surface"]), n)
-        # A panoramic camera's matrix is a perspective one's, which is not how it sees.
-        r = run(fx("moving_pano_blur_####.exr"), "-o", out("blur_pano/o_####.exr"), "--json")
+    def test_orthographic_and_equirectangular_cameras_reproject_and_a_fisheye_leaves_the_frame_alone(self):
+        for name in ("ortho", "pano"):
+            r = run(fx(f"moving_{name}_blur_####.exr"), "-o", out(f"blur_{name}/o_####.exr"), "-q", "--json")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            w = reports(r.stdout)[1]["layers"][0]["window"]
+            self.assertTrue(w["used"], (name, w))
+            self.assertEqual(w["motion"], "camera")
+            for n in w["frames"]:
+                self.assertGreater(n["kept"], 0.6 * (n["kept"] + n["rejected"]["other_surface"]), (name, n))
+        # A fisheye's matrix is a perspective one's, which is not how it sees.
+        r = run(fx("moving_fisheye_blur_####.exr"), "-o", out("blur_fisheye/o_####.exr"), "--json")
         self.assertEqual(r.returncode, 0, r.stderr)
         w = reports(r.stdout)[1]["layers"][0]["window"]
         self.assertFalse(w["used"], w)
         self.assertNotIn("motion", w)
-        self.assertTrue(any("camera is panoramic" in m for m in w["warnings"]), w["warnings"])
+        self.assertTrue(any("not equirectangular" in m for m in w["warnings"]), w["warnings"])
 
 
 class Online(unittest.TestCase):

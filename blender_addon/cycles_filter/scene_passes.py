@@ -102,7 +102,12 @@ def configure_window(scene, log):
     if not ((s.temporal == "ONLINE" or s.window > 0) and window.animation_render()):
         return []
     changed = []
-    if scene.render.use_motion_blur:
+    cam = scene.camera.data if scene.camera else None
+    if scene.render.use_motion_blur and cam and cam.type == 'PANO' and cam.cycles.panorama_type != 'EQUIRECTANGULAR':
+        log("warning: motion blur is on, and Cycles writes no motion into the Vector pass with it; the camera "
+            "is a panoramic one whose motion its header note cannot give (only an equirectangular one's), so "
+            "each frame is denoised alone: turn motion blur off for a window of frames")
+    elif scene.render.use_motion_blur:
         log("warning: motion blur is on, and Cycles writes no motion into the Vector pass with it: the "
             "frames are reprojected by their cameras (each frame's camera goes into its header note), "
             "which is right for what stands still; turn motion blur off for moving objects")

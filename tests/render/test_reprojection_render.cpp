@@ -134,18 +134,64 @@ std::vector<double> vector_errors(const Image& a, const Image& b, const Image& d
     return err;
 }
 
+// Frame 2 of a fixture sequence whose frames carry their cameras and a Vector pass: the
+// motion its camera gives its still surfaces towards frames 1 and 3, against the pass.
+struct CameraOnARender {
+    std::array<std::optional<Camera>, 3> cams;
+    Frame here;
+    Image z;  // its Depth (Z) pass, the background a miss
+
+    explicit CameraOnARender(const std::string& name) : cams(cameras(name)), here(frame(2, name)) {
+        const ExrFile two = fixture(name, 2);
+        Guides g;
+        g.depth = load_pass(two, two.layers().at(0), Pass::Depth, 1);
+        sanitize_guides(g);  // the background's 1e10 becomes a miss
+        z = std::move(g.depth);
+    }
+    bool whole() const { return cams[0] && cams[1] && cams[2] && cams[0]->world != cams[1]->world; }
+    const Camera& camera() const { return *cams[1]; }
+    // The sorted |camera - Vector pass| of camera c's motion from depth d (what `kind` measures).
+    std::vector<double> errors(const Camera& c, const Image& d, DepthKind kind) const {
+        return vector_errors(camera_vectors(c, &*cams[0], &*cams[2], d, kind), here.vector, d);
+    }
+    // The median error from the Denoising Depth, recorded as `what`.
+    double median(const Camera& c, DepthKind kind, const char* what) const {
+        const std::vector<double> e = errors(c, here.guides.depth, kind);
+        const double m = e[e.size() / 2];
+        testing::Test::RecordProperty(what, std::to_string(m));
+        return m;
+    }
+};
+
+// The camera's own motion from the Denoising Depth (taken from the near plane) is within
+// `median` px of the Vector pass at the median and `p80` at the 80th percentile, over at
+// least `pixels` pixels with a hit; and from the Z pass (from the camera, as `z_kind`)
+// within `z_median` at the median. Returns the median.
+double expect_matches_the_vector_pass(const CameraOnARender& r, size_t pixels, double median, double p80,
+                                      DepthKind z_kind, double z_median) {
+    const std::vector<double> err = r.errors(r.camera(), r.here.guides.depth, DepthKind::RayFromNearPlane);
+    EXPECT_GT(err.size(), 4 * pixels);
+    if (err.empty()) return 0.0;
+    const double m = err[err.size() / 2], p = err[err.size() * 8 / 10];
+    testing::Test::RecordProperty("median_px", std::to_string(m));
+    testing::Test::RecordProperty("p80_px", std::to_string(p));
+    EXPECT_LT(m, median) << "median |camera - Vector pass| " << m << " px";
+    EXPECT_LT(p, p80) << "80th percentile " << p << " px";
+    const std::vector<double> z_err = r.errors(r.camera(), r.z, z_kind);
+    testing::Test::RecordProperty("median_px_z_pass", std::to_string(z_err[z_err.size() / 2]));
+    EXPECT_LT(z_err[z_err.size() / 2], z_median);
+    return m;
+}
+
 // The camera alone (the add-on's note in each header, samples/render.py --frames) gives the
 // still surfaces the motion Cycles' Vector pass gives them: frame 2 of "moving" towards frames
 // 1 and 3. The cube slides, so its pixels differ; the rest is the box, which stands still.
 TEST(CameraMotionOnARender, MatchesTheVectorPassWhereNothingMoves) {
-    const ExrFile two = fixture("moving_", 2);
-    const auto [c1, c2, c3] = cameras("moving_");
-    ASSERT_TRUE(c1 && c2 && c3) << "the fixtures carry no camera note";
-    EXPECT_TRUE(c2->perspective());
-    EXPECT_NE(c1->world, c2->world);  // the camera moves
-    const Frame here = frame(2);
-    const Image& depth = here.guides.depth;
-    const Image v = camera_vectors(*c2, &*c1, &*c3, depth, DepthKind::RayFromNearPlane);
+    const CameraOnARender r("moving_");
+    ASSERT_TRUE(r.whole()) << "the fixtures carry no camera note, or it does not move";
+    EXPECT_TRUE(r.camera().perspective());
+    const Image& depth = r.here.guides.depth;
+    const Image v = camera_vectors(r.camera(), &*r.cams[0], &*r.cams[2], depth, DepthKind::RayFromNearPlane);
     long long misses = 0;
     for (size_t i = 0; i < v.pixels(); ++i)
         if (depth.plane(0)[i] == 0.0f) {
@@ -153,64 +199,46 @@ TEST(CameraMotionOnARender, MatchesTheVectorPassWhereNothingMoves) {
             for (int c = 0; c < 4; ++c) EXPECT_TRUE(std::isnan(v.plane(c)[i]));  // no surface, no motion
         }
     EXPECT_GT(misses, 0);  // the world around the box
-    const std::vector<double> err = vector_errors(v, here.vector, depth);
-    ASSERT_GT(err.size(), 4u * 2000);
-    const double median = err[err.size() / 2], p80 = err[err.size() * 8 / 10];
-    RecordProperty("median_px", std::to_string(median));
-    RecordProperty("p80_px", std::to_string(p80));
-    EXPECT_LT(median, 0.005) << "median |camera - Vector pass| " << median << " px";
-    EXPECT_LT(p80, 0.01) << "80th percentile " << p80 << " px";
-    // The same depths taken along the camera's axis, or along the ray from the camera, put
-    // the points elsewhere.
-    const double axis = vector_errors(camera_vectors(*c2, &*c1, &*c3, depth, DepthKind::AlongAxis), here.vector, depth)[err.size() / 2];
-    RecordProperty("median_px_along_axis", std::to_string(axis));
-    EXPECT_GT(axis, 10 * median);
     // Cycles' Depth (Z) pass is the distance along the camera's axis.
-    Guides z;
-    z.depth = load_pass(two, two.layers().at(0), Pass::Depth, 1);
-    sanitize_guides(z);  // the background's 1e10 becomes a miss
-    const std::vector<double> z_err = vector_errors(camera_vectors(*c2, &*c1, &*c3, z.depth, DepthKind::AlongAxis), here.vector, z.depth);
-    RecordProperty("median_px_z_pass", std::to_string(z_err[z_err.size() / 2]));
-    EXPECT_LT(z_err[z_err.size() / 2], 0.005);
+    const double median = expect_matches_the_vector_pass(r, 2000, 0.005, 0.01, DepthKind::AlongAxis, 0.005);
+    // The same depths taken along the camera's axis put the points elsewhere.
+    EXPECT_GT(r.median(r.camera(), DepthKind::AlongAxis, "median_px_along_axis"), 10 * median);
 }
 
 // The same through an orthographic camera that also turns (render.py --camera orthographic
 // --turn 6): each pixel looks along the camera's axis from its own place on the near plane, and
 // its Denoising Depth runs from there; its Depth (Z) pass from the camera's origin.
 TEST(CameraMotionOnARender, AnOrthographicCameraMatchesTheVectorPassWhereNothingMoves) {
-    const ExrFile two = fixture("moving_ortho_", 2);
-    const auto [c1, c2, c3] = cameras("moving_ortho_");
-    ASSERT_TRUE(c1 && c2 && c3) << "the fixtures carry no camera note";
-    EXPECT_TRUE(c2->orthographic());
-    EXPECT_NE(c1->world, c2->world);
-    const Frame here = frame(2, "moving_ortho_");
-    const Image& depth = here.guides.depth;
-    auto errors = [&](const Camera& c, const Image& d, DepthKind kind) {
-        return vector_errors(camera_vectors(c, &*c1, &*c3, d, kind), here.vector, d);
-    };
-    const std::vector<double> err = errors(*c2, depth, DepthKind::RayFromNearPlane);
-    ASSERT_GT(err.size(), 4u * 1000);
-    const double median = err[err.size() / 2], p80 = err[err.size() * 8 / 10];
-    RecordProperty("median_px", std::to_string(median));
-    RecordProperty("p80_px", std::to_string(p80));
-    EXPECT_LT(median, 0.005) << "median |camera - Vector pass| " << median << " px";
-    EXPECT_LT(p80, 0.01) << "80th percentile " << p80 << " px";
+    const CameraOnARender r("moving_ortho_");
+    ASSERT_TRUE(r.whole()) << "the fixtures carry no camera note, or it does not move";
+    EXPECT_TRUE(r.camera().orthographic());
+    const double median = expect_matches_the_vector_pass(r, 1000, 0.005, 0.01, DepthKind::AlongAxis, 0.005);
     // The same depths from the camera's origin put the points elsewhere, and so does the
     // matrix taken as a perspective one's.
-    const double axis = errors(*c2, depth, DepthKind::AlongAxis)[err.size() / 2];
-    RecordProperty("median_px_along_axis", std::to_string(axis));
-    EXPECT_GT(axis, 10 * median);
-    Camera as_perspective = *c2;
+    EXPECT_GT(r.median(r.camera(), DepthKind::AlongAxis, "median_px_along_axis"), 10 * median);
+    Camera as_perspective = r.camera();
     as_perspective.projection[14] = -1.0, as_perspective.projection[15] = 0.0;
-    const double wrong = errors(as_perspective, depth, DepthKind::RayFromNearPlane)[err.size() / 2];
-    RecordProperty("median_px_as_perspective", std::to_string(wrong));
-    EXPECT_GT(wrong, 10 * median);
-    Guides z;
-    z.depth = load_pass(two, two.layers().at(0), Pass::Depth, 1);
-    sanitize_guides(z);
-    const std::vector<double> z_err = errors(*c2, z.depth, DepthKind::AlongAxis);
-    RecordProperty("median_px_z_pass", std::to_string(z_err[z_err.size() / 2]));
-    EXPECT_LT(z_err[z_err.size() / 2], 0.005);
+    EXPECT_GT(r.median(as_perspective, DepthKind::RayFromNearPlane, "median_px_as_perspective"), 10 * median);
+}
+
+// The same through an equirectangular camera that turns (render.py --camera panoramic --turn
+// 6): each pixel looks along the direction of its longitude and latitude, its Denoising Depth
+// running from the near plane's distance and its Depth (Z) pass from the camera's origin.
+TEST(CameraMotionOnARender, AnEquirectangularCameraMatchesTheVectorPassWhereNothingMoves) {
+    const CameraOnARender r("moving_pano_");
+    ASSERT_TRUE(r.whole()) << "the fixtures carry no camera note, or it does not move";
+    ASSERT_TRUE(r.camera().equirectangular_panorama());
+    EXPECT_FALSE(r.camera().perspective());
+    const double median = expect_matches_the_vector_pass(r, 1000, 0.005, 0.015, DepthKind::AlongAxis, 0.01);
+    // From the camera's origin the points lie elsewhere; so they do through the perspective
+    // matrix Blender gives the camera, and through a wider range than the render's.
+    EXPECT_GT(r.median(r.camera(), DepthKind::AlongAxis, "median_px_from_origin"), 5 * median);
+    Camera as_perspective = r.camera();
+    as_perspective.panoramic = false;
+    EXPECT_GT(r.median(as_perspective, DepthKind::RayFromNearPlane, "median_px_as_perspective"), 10 * median);
+    Camera wider = r.camera();
+    wider.equirectangular->longitude_min *= 1.2, wider.equirectangular->longitude_max *= 1.2;
+    EXPECT_GT(r.median(wider, DepthKind::RayFromNearPlane, "median_px_wider_range"), 10 * median);
 }
 
 TEST(WindowOnARender, ThreeFramesHoldMoreSamplesThanOne) {

@@ -127,12 +127,23 @@ TEST(CameraNote, ReadWhereWholeAndRefusedOtherwise) {
     EXPECT_TRUE(c->motion_blur);
     EXPECT_TRUE(c->perspective());
     EXPECT_FALSE(c->panoramic);
-    // A panoramic camera's note carries a perspective matrix, which is not how it sees.
-    const auto pano = camera_of(file_with(prefix + R"({"world": )" + m16 + R"(, "projection": )" + p16 +
-                                          R"(, "type": "PANO"})"));
+    // A panoramic camera's note carries a perspective matrix, which is not how it sees: it is
+    // followed only as an equirectangular one, by its range.
+    const std::string pano_note = prefix + R"({"world": )" + m16 + R"(, "projection": )" + p16 + R"(, "type": "PANO")";
+    const auto pano = camera_of(file_with(pano_note + "}"));
     ASSERT_TRUE(pano);
     EXPECT_TRUE(pano->panoramic);
     EXPECT_FALSE(pano->projects());
+    const auto fisheye = camera_of(file_with(pano_note + R"(, "panorama": {"type": "FISHEYE_EQUIDISTANT"}})"));
+    ASSERT_TRUE(fisheye);
+    EXPECT_FALSE(fisheye->projects());
+    const auto equirect = camera_of(file_with(
+        pano_note + R"(, "panorama": {"type": "EQUIRECTANGULAR", "longitude": [-0.5, 0.5], "latitude": [-0.25, 0.3]}})"));
+    ASSERT_TRUE(equirect && equirect->equirectangular);
+    EXPECT_TRUE(equirect->projects());
+    EXPECT_FALSE(equirect->perspective());
+    EXPECT_EQ(equirect->equirectangular->longitude_min, -0.5);
+    EXPECT_EQ(equirect->equirectangular->latitude_max, 0.3);
     for (const std::string& bad : {
              std::string("a note of the user's own"),
              prefix + "{not json",
@@ -141,6 +152,10 @@ TEST(CameraNote, ReadWhereWholeAndRefusedOtherwise) {
              prefix + R"({"world": )" + m16 + R"(, "projection": )" + p16 + R"(, "motion_blur": "yes"})",
              prefix + R"({"world": )" + m16 + R"(, "projection": )" + p16 + R"(, "type": 1})",
              prefix + R"({"world": ["a",0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1], "projection": )" + p16 + "}",
+             pano_note + R"(, "panorama": 1})",
+             pano_note + R"(, "panorama": {"type": "EQUIRECTANGULAR", "longitude": [-0.5, 0.5]}})",
+             pano_note + R"(, "panorama": {"type": "EQUIRECTANGULAR", "longitude": [-0.5], "latitude": [0, 1]}})",
+             pano_note + R"(, "panorama": {"type": "EQUIRECTANGULAR", "longitude": ["a", 1], "latitude": [0, 1]}})",
          })
         EXPECT_FALSE(camera_of(file_with(bad))) << bad;
     EXPECT_FALSE(camera_of(ExrFile{}));
@@ -173,7 +188,7 @@ TEST(CameraMotion, AStillCameraGivesNoMotion) {
 }
 
 // An orthographic camera moved sideways moves every surface alike, however far: by the move
-// times P00 * W / 2 px; a panoramic one gives no motion.
+// times P00 * W / 2 px; a panoramic one with no range gives no motion.
 TEST(CameraMotion, AnOrthographicCameraMovedSidewaysMovesEverySurfaceAlike) {
     Camera c;
     c.world = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
@@ -200,6 +215,40 @@ TEST(CameraMotion, AnOrthographicCameraMovedSidewaysMovesEverySurfaceAlike) {
     pano.panoramic = true;
     const Image none = camera_vectors(pano, &moved, nullptr, depth, DepthKind::RayFromNearPlane);
     for (float v : none.data) EXPECT_TRUE(std::isnan(v));
+}
+
+// An equirectangular camera turned about its vertical axis moves every surface, however far,
+// by the angle over the longitudes the image spans, times its width, and none up or down.
+// Tipped up about its x axis instead, it moves them up or down.
+TEST(CameraMotion, AnEquirectangularCameraTurnedAboutItsVerticalAxisMovesEverySurfaceAlike) {
+    Camera c;
+    c.world = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
+    c.projection = {2, 0, 0, 0, 0, 2, 0, 0, 0, 0, -1.0002, -0.20002, 0, 0, -1, 0};  // near 0.1
+    c.panoramic = true;
+    c.equirectangular = Camera::Equirectangular{-1.0, 1.0, -0.5, 0.5};
+    ASSERT_TRUE(c.projects());
+    Image depth(W, H, 1, 3.0f);
+    for (size_t i = 0; i < depth.pixels(); i += 3) depth.plane(0)[i] = 30.0f;
+    const double a = 0.05;  // radians, turned from +x towards -z (+y the axis, to the left)
+    Camera turned = c;
+    turned.world = {std::cos(a), 0, std::sin(a), 0, 0, 1, 0, 0, -std::sin(a), 0, std::cos(a), 0, 0, 0, 0, 1};
+    for (DepthKind kind : {DepthKind::RayFromNearPlane, DepthKind::AlongAxis}) {
+        const Image m = camera_vectors(c, &turned, &turned, depth, kind);
+        for (size_t i = 0; i < m.pixels(); ++i) {
+            // Turned left, the camera sees everything further right: at a longitude a greater.
+            EXPECT_NEAR(m.plane(0)[i], a / 2.0 * W, 1e-3) << i;
+            EXPECT_NEAR(m.plane(1)[i], 0.0, 1e-3) << i;
+            EXPECT_NEAR(m.plane(2)[i], -a / 2.0 * W, 1e-3) << i;
+        }
+    }
+    // Tipped up about its x axis the latitudes change: a pixel on the centre column moves down
+    // the image by the angle over the latitudes it spans.
+    Camera tipped = c;
+    tipped.world = {1, 0, 0, 0, 0, std::cos(a), -std::sin(a), 0, 0, std::sin(a), std::cos(a), 0, 0, 0, 0, 1};
+    const Image t = camera_vectors(c, &tipped, nullptr, depth, DepthKind::AlongAxis);
+    const size_t centre = size_t(H / 2) * W + W / 2;
+    EXPECT_NEAR(t.plane(1)[centre], -a / 1.0 * H, 0.02);
+    EXPECT_NEAR(t.plane(0)[centre], 0.0, 0.02);
 }
 
 TEST(Reprojection, RejectsBadVectorsAndOtherSurfaces) {

@@ -30,6 +30,21 @@ std::optional<Camera> camera_of(const ExrFile& file) {
     const auto type = j.find("type");
     if (type != j.end() && !type->is_string()) return std::nullopt;
     c.panoramic = type != j.end() && type->get<std::string>() == "PANO";
+    const auto pano = j.find("panorama");
+    if (pano != j.end() && !pano->is_object()) return std::nullopt;
+    if (c.panoramic && pano != j.end() && pano->value("type", "") == "EQUIRECTANGULAR") {
+        double range[4];  // longitude min and max, latitude min and max
+        int k = 0;
+        for (const char* angle : {"longitude", "latitude"}) {
+            const auto a = pano->find(angle);
+            if (a == pano->end() || !a->is_array() || a->size() != 2 || !(*a)[0].is_number() || !(*a)[1].is_number())
+                return std::nullopt;
+            for (int end = 0; end < 2; ++end) range[k++] = (*a)[size_t(end)].get<double>();
+        }
+        for (double v : range)
+            if (!std::isfinite(v)) return std::nullopt;
+        c.equirectangular = Camera::Equirectangular{range[0], range[1], range[2], range[3]};
+    }
     return c;
 }
 

@@ -14,8 +14,11 @@ constexpr const char* kCameraNotePrefix = "cycles_filter.camera ";
 
 /// The file's camera: its Note attribute, kCameraNotePrefix and a JSON object of the
 /// row-major "world" and "projection" matrices (16 numbers each), "motion_blur" (true or
-/// false; absent: false) and "type", Blender's camera type (PERSP, ORTHO or PANO; absent: the
-/// projection tells). None where there is no such note, or it does not parse.
+/// false; absent: false), "type", Blender's camera type (PERSP, ORTHO or PANO; absent: the
+/// projection tells), and for a PANO camera "panorama": Cycles' "type" (EQUIRECTANGULAR,
+/// FISHEYE_EQUISOLID, ...) and, for an equirectangular one, its "longitude" and "latitude"
+/// ranges ([min, max] in radians; Camera::Equirectangular). None where there is no such note,
+/// or it does not parse.
 std::optional<Camera> camera_of(const ExrFile& file);
 
 }  // namespace lf

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <utility>
 
 namespace lf {
@@ -40,27 +41,53 @@ bool invert(const Matrix& a, Matrix& inv) {
     return true;
 }
 
-// A camera that sees world points: world to camera, and the projection.
+// A camera that sees world points: world to camera, and the projection or the panorama.
 struct Viewer {
     Matrix to_camera, projection;
+    std::optional<Camera::Equirectangular> panorama;
     bool ok = false;
 };
 Viewer viewer_of(const Camera* c) {
     Viewer v;
-    if (c && c->projects() && invert(c->world, v.to_camera)) v.projection = c->projection, v.ok = true;
+    if (c && c->projects() && invert(c->world, v.to_camera)) {
+        v.projection = c->projection, v.ok = true;
+        if (c->equirectangular_panorama()) v.panorama = c->equirectangular;
+    }
     return v;
+}
+
+// The camera-space direction of longitude `lon` and latitude `lat` (Camera::Equirectangular).
+void equirectangular_direction(double lon, double lat, double out[3]) {
+    out[0] = std::sin(lon) * std::cos(lat), out[1] = std::sin(lat), out[2] = -std::cos(lon) * std::cos(lat);
+}
+
+// Where camera-space point c lands in the image of panorama e, as a fraction of its width
+// (u, from the left) and height (v, from the bottom); false at the camera's origin.
+bool equirectangular_position(const Camera::Equirectangular& e, const double c[3], double& u, double& v) {
+    const double across = std::sqrt(c[0] * c[0] + c[2] * c[2]);
+    if (!(across > 0.0 || c[1] != 0.0)) return false;
+    u = (std::atan2(c[0], -c[2]) - e.longitude_min) / (e.longitude_max - e.longitude_min);
+    v = (std::atan2(c[1], across) - e.latitude_min) / (e.latitude_max - e.latitude_min);
+    return true;
 }
 
 // Where world point p lands in pixels (x right, rows down, pixel centres at integers) of a
 // W x H image seen by v; false behind the camera, or so far outside the image that the
 // motion would not fit a float (reprojection rejects a motion that long anyway).
 bool project(const Viewer& v, const double p[3], int W, int H, double& x, double& row) {
-    double c[4], clip[4];
+    double c[4];
     transform(v.to_camera, p, c);
-    transform(v.projection, c, clip);
-    if (!(clip[3] > 1e-9)) return false;
-    x = (clip[0] / clip[3] + 1.0) * 0.5 * W - 0.5;
-    row = (1.0 - clip[1] / clip[3]) * 0.5 * H - 0.5;
+    if (v.panorama) {
+        double u, up;
+        if (!equirectangular_position(*v.panorama, c, u, up)) return false;
+        x = u * W - 0.5, row = (1.0 - up) * H - 0.5;
+    } else {
+        double clip[4];
+        transform(v.projection, c, clip);
+        if (!(clip[3] > 1e-9)) return false;
+        x = (clip[0] / clip[3] + 1.0) * 0.5 * W - 0.5;
+        row = (1.0 - clip[1] / clip[3]) * 0.5 * H - 0.5;
+    }
     constexpr double kFar = 1e7;
     return std::abs(x) < kFar && std::abs(row) < kFar;
 }
@@ -77,25 +104,50 @@ bool Camera::orthographic() const {
            projection[15] == 1.0 && projection[0] != 0.0 && projection[5] != 0.0 && projection[10] != 0.0;
 }
 
+bool Camera::equirectangular_panorama() const {
+    const Equirectangular* e = equirectangular ? &*equirectangular : nullptr;
+    return panoramic && e && e->longitude_max > e->longitude_min && e->latitude_max > e->latitude_min &&
+           projection[14] == -1.0 && projection[10] != 1.0;  // the near plane from the matrix
+}
+
 namespace {
 
 // The near clip plane's distance: OpenGL's perspective P22 = (f + n) / (n - f), P23 = 2 f n /
-// (n - f); orthographic P22 = -2 / (f - n), P23 = -(f + n) / (f - n).
+// (n - f); orthographic P22 = -2 / (f - n), P23 = -(f + n) / (f - n). Blender gives a panoramic
+// camera a perspective matrix with its clip planes.
 double near_plane(const Camera& c) {
     const std::array<double, 16>& P = c.projection;
-    return c.perspective() ? P[11] / (P[10] - 1.0) : (P[11] + 1.0) / P[10];
+    return c.orthographic() ? (P[11] + 1.0) / P[10] : P[11] / (P[10] - 1.0);
+}
+
+// How a camera sees, found once per image.
+enum class Projection { Perspective, Orthographic, Equirectangular };
+Projection projection_of(const Camera& c) {
+    return c.equirectangular_panorama() ? Projection::Equirectangular
+           : c.orthographic()           ? Projection::Orthographic
+                                        : Projection::Perspective;
 }
 
 // The camera-space point of pixel (x, row)'s surface at depth d (what `kind` measures), through
-// c (`orthographic`: c.orthographic(), found once per image).
+// c, which sees by `projection`.
 // Perspective: along the ray through the pixel's centre (ndc = P00 xc / -zc - P02 at z = -1),
 // which starts on the near plane. Orthographic: from the pixel's point on the near plane
-// (ndc = P00 xc + P03) along the camera's axis.
-void surface_point(const Camera& c, bool orthographic, int x, int row, int W, int H, double d, DepthKind kind,
+// (ndc = P00 xc + P03) along the camera's axis. Equirectangular: along the direction of the
+// pixel's centre, from the near plane's distance (Denoising Depth) or the origin (Z).
+void surface_point(const Camera& c, Projection projection, int x, int row, int W, int H, double d, DepthKind kind,
                    double near, double out[3]) {
     const std::array<double, 16>& P = c.projection;
     const double nx = (x + 0.5) / W * 2.0 - 1.0, ny = 1.0 - (row + 0.5) / H * 2.0;
-    if (orthographic) {
+    if (projection == Projection::Equirectangular) {
+        const Camera::Equirectangular& e = *c.equirectangular;
+        const double u = (x + 0.5) / W, v = 1.0 - (row + 0.5) / H;
+        equirectangular_direction(e.longitude_min + u * (e.longitude_max - e.longitude_min),
+                                  e.latitude_min + v * (e.latitude_max - e.latitude_min), out);
+        const double t = kind == DepthKind::RayFromNearPlane ? near + d : d;
+        for (int k = 0; k < 3; ++k) out[k] *= t;
+        return;
+    }
+    if (projection == Projection::Orthographic) {
         out[0] = (nx - P[3]) / P[0], out[1] = (ny - P[7]) / P[5];
         out[2] = -(kind == DepthKind::RayFromNearPlane ? near + d : d);
         return;
@@ -116,14 +168,14 @@ Image camera_vectors(const Camera& here, const Camera* previous, const Camera* n
     if (!here.projects()) return out;
     const Viewer before = viewer_of(previous), after = viewer_of(next);
     const double near = near_plane(here);
-    const bool orthographic = here.orthographic();
+    const Projection projection = projection_of(here);
     tbb::parallel_for(0, H, [&](int row) {
         for (int x = 0; x < W; ++x) {
             const size_t i = size_t(row) * W + x;
             const double d = depth.plane(0)[i];
             if (!(d > 0.0) || !std::isfinite(d)) continue;
             double cam[3];
-            surface_point(here, orthographic, x, row, W, H, d, kind, near, cam);
+            surface_point(here, projection, x, row, W, H, d, kind, near, cam);
             double world[4];
             transform(here.world, cam, world);
             double px, prow;

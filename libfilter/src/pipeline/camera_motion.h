@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <optional>
 
 #include "core/image.h"
 
@@ -19,20 +20,31 @@ struct Camera {
     /// zeros, which is no motion and must not be read as one.
     bool motion_blur = false;
     /// A panoramic camera (Blender's PANO): its projection matrix is a perspective one's, which
-    /// is not how it sees, so no motion is taken from it.
+    /// is not how it sees. Only an equirectangular one is followed, by the range below; the
+    /// matrix still gives the near clip plane.
     bool panoramic = false;
+    /// Cycles' equirectangular panorama: the longitudes and latitudes (radians) that the image
+    /// spans, left to right and bottom to top, in the camera's own frame: longitude 0 and
+    /// latitude 0 look down its -z, longitude grows towards its +x, latitude towards its +y.
+    struct Equirectangular {
+        double longitude_min, longitude_max, latitude_min, latitude_max;
+    };
+    std::optional<Equirectangular> equirectangular;
     /// Perspective: the projection's last row is (0, 0, -1, 0).
     bool perspective() const;
     /// Orthographic: the projection's last row is (0, 0, 0, 1).
     bool orthographic() const;
-    /// The cameras camera_vectors follows: perspective or orthographic, not panoramic.
-    bool projects() const { return perspective() || orthographic(); }
+    /// A panoramic camera whose range is given, as a span of each angle greater than 0.
+    bool equirectangular_panorama() const;
+    /// The cameras camera_vectors follows: perspective, orthographic or equirectangular.
+    bool projects() const { return perspective() || orthographic() || equirectangular_panorama(); }
 };
 
 /// What a depth plane measures. Cycles' Denoising Depth (0 where nothing was hit) is the
 /// length of the pixel's ray from where it starts, on the near clip plane (checked against
 /// the Vector pass of a Blender 3.4 render: docs/temporal.md); its Depth (Z) pass is the
-/// distance from the camera along its axis.
+/// distance from the camera along its axis (a panoramic camera's: from its origin, along the
+/// ray).
 enum class DepthKind { RayFromNearPlane, AlongAxis };
 
 /// A Vector pass (4 planes, the convention of reprojection.h) for a still scene: per pixel of
@@ -41,7 +53,9 @@ enum class DepthKind { RayFromNearPlane, AlongAxis };
 /// pixel with no depth, or whose point lies behind the other camera, are NaN: not a motion;
 /// all of it where `here` does not project. A perspective camera's pixel looks along its ray
 /// from the centre of projection; an orthographic one's along the camera's axis, from its
-/// place on the near plane. Rows run in parallel.
+/// place on the near plane; an equirectangular one's from the camera's origin along the
+/// direction of its longitude and latitude at the pixel's centre, its ray starting at the near
+/// plane's distance. Rows run in parallel.
 Image camera_vectors(const Camera& here, const Camera* previous, const Camera* next, const Image& depth, DepthKind kind);
 
 }  // namespace lf

@@ -386,11 +386,14 @@ std::string motion_of(const FrameWindow& w, const Image& vector, const Guides& h
 
 const char* kNoVector = "no Vector pass: the frame is denoised alone (render with Passes > Data > Vector on and "
                         "motion blur off, or with the add-on, which writes each frame's camera for motion blur)";
-const char* kPanoramic = "no Vector pass, and the camera is panoramic, whose motion its matrices do not give: the "
-                         "frame is denoised alone (render with motion blur off for a Vector pass)";
+const char* kPanoramic = "no Vector pass, and the camera is a panoramic one that is not equirectangular (fisheye or "
+                         "mirror ball), whose motion is not followed: the frame is denoised alone (render with "
+                         "motion blur off for a Vector pass)";
 
 // The warning for a frame that no motion reprojects.
-const char* no_motion(const FrameWindow& w) { return w.camera && w.camera->panoramic ? kPanoramic : kNoVector; }
+const char* no_motion(const FrameWindow& w) {
+    return w.camera && w.camera->panoramic && !w.camera->projects() ? kPanoramic : kNoVector;
+}
 
 const char* kByCamera = "no Vector pass: the neighbours reprojected by the cameras in the frames' headers and this "
                         "frame's depth (right for what stands still; a moving object's samples are left out where "
