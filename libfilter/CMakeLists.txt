@@ -14,7 +14,7 @@ add_library(filter_core STATIC
   src/cycles/exr_io.cpp
   src/cycles/half_renders.cpp
   src/cycles/output_layout.cpp
-  src/cycles/camera_note.cpp
+  src/cycles/header_note.cpp
   src/cycles/oiio_module.cpp
   src/pipeline/guides.cpp
   src/pipeline/half_variance.cpp

@@ -41,6 +41,7 @@ def parse_args():
     p.add_argument("--stereo", action="store_true", help="render left and right views")
     p.add_argument("--sample-offset", type=int, default=0,
                    help="skip this many samples of the sequence (Cycles' sample_offset)")
+    p.add_argument("--seed", type=int, default=0, help="Cycles' seed (with --frames: animated from it)")
     p.add_argument("--motion-blur", action="store_true",
                    help="with --frames: motion blur on (Cycles then writes no Vector pass)")
     p.add_argument("--frames", metavar="A-B",
@@ -104,7 +105,7 @@ def main():
     scenes.build(args.scene)
     spps = [int(s) for s in args.spp.split(",") if s]
     depth = '16' if args.half else '32'
-    scenes.configure_render(spps[0], args.res, light_passes=not args.no_light_passes,
+    scenes.configure_render(spps[0], args.res, light_passes=not args.no_light_passes, seed=args.seed,
                             float_depth=depth)
     set_projection(args.camera)
     if args.width:
@@ -139,9 +140,12 @@ def main():
             jobs.append((args.reference, 0, os.path.join(folder, "reference.exr")))
     elif not args.save_blend:
         sys.exit("render.py: give --out or --out-dir")
+    note = add_on_module("header_note")
     for n, offset, path in jobs:
         bpy.context.scene.cycles.samples = n
         bpy.context.scene.cycles.sample_offset = offset
+        if args.halves or offset:  # which samples it holds, as the add-on writes for halves
+            note.write_samples(bpy.context.scene, offset, n)
         render_to(path)
 
 
@@ -161,7 +165,7 @@ def render_frames(args):
     """Frames A-B of the animation at the first --spp, with the Vector pass Cycles writes
     only without motion blur, and a seed per frame: the same seed every frame repeats one
     noise pattern, which a window of frames cannot average away. Each frame's camera goes
-    into its header (the add-on's camera_note), for --motion-blur's frames without vectors."""
+    into its header (the add-on's header_note), for --motion-blur's frames without vectors."""
     first, last = (int(v) for v in args.frames.split("-"))
     if not args.out or "#" not in args.out:
         sys.exit("render.py: --frames needs --out with a '#' pattern, such as DIR/moving_####.exr")
@@ -171,9 +175,9 @@ def render_frames(args):
         turn_camera(scene, first, last, math.radians(args.turn))
     scene.render.use_motion_blur = args.motion_blur  # Cycles writes no Vector pass with it
     bpy.context.view_layer.use_pass_vector = True
-    camera_note = add_on_module("camera_note")  # each frame's camera, for a render without vectors
+    note = add_on_module("header_note")  # each frame's camera, for a render without vectors
     bpy.app.handlers.frame_change_post.append(
-        lambda scene, depsgraph=None: camera_note.write(scene, bpy.context.evaluated_depsgraph_get()))
+        lambda scene, depsgraph=None: note.write_camera(scene, bpy.context.evaluated_depsgraph_get()))
     scene.cycles.use_animated_seed = True
     scene.cycles.samples = int(args.spp.split(",")[0])
     os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)

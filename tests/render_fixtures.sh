@@ -46,6 +46,8 @@ rf() {  # rf PATTERN FIRST LAST ARGS...: render frames FIRST-LAST as PATTERN (##
   [ -s "$out/$last_file" ] || { echo "blender wrote no $out/$last_file"; cat "$out/${pattern%%#*}frames.log"; exit 1; }
 }
 rh fog_4spp --scene fog --res 64 --spp 4
+r fog_4spp_seed1_B.exr --scene fog --res 64 --spp 2 --sample-offset 2 --seed 1  # a B half of another seed
+r fog_4spp_late_B.exr --scene fog --res 64 --spp 2 --sample-offset 4  # samples 4-5: not B's run
 rh box_16spp --scene box --res 96 --spp 16
 rf "moving_####.exr" 1 3 --scene moving --res 64 --spp 4
 rf "moving_ref_####.exr" 2 2 --scene moving --res 64 --spp 256

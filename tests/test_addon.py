@@ -155,7 +155,7 @@ class Addon(unittest.TestCase):
         for f in (1, 2, 3):
             info = subprocess.run(["iinfo", "-v", w(f"blur_000{f}.exr")], capture_output=True, text=True).stdout
             note = next(l for l in info.splitlines() if l.strip().startswith("Note:"))
-            self.assertIn("cycles_filter.camera", note)
+            self.assertIn('cycles_filter {\\"world\\":[', note)
             self.assertIn('motion_blur\\":true}', note)  # whole
             notes.append(note)
         self.assertEqual(len(set(notes)), 3)  # a camera per frame, as it turns
@@ -208,7 +208,8 @@ class Addon(unittest.TestCase):
         # 0 and 2): the halves, their whole render and its denoised image are written; the
         # denoise uses the variance the halves measure.
         r = blender(w("scene.blend"), "--addons", "cycles_filter", "-o", w("halves_####"), "--python-expr",
-                    "import cycles_filter; cycles_filter.render_halves()")
+                    "import bpy, cycles_filter; cycles_filter.render_halves(); r = bpy.context.scene.render; "
+                    "print('note after:', repr(r.stamp_note_text), r.use_stamp_note)")
         out = r.stdout + r.stderr
         self.assertEqual(r.returncode, 0, out)
         for f in (1, 2):
@@ -220,6 +221,10 @@ class Addon(unittest.TestCase):
         self.assertNotIn("error", out.replace("sample_offset", ""))
         hdr = lambda p: subprocess.run(["iinfo", "-v", p], capture_output=True, text=True).stdout
         self.assertIn('cycles.ViewLayer.samples: "2"', hdr(w("halves_0001_A.exr")))
+        # Each half's note says which samples it holds; the scene's own note comes back after.
+        for half, offset in (("A", 0), ("B", 2)):
+            self.assertIn(f'\\"offset\\":{offset},\\"count\\":2', hdr(w(f"halves_0001_{half}.exr")))
+        self.assertIn("note after: '' False", out)
         self.assertIn('cycles.ViewLayer.samples: "4"', hdr(w("halves_0001.exr")))
         self.assertIn("ViewLayer.Noisy Image.R", channels(w("halves_0001.denoised.exr")))
         self.assertLess(relmse(w("halves_0001.denoised.exr"), w("ref_0001.exr")),

@@ -45,6 +45,8 @@ class Halves(unittest.TestCase):
         self.assertEqual(rep["render"]["samples"], "4")  # the whole render's: 2 + 2
         hdr = subprocess.run(["iinfo", "-v", out("fog.exr")], capture_output=True, text=True).stdout
         self.assertIn('cycles.ViewLayer.samples: "4"', hdr)
+        # Its note holds the halves' samples together (render.py writes the add-on's note).
+        self.assertIn('\\"samples\\":{\\"animated_seed\\":false,\\"count\\":4,\\"offset\\":0,\\"seed\\":0}', hdr)
         # The passes the output carries over are the 4-spp render's: the mean of the halves,
         # the light passes weighted by their colours, the depth of the first sample.
         full = fx("fog_4spp.exr")
@@ -141,14 +143,19 @@ class Halves(unittest.TestCase):
 
     def test_refused_halves(self):
         a, b = fx("fog_4spp_A.exr"), fx("fog_4spp_B.exr")
-        twin = out("fog_4spp_A_copy.exr")
+        twin, plain_twin = out("fog_4spp_A_copy.exr"), out("box_4spp_copy.exr")
         shutil.copyfile(a, twin)
+        shutil.copyfile(fx("box_4spp.exr"), plain_twin)  # no note: told apart by their pixels
         cases = [
             ((a, a), "the same file given as both halves"),
             ((a, fx("box_16spp_B.exr")), "halves of different sizes"),
             ((a, fx("fog_4spp.exr")), "halves of different sample counts"),
             ((a, fx("two_layers.exr")), "halves with different channels"),
-            ((a, twin), "the halves hold the same samples"),
+            ((fx("box_4spp.exr"), plain_twin), "the halves hold the same samples"),
+            # Their headers' notes say which samples each holds.
+            ((a, twin), "halves rendered from the same sample offset (0)"),
+            ((a, fx("fog_4spp_seed1_B.exr")), "halves of different seeds (0 and 1)"),
+            ((a, fx("fog_4spp_late_B.exr")), "halves that are not one run of samples (2 from sample 0, 2 from sample 4)"),
         ]
         for (x, y), why in cases:
             before = read_bytes(y)

@@ -41,7 +41,7 @@ import time
 import bpy
 from bpy.app.handlers import persistent
 
-from . import binding, camera_note, halves, scene_passes, window
+from . import binding, halves, header_note, scene_passes, window
 
 FILTERS = [
     ("auto", "Auto", "Per light layer, a filter sized to the noise measured in it"),
@@ -285,7 +285,7 @@ def on_frame_change(scene, *args):
     cameras instead."""
     if uses_frames(scene) and scene.render.use_motion_blur:
         try:
-            if not camera_note.write(scene, bpy.context.evaluated_depsgraph_get()):
+            if not header_note.write_camera(scene, bpy.context.evaluated_depsgraph_get()):
                 log("warning: the render's stamp note is the scene's own: no camera written, so frames "
                     "under motion blur are denoised alone")
         except Exception as e:  # never break the render

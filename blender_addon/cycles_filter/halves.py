@@ -15,6 +15,8 @@ import time
 
 import bpy
 
+from . import header_note
+
 # True while render_halves renders: the add-on's render_write handler leaves the halves alone.
 active = [False]
 
@@ -23,11 +25,15 @@ def frames_of(scene, animation):
     return list(range(scene.frame_start, scene.frame_end + 1, scene.frame_step)) if animation else [scene.frame_current]
 
 
-def render_half(scene, path, samples, offset):
-    """One half: `samples` samples from `offset`, written to `path`; returns its seconds."""
+def render_half(scene, path, samples, offset, log):
+    """One half: `samples` samples from `offset`, written to `path`, with its seed and offset
+    in its header's note (where the note is not the user's own); returns its seconds."""
     scene.cycles.samples = samples
     scene.cycles.sample_offset = offset
     scene.render.filepath = path
+    if not header_note.write_samples(scene, offset, samples):
+        log("warning: the render's stamp note is the scene's own: the halves' seeds and offsets are not "
+            "written into their headers, so cycles-filter cannot tell halves of two seeds apart")
     t0 = time.perf_counter()
     bpy.ops.render.render(write_still=True)
     return time.perf_counter() - t0
@@ -41,21 +47,21 @@ def render_frame(scene, frame, n, output, denoise, log):
     whole = scene.render.frame_path(frame=frame)
     stem = whole[:-4] if whole.lower().endswith(".exr") else whole
     a, b = stem + "_A.exr", stem + "_B.exr"
-    ta = render_half(scene, a, n // 2, 0)
-    tb = render_half(scene, b, n // 2, n // 2)
+    ta = render_half(scene, a, n // 2, 0, log)
+    tb = render_half(scene, b, n // 2, n // 2, log)
     log(f"rendered frame {frame} as two halves of {n // 2} samples: {ta:.2f} s + {tb:.2f} s")
     denoise(a, b, whole)
 
 
 def render_halves(scene, animation, denoise, configure, log):
     """Renders the frames (the scene's range, or the current frame) as halves; restores the
-    scene's samples, offset and output path after, whatever happens. Raises ValueError,
-    before any render, for a sample count that cannot be halved."""
+    scene's samples, offset, output path and stamp note after, whatever happens. Raises
+    ValueError, before any render, for a sample count that cannot be halved."""
     n = scene.cycles.samples
     if n < 2 or n % 2:
         raise ValueError(f"two halves need an even sample count of 2 or more, not {n}")
     r = scene.render
-    saved = (n, scene.cycles.sample_offset, r.filepath, scene.frame_current)
+    saved = (n, scene.cycles.sample_offset, r.filepath, scene.frame_current, r.use_stamp_note, r.stamp_note_text)
     configure(scene)
     active[0] = True
     try:
@@ -64,4 +70,5 @@ def render_halves(scene, animation, denoise, configure, log):
     finally:
         active[0] = False
         scene.cycles.samples, scene.cycles.sample_offset, r.filepath = saved[:3]
+        r.use_stamp_note, r.stamp_note_text = saved[4:]
         scene.frame_set(saved[3])

@@ -10,7 +10,7 @@
 #include <optional>
 #include <string>
 
-#include "cycles/camera_note.h"
+#include "cycles/header_note.h"
 #include "cycles/exr_io.h"
 #include "pipeline/camera_motion.h"
 #include "pipeline/reprojection.h"

@@ -9,7 +9,6 @@
 
 #include <tbb/task_arena.h>
 
-#include "cycles/camera_note.h"
 #include "pipeline/camera_motion.h"
 #include "pipeline/reprojection.h"
 #include "pipeline/statistics.h"
@@ -107,58 +106,6 @@ TEST(Reprojection, CatmullRomKeepsAHistoryFetchedFrameAfterFrame) {
     const float bilinear = contrast(Resample::Bilinear), sharp = contrast(Resample::CatmullRom);
     EXPECT_LT(bilinear, 0.3f);
     EXPECT_GT(sharp, 0.5f);
-}
-
-// The camera note of a header (camera_note.h): read where it is whole, refused otherwise.
-TEST(CameraNote, ReadWhereWholeAndRefusedOtherwise) {
-    auto file_with = [](const std::string& note) {
-        ExrFile f;
-        f.header.emplace_back("Note", note);
-        return f;
-    };
-    const std::string m16 = "[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]";
-    const std::string p16 = "[2,0,0,0, 0,2,0,0, 0,0,-1,-0.2, 0,0,-1,0]";
-    const std::string prefix = kCameraNotePrefix;
-    const auto c = camera_of(file_with(prefix + R"({"world": )" + m16 + R"(, "projection": )" + p16 +
-                                       R"(, "motion_blur": true})"));
-    ASSERT_TRUE(c);
-    EXPECT_EQ(c->world[0], 1.0);
-    EXPECT_EQ(c->projection[11], -0.2);
-    EXPECT_TRUE(c->motion_blur);
-    EXPECT_TRUE(c->perspective());
-    EXPECT_FALSE(c->panoramic);
-    // A panoramic camera's note carries a perspective matrix, which is not how it sees: it is
-    // followed only as an equirectangular one, by its range.
-    const std::string pano_note = prefix + R"({"world": )" + m16 + R"(, "projection": )" + p16 + R"(, "type": "PANO")";
-    const auto pano = camera_of(file_with(pano_note + "}"));
-    ASSERT_TRUE(pano);
-    EXPECT_TRUE(pano->panoramic);
-    EXPECT_FALSE(pano->projects());
-    const auto fisheye = camera_of(file_with(pano_note + R"(, "panorama": {"type": "FISHEYE_EQUIDISTANT"}})"));
-    ASSERT_TRUE(fisheye);
-    EXPECT_FALSE(fisheye->projects());
-    const auto equirect = camera_of(file_with(
-        pano_note + R"(, "panorama": {"type": "EQUIRECTANGULAR", "longitude": [-0.5, 0.5], "latitude": [-0.25, 0.3]}})"));
-    ASSERT_TRUE(equirect && equirect->equirectangular);
-    EXPECT_TRUE(equirect->projects());
-    EXPECT_FALSE(equirect->perspective());
-    EXPECT_EQ(equirect->equirectangular->longitude_min, -0.5);
-    EXPECT_EQ(equirect->equirectangular->latitude_max, 0.3);
-    for (const std::string& bad : {
-             std::string("a note of the user's own"),
-             prefix + "{not json",
-             prefix + R"({"world": [1, 2, 3], "projection": )" + p16 + "}",
-             prefix + R"({"world": )" + m16 + "}",
-             prefix + R"({"world": )" + m16 + R"(, "projection": )" + p16 + R"(, "motion_blur": "yes"})",
-             prefix + R"({"world": )" + m16 + R"(, "projection": )" + p16 + R"(, "type": 1})",
-             prefix + R"({"world": ["a",0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1], "projection": )" + p16 + "}",
-             pano_note + R"(, "panorama": 1})",
-             pano_note + R"(, "panorama": {"type": "EQUIRECTANGULAR", "longitude": [-0.5, 0.5]}})",
-             pano_note + R"(, "panorama": {"type": "EQUIRECTANGULAR", "longitude": [-0.5], "latitude": [0, 1]}})",
-             pano_note + R"(, "panorama": {"type": "EQUIRECTANGULAR", "longitude": ["a", 1], "latitude": [0, 1]}})",
-         })
-        EXPECT_FALSE(camera_of(file_with(bad))) << bad;
-    EXPECT_FALSE(camera_of(ExrFile{}));
 }
 
 // A still camera sees every surface where it was: zero motion; a camera that is not given

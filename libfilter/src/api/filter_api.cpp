@@ -14,7 +14,7 @@
 #include "api/errors.h"
 #include "api/handles.h"
 #include "api/report.h"
-#include "cycles/camera_note.h"
+#include "cycles/header_note.h"
 #include "core/buffer_pool.h"
 
 using namespace lf::api;

@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "cycles/exr_io.h"
+#include "cycles/header_note.h"
 
 namespace lf {
 namespace {
@@ -35,6 +36,25 @@ bool first_sample_only(const ExrChannel& c) {
 
 Error halves_error(const ExrFile& a, const ExrFile& b, const std::string& why) {
     return Error(Error::Kind::Io, a.path + " and " + b.path + ": " + why);
+}
+
+// Where both headers' notes say which samples they hold (the add-on's halves, header_note.h):
+// one seed (animated or not), and consecutive runs of the sequence it gives, one after the
+// other. Halves of two seeds are independent renders, but their mean is not the frame's
+// N-sample render, which is what a pipeline renders halves in its place for.
+void check_sample_ranges(const ExrFile& a, const ExrFile& b) {
+    const std::optional<SampleRange> sa = samples_of(a), sb = samples_of(b);
+    if (!sa || !sb) return;
+    auto seed = [](const SampleRange& r) { return std::to_string(r.seed) + (r.animated_seed ? " animated" : ""); };
+    if (sa->seed != sb->seed || sa->animated_seed != sb->animated_seed)
+        throw halves_error(a, b, "halves of different seeds (" + seed(*sa) + " and " + seed(*sb) +
+                                     "): their mean is not one render of the frame");
+    if (sa->offset == sb->offset)
+        throw halves_error(a, b, "halves rendered from the same sample offset (" + std::to_string(sa->offset) + ")");
+    if (sa->offset + sa->count != sb->offset && sb->offset + sb->count != sa->offset)
+        throw halves_error(a, b, "halves that are not one run of samples (" + std::to_string(sa->count) +
+                                     " from sample " + std::to_string(sa->offset) + ", " + std::to_string(sb->count) +
+                                     " from sample " + std::to_string(sb->offset) + ")");
 }
 
 }  // namespace
@@ -110,6 +130,13 @@ std::vector<std::pair<std::string, std::string>> whole_render_attributes(const E
         } catch (const std::exception&) {  // absent or not a number: left as it is
         }
     }
+    // The note's samples: the halves' run together.
+    const std::optional<SampleRange> sa = samples_of(file), sb = samples_of(*file.second_half);
+    if (sa && sb) {
+        SampleRange whole = *sa;
+        whole.offset = std::min(sa->offset, sb->offset), whole.count = sa->count + sb->count;
+        if (std::string note = note_with_samples(file, whole); !note.empty()) out.emplace_back("Note", std::move(note));
+    }
     return out;
 }
 
@@ -141,6 +168,7 @@ void check_halves(const ExrFile& a, const ExrFile& b) {
             throw halves_error(a, b, "halves of different sample counts in layer '" + l.layer + "' (" +
                                          a.attribute(key) + " and " + b.attribute(key) + ")");
     }
+    check_sample_ranges(a, b);
 }
 
 namespace {

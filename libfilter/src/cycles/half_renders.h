@@ -46,12 +46,16 @@ void combine_halves(const std::vector<HalfCombine>& rules, const std::vector<flo
                     const std::vector<const float*>& b, const std::vector<float*>& diff, size_t begin, size_t end);
 
 /// The header attributes of the whole render that differ from half A's: each view layer's
-/// sample count ("cycles.<layer>.samples"), the sum of the halves'. `file` has its second_half.
+/// sample count ("cycles.<layer>.samples"), the sum of the halves', and where both halves'
+/// notes say which samples they hold (header_note.h), the note's, their run together. `file`
+/// has its second_half.
 std::vector<std::pair<std::string, std::string>> whole_render_attributes(const ExrFile& file);
 
 /// Throws Error (naming the files) unless `a` and `b` can be two halves of one render: two
 /// files, not one; the same size and channels; scanline images (as Blender writes them); the
-/// same frame, scene and sample count per view layer.
+/// same frame, scene and sample count per view layer; and where both headers say which
+/// samples they hold (the add-on's note, header_note.h), the same seed and one run of samples
+/// split in two, not the same samples twice.
 void check_halves(const ExrFile& a, const ExrFile& b);
 
 /// Throws Error (naming `full` and the halves) unless `full` is the whole render whose two
