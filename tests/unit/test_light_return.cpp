@@ -84,6 +84,33 @@ TEST(LightReturn, BlotchesOverTheInputsNoiseGoBackAtTheFineScales) {
     EXPECT_LT(relmse(out, clean), 0.5 * relmse(input, clean));  // the noise is not given back
 }
 
+// A mean over frames fetched bilinearly holds noise shared between neighbouring pixels. The
+// fine scales, which take the pixels to be independent, give part of it back to an output
+// that has none; the radius alone does not, so a window's light stage leaves them out.
+TEST(LightReturn, TheFineScalesLeftOutGiveBackNoNoiseSharedBetweenPixels) {
+    constexpr int kSize = 64;
+    Image clean(kSize, kSize, 3, 0.5f), white(kSize, kSize, 3), input(kSize, kSize, 3);
+    std::mt19937 rng(5);
+    std::normal_distribution<float> noise(0.0f, 0.04f);
+    for (float& v : white.data) v = noise(rng);
+    for (int c = 0; c < 3; ++c)  // each pixel the mean of a 2x2 block of the white noise
+        for (int y = 0; y < kSize; ++y)
+            for (int x = 0; x < kSize; ++x) {
+                const int x1 = std::min(x + 1, kSize - 1), y1 = std::min(y + 1, kSize - 1);
+                input.at(c, x, y) = 0.5f + 0.25f * (white.at(c, x, y) + white.at(c, x1, y) + white.at(c, x, y1) +
+                                                    white.at(c, x1, y1));
+            }
+    Image with_fine = clean, without = clean;  // a filter that took all the noise out
+    return_light(with_fine, input, 4);
+    const LightReturn lr = return_light(without, input, 4, false);
+    EXPECT_NEAR(lr.balance, 0.0, 1e-6);
+    RecordProperty("relmse_with_fine", std::to_string(relmse(with_fine, clean)));
+    RecordProperty("relmse_without", std::to_string(relmse(without, clean)));
+    RecordProperty("relmse_input", std::to_string(relmse(input, clean)));
+    EXPECT_LT(relmse(without, clean), 0.5 * relmse(with_fine, clean));
+    EXPECT_LT(relmse(without, clean), 0.1 * relmse(input, clean));
+}
+
 TEST(LightReturn, HoldsBackABrokenSample) {
     Image input(32, 32, 3, 1.0f);
     for (int c = 0; c < 3; ++c) input.at(c, 16, 16) = 1e30f;

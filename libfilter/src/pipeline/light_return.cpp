@@ -340,7 +340,7 @@ Buffer filter_error_share(const Doubles& res, const Image& output, int r, int wi
 
 }  // namespace
 
-LightReturn return_light(Image& denoised, const Image& input, int radius) {
+LightReturn return_light(Image& denoised, const Image& input, int radius, bool fine) {
     LightReturn lr;
     lr.input_total = total(input);
     const int W = denoised.width, H = denoised.height;
@@ -354,7 +354,7 @@ LightReturn return_light(Image& denoised, const Image& input, int radius) {
         const Image guide = return_guide(denoised, input);
         // First the fine scales, each the share of the residual that is the filters' error;
         // then all that is left at the radius, and what that could not return wider.
-        for (int scale : fine_scales(radius)) {
+        for (int scale : fine ? fine_scales(radius) : std::vector<int>()) {
             const Buffer share = filter_error_share(res, denoised, scale, radius);
             return_at(denoised, guide, res, scale, returned, &share);
         }

@@ -31,7 +31,11 @@ struct LightReturn {
 /// its light; what a neighbourhood cannot take at the radius goes back at twice and four times
 /// it, and what is left then is held back (and counted): a broken sample is not light to give
 /// back.
+/// Without `fine`, the fine scales are left out: for an input that is a mean over frames, each
+/// of them fetched bilinearly at this frame's pixels, so that its noise is shared between
+/// neighbouring pixels and the fine scales' estimate of it (which takes the pixels to be
+/// independent) is too low: they would give back noise as the filters' error.
 /// radius 0 returns nothing. RGB only; the same result for any thread count.
-LightReturn return_light(Image& denoised, const Image& input, int radius);
+LightReturn return_light(Image& denoised, const Image& input, int radius, bool fine = true);
 
 }  // namespace lf

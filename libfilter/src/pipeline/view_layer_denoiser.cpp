@@ -762,7 +762,9 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     res.noisy = std::move(in.px.at(res.plan.source));
     timer.stage("recombine");
 
-    res.light = return_light(res.denoised, light_of.empty() ? res.noisy : light_of, s.light_radius);
+    // The window's input is a mean of reprojected frames: no fine scales (light_return.h).
+    res.light = light_of.empty() ? return_light(res.denoised, res.noisy, s.light_radius)
+                                 : return_light(res.denoised, light_of, s.light_radius, false);
     timer.stage("light");
     progress.report(1.0);
     timer.finish();
