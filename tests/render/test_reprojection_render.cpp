@@ -157,7 +157,7 @@ struct CameraOnARender {
     // The median error from the Denoising Depth, recorded as `what`.
     double median(const Camera& c, DepthKind kind, const char* what) const {
         const std::vector<double> e = errors(c, here.guides.depth, kind);
-        const double m = e[e.size() / 2];
+        const double m = e.empty() ? 0.0 : e[e.size() / 2];
         testing::Test::RecordProperty(what, std::to_string(m));
         return m;
     }
@@ -178,6 +178,8 @@ double expect_matches_the_vector_pass(const CameraOnARender& r, size_t pixels, d
     EXPECT_LT(m, median) << "median |camera - Vector pass| " << m << " px";
     EXPECT_LT(p, p80) << "80th percentile " << p << " px";
     const std::vector<double> z_err = r.errors(r.camera(), r.z, z_kind);
+    EXPECT_FALSE(z_err.empty()) << "no hit in the Z pass";
+    if (z_err.empty()) return m;
     testing::Test::RecordProperty("median_px_z_pass", std::to_string(z_err[z_err.size() / 2]));
     EXPECT_LT(z_err[z_err.size() / 2], z_median);
     return m;
