@@ -67,8 +67,9 @@ std::optional<Camera> camera_of(const ExrFile& file) {
 
 std::optional<SampleRange> samples_of(const ExrFile& file) {
     const nlohmann::json j = note_of(file);
-    const auto s = j.is_object() ? j.find("samples") : j.end();
-    if (!j.is_object() || s == j.end() || !s->is_object()) return std::nullopt;
+    if (!j.is_object()) return std::nullopt;
+    const auto s = j.find("samples");
+    if (s == j.end() || !s->is_object()) return std::nullopt;
     SampleRange r;
     for (const auto& [key, v] : {std::pair{"seed", &r.seed}, std::pair{"offset", &r.offset}, std::pair{"count", &r.count}}) {
         const auto it = s->find(key);

@@ -762,9 +762,9 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     res.noisy = std::move(in.px.at(res.plan.source));
     timer.stage("recombine");
 
-    // The window's input is a mean of reprojected frames: no fine scales (light_return.h).
-    res.light = light_of.empty() ? return_light(res.denoised, res.noisy, s.light_radius)
-                                 : return_light(res.denoised, light_of, s.light_radius, false);
+    // A window's input is a mean of reprojected frames: no fine scales (light_return.h).
+    const bool alone = light_of.empty();
+    res.light = return_light(res.denoised, alone ? res.noisy : light_of, s.light_radius, alone);
     timer.stage("light");
     progress.report(1.0);
     timer.finish();
