@@ -37,6 +37,7 @@ lf_gtest(unit test_regression filter_core)
 lf_gtest(unit test_exr_zip filter_core)
 lf_gtest(unit test_reprojection filter_core)
 lf_gtest(unit test_header_note filter_core)
+lf_gtest(unit test_buffer_pool filter_core)
 lf_gtest(unit test_parameter_api libfilter::filter)
 
 # docs/api.md is what the library lists (cycles-filter params --markdown).

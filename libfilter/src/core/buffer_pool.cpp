@@ -1,11 +1,12 @@
-// The buffer pool (buffer_pool.h): huge-page-aligned blocks, kept between uses up to a cap.
+// The buffer pool (buffer_pool.h): huge-page-aligned mappings, kept between uses up to a cap,
+// split and joined so that a block once faulted in serves requests of any size.
 #include "core/buffer_pool.h"
 
 #include <sys/mman.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <cstdlib>
+#include <cstdint>
 #include <map>
 #include <mutex>
 
@@ -24,11 +25,24 @@ size_t pool_cap() {
     return cap;
 }
 
+// The kept blocks, by address (to join neighbours) and by size (to find the best fit).
 struct Pool {
     std::mutex mutex;
-    std::multimap<size_t, void*> free;      // block size -> block
-    std::map<void*, size_t> size_of;        // every live or kept block -> its size
+    std::map<char*, size_t> by_address;
+    std::multimap<size_t, char*> by_size;
     size_t kept = 0;
+
+    void keep(char* block, size_t size) {
+        by_address.emplace(block, size);
+        by_size.emplace(size, block);
+        kept += size;
+    }
+    void take(std::map<char*, size_t>::iterator it) {
+        auto [first, last] = by_size.equal_range(it->second);
+        by_size.erase(std::find_if(first, last, [&](const auto& kv) { return kv.second == it->first; }));
+        kept -= it->second;
+        by_address.erase(it);
+    }
 };
 Pool& pool() {
     static Pool* p = new Pool;  // never destroyed: buffers may be freed during exit
@@ -36,66 +50,88 @@ Pool& pool() {
 }
 size_t rounded(size_t bytes) { return (bytes + kHuge - 1) / kHuge * kHuge; }
 
+// A new mapping of `size` bytes on a 2 MiB boundary (the slack either side unmapped).
+char* map_new(size_t size) {
+    void* p = mmap(nullptr, size + kHuge, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) throw std::bad_alloc();
+    char* base = static_cast<char*>(p);
+    char* block = reinterpret_cast<char*>((reinterpret_cast<uintptr_t>(base) + kHuge - 1) / kHuge * kHuge);
+    if (block > base) munmap(base, size_t(block - base));
+    if (block + size < base + size + kHuge) munmap(block + size, size_t(base + size + kHuge - (block + size)));
+    madvise(block, size, MADV_HUGEPAGE);
+    return block;
+}
+
+// A kept block grown (or moved) to `size`: its pages are kept, only the rest is faulted in.
+// Null where the kernel cannot (the block spans mappings it would not join).
+char* grow(char* block, size_t old_size, size_t size) {
+    void* p = mremap(block, old_size, size, MREMAP_MAYMOVE);
+    if (p == MAP_FAILED) return nullptr;
+    madvise(p, size, MADV_HUGEPAGE);
+    return static_cast<char*>(p);
+}
+
 }  // namespace
 
 void* pool_allocate(size_t bytes) {
     const size_t size = rounded(bytes);
     Pool& p = pool();
+    char* larger = nullptr;
+    size_t larger_size = 0;
     {
         std::lock_guard<std::mutex> lock(p.mutex);
-        // A kept block up to a quarter larger serves too (a plane more or less), so that
-        // freed planes are reused rather than kept beside new ones.
-        auto it = p.free.lower_bound(size);
-        if (it != p.free.end() && it->first <= size + size / 4) {
-            void* block = it->second;
-            p.kept -= it->first;
-            p.free.erase(it);
+        // The smallest kept block that holds it, split: the rest stays kept.
+        auto fit = p.by_size.lower_bound(size);
+        if (fit != p.by_size.end()) {
+            char* block = fit->second;
+            const size_t block_size = fit->first;
+            p.take(p.by_address.find(block));
+            if (block_size > size) p.keep(block + size, block_size - size);
             return block;
         }
-        // None fits: give back kept blocks (the largest first) worth the new one, so that
-        // kept and live blocks together grow no larger than the live ones need. A block of
-        // the wrong size would only be faulted in again under a new address.
-        size_t freed = 0;
-        while (freed < size && !p.free.empty()) {
-            auto last = std::prev(p.free.end());
-            freed += last->first;
-            p.kept -= last->first;
-            p.size_of.erase(last->second);
-            std::free(last->second);
-            p.free.erase(last);
+        // None holds it: the largest is grown to it, outside the lock.
+        if (!p.by_size.empty()) {
+            larger = std::prev(p.by_size.end())->second;
+            larger_size = std::prev(p.by_size.end())->first;
+            p.take(p.by_address.find(larger));
         }
     }
-    void* block = std::aligned_alloc(kHuge, size);
-    if (!block) throw std::bad_alloc();
-    madvise(block, size, MADV_HUGEPAGE);
-    std::lock_guard<std::mutex> lock(p.mutex);
-    p.size_of[block] = size;
-    return block;
+    if (larger) {
+        if (char* block = grow(larger, larger_size, size)) return block;
+        munmap(larger, larger_size);
+    }
+    return map_new(size);
 }
 
-void pool_release(void* block, size_t) {
+void pool_release(void* released, size_t bytes) {
+    char* block = static_cast<char*>(released);
+    size_t size = rounded(bytes);
     Pool& p = pool();
-    {
-        std::lock_guard<std::mutex> lock(p.mutex);
-        const size_t size = p.size_of.at(block);
-        if (p.kept + size <= pool_cap()) {
-            p.free.emplace(size, block);
-            p.kept += size;
-            return;
-        }
-        p.size_of.erase(block);
+    std::lock_guard<std::mutex> lock(p.mutex);
+    if (p.kept + size > pool_cap()) {
+        munmap(block, size);
+        return;
     }
-    std::free(block);
+    // Joined with the kept blocks either side, so that a larger request fits again.
+    auto next = p.by_address.find(block + size);
+    if (next != p.by_address.end()) size += next->second, p.take(next);
+    auto after = p.by_address.lower_bound(block);
+    if (after != p.by_address.begin()) {
+        auto before = std::prev(after);
+        if (before->first + before->second == block) {
+            block = before->first, size += before->second;
+            p.take(before);
+        }
+    }
+    p.keep(block, size);
 }
 
 void trim_buffer_pool() {
     Pool& p = pool();
     std::lock_guard<std::mutex> lock(p.mutex);
-    for (auto& [size, block] : p.free) {
-        p.size_of.erase(block);
-        std::free(block);
-    }
-    p.free.clear();
+    for (const auto& [block, size] : p.by_address) munmap(block, size);
+    p.by_address.clear();
+    p.by_size.clear();
     p.kept = 0;
 }
 

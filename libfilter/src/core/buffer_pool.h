@@ -15,7 +15,10 @@ namespace lf {
 /// it, and huge pages also spare the TLB on the strided taps of the filters.
 /// Freed large blocks are kept in a pool and handed out again (faulted in already), until
 /// trim_buffer_pool() gives them back; the C API trims after every execute unless the caller
-/// asks it to keep them (keep_buffers).
+/// asks it to keep them (keep_buffers). A kept block serves a smaller request split (the
+/// rest stays kept), kept neighbours are joined, and a request larger than any kept block
+/// grows the largest (mremap): the planes of one denoise come and go in many sizes, and a
+/// block freed only to map a new one of another size would be faulted in again.
 void* pool_allocate(size_t bytes);
 void pool_release(void* p, size_t bytes);
 void trim_buffer_pool();
