@@ -463,6 +463,28 @@ TEST(WindowMean, ATermWhoseLightChangedIsLeftOutAloneTheOthersKept) {
     EXPECT_EQ(whole.valid[moved], 0);
 }
 
+TEST(WindowMean, ALightThatDidNotChangeIsNotChangedWhereItIsBlack) {
+    // Light on the left and the top, none elsewhere: in this frame an even light, in the
+    // neighbour samples of a wide range (1e-5 to 1e5, as a caustic beside a shadow). Where
+    // neither has light, both sides' means and spreads must be exactly 0: sums that carry the
+    // rounding of the light before them (a running sum, adding and taking away values 10
+    // orders apart) leave a mean a little off 0 against a spread of 0, and reject.
+    auto light = [](bool wide) {
+        return grey([wide](int x, int y) {
+            const float lit = wide ? 0.37f * std::pow(10.0f, float((x * 5 + y * 3) % 11 - 5)) : 1.0f;
+            return x < 10 || y < 6 ? lit : 0.0f;
+        });
+    };
+    const Image here = light(false), there = light(true);
+    for (bool noise : {false, true}) {
+        const TermMasks changed = changed_light(all_kept(there), light_bounds(here, 2, noise), 2.0f, noise);
+        long long dark_changed = 0;
+        for (int y = 9; y < S; ++y)
+            for (int x = 13; x < S; ++x) dark_changed += changed[0][size_t(y) * S + x];
+        EXPECT_EQ(dark_changed, 0) << (noise ? "term by term" : "whole pixels");
+    }
+}
+
 // At pixel i, the neighbour whose edge `moved` is another light to the per-term test
 // (noise: true), not to the whole-spread one; the one whose edge stayed is kept.
 void expect_moved_light_changed(const Reprojected& moved, const Reprojected& stayed, const LightBounds& b, size_t i) {
@@ -509,8 +531,10 @@ TEST(WindowMean, ASharpShadowThatMovedIsChangedLightByTheTermsTypicalNoise) {
 }
 
 TEST(SlidingBoxSums, AreTheWindowsSumsOnEveryBandAndThreadCount) {
-    // Bands of kSlidingBand rows, a window wider than the image's last band and its columns.
-    for (auto [W, H, r] : {std::tuple{37, 3 * kSlidingBand + 5, 2}, std::tuple{5, 40, 3}, std::tuple{64, 7, 4}}) {
+    // Bands of kSlidingBand rows, a window wider than the image's last band and its columns,
+    // and one whose rows slide a running sum.
+    for (auto [W, H, r] : {std::tuple{37, 3 * kSlidingBand + 5, 2}, std::tuple{5, 40, 3}, std::tuple{64, 7, 4},
+                           std::tuple{40, 20, 6}}) {
         std::vector<float> v(size_t(W) * H * 2);
         for (size_t i = 0; i < v.size(); ++i) v[i] = float((i * 7919) % 101) / 7.0f - 5.0f;
         auto at = [&](int m, int x, int y) { return v[(size_t(m) * H + size_t(y)) * W + size_t(x)]; };

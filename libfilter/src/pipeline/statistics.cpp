@@ -114,6 +114,37 @@ Buffer term_luminance(const Image& im, int k, const unsigned char* mask, float o
     return l;
 }
 
+LF_ROW_KERNEL void column_sums(double* col, const float* const* rows, int count, size_t n) {
+    std::fill(col, col + n, 0.0);
+    for (int k = 0; k < count; ++k) {
+        const float* row = rows[k];
+        for (size_t i = 0; i < n; ++i) col[i] += double(row[i]);
+    }
+}
+
+LF_ROW_KERNEL void slide_column_sums(double* col, const float* add, const float* remove, size_t n) {
+    if (remove)
+        for (size_t i = 0; i < n; ++i) col[i] -= double(remove[i]);
+    if (add)
+        for (size_t i = 0; i < n; ++i) col[i] += double(add[i]);
+}
+
+LF_ROW_KERNEL void box_row_sums(const double* c, double* out, int W, int r) {
+    if (2 * r + 1 <= kDirectTaps) {
+        std::fill(out, out + W, 0.0);
+        for (int k = -r; k <= r; ++k)
+            for (int x = std::max(0, -k); x < std::min(W, W - k); ++x) out[x] += c[x + k];
+        return;
+    }
+    double run = 0.0;
+    for (int x = 0; x < std::min(W, r); ++x) run += c[x];
+    for (int x = 0; x < W; ++x) {
+        if (x + r < W) run += c[x + r];
+        if (x - r - 1 >= 0) run -= c[x - r - 1];
+        out[x] = run;
+    }
+}
+
 Buffer box_mean(const Buffer& v, int W, int H, int r) {
     Buffer rows(v.size()), out(v.size());
     auto span = [r](int at, int size) { return float(std::min(size - 1, at + r) - std::max(0, at - r) + 1); };

@@ -47,6 +47,18 @@ Buffer box_mean(const Buffer& v, int W, int H, int r);
 /// term_luminance, and its mean_abs where the mask is set, in one pass (the same values).
 Buffer term_luminance(const Image& stack, int k, const unsigned char* mask, float outside, double& mean_abs_on_mask);
 
+/// A window of at most this many taps is summed tap by tap, in order: its sums are as exact
+/// where the values before it were large as where they were not (a running sum that has added
+/// and taken away values of many orders of magnitude keeps their rounding, and a window of
+/// zeros sums to a little more or less than 0). Wider windows slide a running sum.
+constexpr int kDirectTaps = 9;
+/// sliding_box_sums' column sums: col[i] = the sum of rows[k][i] over k < count, in order.
+void column_sums(double* col, const float* const* rows, int count, size_t n);
+/// The same sliding: col[i] += add[i] and col[i] -= remove[i] (either may be null).
+void slide_column_sums(double* col, const float* add, const float* remove, size_t n);
+/// sliding_box_sums' row sums: out[x] = the sum of col over [x - r, x + r] inside [0, W).
+void box_row_sums(const double* col, double* out, int W, int r);
+
 /// The rows of a band that sliding_box_sums runs as one task.
 constexpr int kSlidingBand = 32;
 
@@ -73,6 +85,7 @@ inline int window_span(int at, int r, int size) { return window_positions(at, r,
 template <class Values, class Use>
 void sliding_box_sums(int W, int H, int r, int M, const Values& values, const Use& use) {
     const int bands = (H + kSlidingBand - 1) / kSlidingBand, R = 2 * r + 1;
+    const bool direct = R <= kDirectTaps;
     tbb::parallel_for(0, bands, [&](int band) {
         const int y0 = band * kSlidingBand, y1 = std::min(H, y0 + kSlidingBand);
         const size_t row_size = size_t(M) * size_t(W);
@@ -80,33 +93,32 @@ void sliding_box_sums(int W, int H, int r, int M, const Values& values, const Us
         std::vector<double> col(row_size, 0.0), sums(row_size);
         std::vector<float*> rows(static_cast<size_t>(M));
         std::vector<const double*> sum_rows(static_cast<size_t>(M));
+        std::vector<const float*> window(static_cast<size_t>(R));
         for (int m = 0; m < M; ++m) sum_rows[size_t(m)] = sums.data() + size_t(m) * W;
         auto slot = [&](int y) { return ring.data() + size_t(y % R) * row_size; };
-        auto add = [&](int y) {
+        auto fill = [&](int y) {  // row y's values into its slot
             float* s = slot(y);
             for (int m = 0; m < M; ++m) rows[size_t(m)] = s + size_t(m) * W;
             values(y, rows.data());
-            for (size_t i = 0; i < row_size; ++i) col[i] += double(s[i]);
         };
-        auto remove = [&](int y) {
-            const float* s = slot(y);
-            for (size_t i = 0; i < row_size; ++i) col[i] -= double(s[i]);
-        };
-        for (int y = std::max(0, y0 - r); y < std::min(H, y0 + r); ++y) add(y);  // the window of y0 but its last row
+        // The window of y0 but its last row; sliding, its column sums too.
+        for (int y = std::max(0, y0 - r); y < std::min(H, y0 + r); ++y) {
+            fill(y);
+            if (!direct) slide_column_sums(col.data(), slot(y), nullptr, row_size);
+        }
         for (int y = y0; y < y1; ++y) {
-            if (y > y0 && y - r - 1 >= 0) remove(y - r - 1);  // its slot is the one row y + r takes
-            if (y + r < H) add(y + r);
-            for (int m = 0; m < M; ++m) {
-                const double* c = col.data() + size_t(m) * W;
-                double* out = sums.data() + size_t(m) * W;
-                double run = 0.0;
-                for (int x = 0; x < std::min(W, r); ++x) run += c[x];
-                for (int x = 0; x < W; ++x) {
-                    if (x + r < W) run += c[x + r];
-                    if (x - r - 1 >= 0) run -= c[x - r - 1];
-                    out[x] = run;
-                }
+            const int leaving = y > y0 && y - r - 1 >= 0 ? y - r - 1 : -1;  // its slot is the one row y + r takes
+            if (!direct && leaving >= 0) slide_column_sums(col.data(), nullptr, slot(leaving), row_size);
+            if (y + r < H) {
+                fill(y + r);
+                if (!direct) slide_column_sums(col.data(), slot(y + r), nullptr, row_size);
             }
+            if (direct) {
+                int count = 0;
+                for (int k = std::max(0, y - r); k <= std::min(H - 1, y + r); ++k) window[size_t(count++)] = slot(k);
+                column_sums(col.data(), window.data(), count, row_size);
+            }
+            for (int m = 0; m < M; ++m) box_row_sums(col.data() + size_t(m) * W, sums.data() + size_t(m) * W, W, r);
             use(y, sum_rows.data());
         }
     });
