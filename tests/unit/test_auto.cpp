@@ -23,8 +23,17 @@ TEST(Auto, DirectLightGetsOneLevelLessAtTheSameNoise) {
         EXPECT_EQ(choose_auto(Pass::VolumeDir, noise).levels, choose_auto(Pass::DiffInd, noise).levels - 2) << noise;
     }
     EXPECT_LT(choose_auto(Pass::DiffInd, 0.05).levels, choose_auto(Pass::DiffInd, 0.4).levels);  // grows with the noise
-    EXPECT_FALSE(choose_auto(Pass::DiffInd, 0.5 * kNoiseFreeLevel).filter);
-    EXPECT_FALSE(choose_auto(Pass::DiffInd, 0.1, 0.1f).filter);  // strength scales the noise
+    // Below the noise-free level: one level, bounded at least as if at that level; strength
+    // scales the noise the levels go by, and 0 leaves the term as it is.
+    for (const AutoChoice& clean : {choose_auto(Pass::DiffInd, 0.5 * kNoiseFreeLevel), choose_auto(Pass::DiffInd, 0.1, 0.1f)}) {
+        EXPECT_TRUE(clean.filter);
+        EXPECT_EQ(clean.levels, 1);
+    }
+    EXPECT_EQ(choose_auto(Pass::DiffInd, 0.5 * kNoiseFreeLevel).bound_noise, kNoiseFreeLevel);
+    EXPECT_EQ(choose_auto(Pass::DiffInd, 0.1, 0.1f).bound_noise, 0.1);
+    EXPECT_EQ(choose_auto(Pass::DiffInd, 0.2).bound_noise, 0.2);
+    EXPECT_FALSE(choose_auto(Pass::DiffInd, 0.1, 0.0f).filter);
+    EXPECT_FALSE(choose_auto(Pass::DiffInd, 0.0).filter);
 }
 
 // The noise figure auto sizes each term's filter from (pipeline/noise.h), where the pixels

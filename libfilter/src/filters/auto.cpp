@@ -10,10 +10,18 @@ AutoChoice choose_auto(Pass light, double noise, float strength) {
     AutoChoice c;
     c.noise = noise;
     const double n = noise * std::max(0.0f, strength);
+    c.bound_noise = std::max(noise, kNoiseFreeLevel);
     char buf[160];
-    if (n < kNoiseFreeLevel) {
+    if (!(n > 0.0)) {
         c.filter = false;
-        std::snprintf(buf, sizeof buf, "relative noise %.3g below %.3g: left as is", noise, kNoiseFreeLevel);
+        std::snprintf(buf, sizeof buf, "relative noise %.3g: left as is", n);
+        c.why = buf;
+        return c;
+    }
+    if (n < kNoiseFreeLevel) {
+        c.levels = 1;
+        std::snprintf(buf, sizeof buf, "relative noise %.3g below %.3g: atrous with 1 level, its variance bound at %.3g",
+                      noise, kNoiseFreeLevel, kNoiseFreeLevel);
         c.why = buf;
         return c;
     }

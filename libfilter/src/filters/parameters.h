@@ -34,8 +34,8 @@ struct FilterTypeSpec {
 };
 inline constexpr FilterTypeSpec kFilterTypes[kFilterKinds] = {
     {FilterKind::Auto, "auto",
-     "per light pass, measures the noise and leaves passes below 3% relative noise as they are; "
-     "else a-trous with levels growing with the log of the noise (direct light, and a volume, one level less)"},
+     "per light pass, measures the noise: a-trous with levels growing with the log of the noise (direct light, "
+     "and a volume, one level less); a pass below 3% relative noise, clean nearly everywhere, gets one level"},
     {FilterKind::Bilateral, "bilateral",
      "full cross-bilateral filter (Eisemann and Durand 2004) on albedo, normal, depth and the "
      "luminance of the prefiltered illumination, its bandwidth scaled by the pass's noise"},

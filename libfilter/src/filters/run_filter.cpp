@@ -49,8 +49,11 @@ ColourFeatures color_planes(const StackJob& j) {
     return color_features(j.stack, j.s.bilateral.sigmas.color, term_noise(j), j.variances);
 }
 
-void run_atrous(const StackJob& j, const std::vector<int>& levels, StackResult& r) {
-    const std::vector<float> noise = term_noise(j);
+// atrous with `levels` per term; `bound_noise`, where given, is each term's noise for its
+// variance bound (auto's), else the noise measured.
+void run_atrous(const StackJob& j, const std::vector<int>& levels, StackResult& r,
+                const std::vector<float>& bound_noise = {}) {
+    const std::vector<float> noise = bound_noise.empty() ? term_noise(j) : bound_noise;
     if (j.consumed)
         atrous(std::move(*j.consumed), j.surface, j.guides.log_depth, j.s.atrous, r.out, j.progress, levels, noise, j.masks,
                j.variances);
@@ -62,14 +65,16 @@ void run_atrous(const StackJob& j, const std::vector<int>& levels, StackResult& 
 // through).
 void run_auto(const StackJob& j, StackResult& r) {
     bool any = false;
+    std::vector<float> bound_noise;
     for (size_t k = 0; k < j.terms.size(); ++k) {
         const AutoChoice c = choose_auto(j.terms[k].light, noise_of(j, k), j.s.strength);
         r.notes[k] = c.why;
         r.filtered[k] = c.filter;
         r.levels[k] = c.filter ? c.levels : 0;
+        bound_noise.push_back(float(c.bound_noise));
         any = any || c.filter;
     }
-    if (any) run_atrous(j, r.levels, r);
+    if (any) run_atrous(j, r.levels, r, bound_noise);
 }
 
 // regression: each term's widest window from its own noise; a term left as is passes through.
@@ -79,6 +84,7 @@ void run_regression(const StackJob& j, StackResult& r) {
     const std::vector<float> noise = term_noise(j);
     std::vector<RegressionTerm> terms;
     std::vector<int> volume_levels(j.terms.size(), 0);
+    std::vector<float> bound_noise = noise;
     bool volume = false;
     for (size_t k = 0; k < j.terms.size(); ++k) {
         terms.push_back({regression_radius(noise[k], j.s.regression.radius), j.masks[k], j.variances[k],
@@ -86,6 +92,7 @@ void run_regression(const StackJob& j, StackResult& r) {
         if (!is_volume_light(j.terms[k].light)) continue;
         const AutoChoice c = choose_auto(j.terms[k].light, noise[k], j.s.strength);
         volume_levels[k] = c.filter ? c.levels : 0;
+        bound_noise[k] = float(c.bound_noise);
         volume = volume || c.filter;
         terms.back().radius = 0;
         r.notes[k] = c.why + (c.filter ? ", as auto does (a volume has no guides of its own to regress on)" : "");
@@ -95,7 +102,7 @@ void run_regression(const StackJob& j, StackResult& r) {
     std::vector<RegressionChoice> chosen;
     if (volume) {
         StackResult a;
-        run_atrous(j, volume_levels, a);
+        run_atrous(j, volume_levels, a, bound_noise);
         chosen = regression(a.out, j.surface, j.guides.log_depth, terms, r.out, j.progress);
     } else {
         chosen = regression(j.stack, j.surface, j.guides.log_depth, terms, r.out, j.progress);
