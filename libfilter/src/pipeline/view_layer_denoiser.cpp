@@ -310,13 +310,16 @@ Image this_light(const LoadedViewLayer& in, const TermChoice& choice, const View
     return out;
 }
 
-// The neighbours' samples a window sums into this frame: their stacks, colours and guides,
-// reprojected through the Vector passes where the guides agree (one fetch for all), summed,
-// and how many frames each pixel holds besides its own. The colours are averaged with the
-// illumination: on an edge each frame's colour pass mixes the surfaces in its own proportions,
-// and one frame's colour times the window's illumination would keep that frame's mix.
+// The neighbours' samples a window sums into this frame: their stacks and colours (online
+// also their guides), reprojected through the Vector passes where the guides agree (one fetch
+// for all), summed, and how many frames each pixel holds besides its own. The colours are
+// averaged with the illumination: on an edge each frame's colour pass mixes the surfaces in
+// its own proportions, and one frame's colour times the window's illumination would keep that
+// frame's mix. A window filters with this frame's own guides: averaged over the window they
+// changed nothing measurable (docs/temporal.md), and cost a fetch and a sum of 7 planes per
+// neighbour.
 struct WindowHistory {
-    Image sum;  // the stack's planes, the colour planes, then the albedo, normal and depth planes this frame has
+    Image sum;  // the stack's planes, the colour planes, then (online) the albedo, normal and depth planes this frame has
     std::vector<unsigned char> count;  // a window: the neighbours summed in at each pixel
     TermMasks term_count;  // a window: per stack term, the neighbours whose light of it is summed in
     Buffer weight;  // per pixel, the weight of the sum; this frame's own samples weigh 1
@@ -352,14 +355,15 @@ double mean_frames(const WindowHistory& h) {
     return total / double(h.frames.size());
 }
 
-// What a lent frame's reprojection fetches, in order: its stack, its colours, its guides, and
-// with `history` an online history's two planes. The first light_images(f) are its light.
-std::vector<const Image*> lent_planes(const TemporalFrame& f, bool history) {
+// What a lent frame's reprojection fetches, in order: its stack, its colours, and `online`
+// its guides and its history's two planes. The first light_images(f) are its light.
+std::vector<const Image*> lent_planes(const TemporalFrame& f, bool online) {
     std::vector<const Image*> planes = {&f.stack};
     if (!f.colour_planes.empty()) planes.push_back(&f.colour_planes);
+    if (!online) return planes;
     for (const Image* g : {&f.guides.albedo, &f.guides.normal, &f.guides.depth})
         if (!g->empty()) planes.push_back(g);
-    if (history && !f.history.empty()) planes.push_back(&f.history);
+    if (!f.history.empty()) planes.push_back(&f.history);
     return planes;
 }
 size_t light_images(const TemporalFrame& f) { return f.colour_planes.empty() ? 1 : 2; }
@@ -562,7 +566,8 @@ void average_colours(const WindowHistory& h, size_t stack_planes, const std::vec
     for (size_t j = 0; j < colours.size(); ++j) mean_with_history(h, int(stack_planes + 3 * j), px.at(colours[j]));
 }
 
-// The guides averaged over the window: less noisy edges to stop the filter at.
+// Online: the guides averaged with the history's, which the next frame tests its samples
+// against (history_guides), and less noisy edges to stop the filter at.
 void average_guides(const WindowHistory& h, size_t first_plane, Guides& g) {
     int c0 = int(first_plane);
     for (Image* im : {&g.albedo, &g.normal, &g.depth})
@@ -710,7 +715,7 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     res.passes_used = std::move(in.passes_used);
     res.load_ms = in.load_ms;
 
-    // A window averages the guides before they are shared, once the terms it sums are known.
+    // Online averages the guides before they are shared, once the terms it sums are known.
     Image vector = take_vector(in);
     if (window && window->camera && window->camera->motion_blur) vector = Image();  // zeros, not motions
     Guides raw = take_guide_passes(in, window != nullptr);
@@ -729,7 +734,7 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
             lent ? light_bounds(this_light(in, choice, res), window->light_radius, !online) : LightBounds();
         history = online ? gather_online(*window, vector, raw, light, stack_terms(choice, res), colours, res)
                          : gather_history(*window, vector, raw, light, stack_terms(choice, res), colours, res);
-        if (history.used()) average_guides(history, 3 * (choice.to_filter.size() + colours.size()), raw);
+        if (online && history.used()) average_guides(history, 3 * (choice.to_filter.size() + colours.size()), raw);
         if (online) history_guides = raw;
         guides = share_guides(in, raw, s);
     }
