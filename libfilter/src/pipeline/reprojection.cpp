@@ -7,6 +7,7 @@
 #include <limits>
 #include <utility>
 
+#include "simd/dispatch.h"
 #include "simd/vec.h"
 
 namespace lf {
@@ -129,41 +130,56 @@ bool same_surface(const Guides& here, const GuideBounds& bounds, const Guides& t
     return true;
 }
 
+// Row pass of plane_bounds: the least and greatest of `in` over each pixel's 2r+1 columns,
+// tap by tap across the row; `skip_zero` leaves zeros out (infinite where all are), and
+// marks in `zero_near` (where given) the pixels whose columns hold one.
+LF_ROW_KERNEL void row_bounds(const float* in, int W, int r, bool skip_zero, float* a, float* z,
+                              unsigned char* zero_near) {
+    const float inf = std::numeric_limits<float>::infinity();
+    std::fill(a, a + W, inf), std::fill(z, z + W, -inf);
+    for (int k = -r; k <= r; ++k)
+        for (int x = std::max(0, -k); x < std::min(W, W - k); ++x) {
+            const float v = in[x + k];
+            const bool skip = skip_zero && v == 0.0f;
+            a[x] = std::min(a[x], skip ? inf : v), z[x] = std::max(z[x], skip ? -inf : v);
+        }
+    if (!zero_near) return;
+    std::fill(zero_near, zero_near + W, 0);
+    for (int k = -r; k <= r; ++k)
+        for (int x = std::max(0, -k); x < std::min(W, W - k); ++x) zero_near[x] |= in[x + k] == 0.0f;
+}
+
+// Column pass of plane_bounds: a row's bounds folded into the pixel's.
+LF_ROW_KERNEL void fold_bounds(const float* ra, const float* rz, const unsigned char* rzero, int W, float* a, float* z,
+                               unsigned char* zero_near) {
+    for (int x = 0; x < W; ++x) a[x] = std::min(a[x], ra[x]), z[x] = std::max(z[x], rz[x]);
+    if (zero_near)
+        for (int x = 0; x < W; ++x) zero_near[x] |= rzero[x];
+}
+
 // The least and greatest of plane `p` over each pixel's (2r+1)^2 neighbourhood, rows then
-// columns, tap by tap across a whole row; `skip_zero` leaves zeros out (misses of a depth
-// plane) where anything else is there, and marks in `zero_near` (where given) the pixels
-// whose neighbourhood holds one.
+// columns; `skip_zero` leaves zeros out (misses of a depth plane) where anything else is
+// there, and marks in `zero_near` (where given) the pixels whose neighbourhood holds one.
 void plane_bounds(const float* p, int W, int H, int r, bool skip_zero, float* lo, float* hi,
                   unsigned char* zero_near = nullptr) {
     const float inf = std::numeric_limits<float>::infinity();
     Buffer row_lo(size_t(W) * H), row_hi(size_t(W) * H);
     std::vector<unsigned char> row_zero(zero_near ? size_t(W) * H : 0, 0);
     tbb::parallel_for(0, H, [&](int y) {
-        const float* in = p + size_t(y) * W;
-        float* a = row_lo.data() + size_t(y) * W;
-        float* z = row_hi.data() + size_t(y) * W;
-        std::fill(a, a + W, inf), std::fill(z, z + W, -inf);
-        for (int k = -r; k <= r; ++k)
-            for (int x = std::max(0, -k); x < std::min(W, W - k); ++x) {
-                const float v = in[x + k];
-                const bool skip = skip_zero && v == 0.0f;
-                a[x] = std::min(a[x], skip ? inf : v), z[x] = std::max(z[x], skip ? -inf : v);
-            }
-        if (zero_near)
-            for (int k = -r; k <= r; ++k)
-                for (int x = std::max(0, -k); x < std::min(W, W - k); ++x) row_zero[size_t(y) * W + x] |= in[x + k] == 0.0f;
+        const size_t r0 = size_t(y) * W;
+        row_bounds(p + r0, W, r, skip_zero, row_lo.data() + r0, row_hi.data() + r0,
+                   zero_near ? row_zero.data() + r0 : nullptr);
     });
     tbb::parallel_for(0, H, [&](int y) {
-        float* a = lo + size_t(y) * W;
-        float* z = hi + size_t(y) * W;
+        const size_t r0 = size_t(y) * W;
+        float* a = lo + r0;
+        float* z = hi + r0;
         std::fill(a, a + W, inf), std::fill(z, z + W, -inf);
-        if (zero_near) std::fill(zero_near + size_t(y) * W, zero_near + size_t(y + 1) * W, 0);
+        if (zero_near) std::fill(zero_near + r0, zero_near + r0 + W, 0);
         for (int k = std::max(0, y - r); k <= std::min(H - 1, y + r); ++k) {
-            const float* ra = row_lo.data() + size_t(k) * W;
-            const float* rz = row_hi.data() + size_t(k) * W;
-            for (int x = 0; x < W; ++x) a[x] = std::min(a[x], ra[x]), z[x] = std::max(z[x], rz[x]);
-            if (zero_near)
-                for (int x = 0; x < W; ++x) zero_near[size_t(y) * W + x] |= row_zero[size_t(k) * W + x];
+            const size_t rk = size_t(k) * W;
+            fold_bounds(row_lo.data() + rk, row_hi.data() + rk, zero_near ? row_zero.data() + rk : nullptr, W, a, z,
+                        zero_near ? zero_near + r0 : nullptr);
         }
         for (int x = 0; x < W; ++x) a[x] = a[x] == inf ? 0.0f : a[x], z[x] = z[x] == -inf ? 0.0f : z[x];
     });

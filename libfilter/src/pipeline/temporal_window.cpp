@@ -5,6 +5,7 @@
 
 #include "core/parallel.h"
 #include "pipeline/statistics.h"
+#include "simd/dispatch.h"
 
 namespace lf {
 
@@ -20,6 +21,54 @@ float median_relative_noise(const LightBounds& b, int k) {
     if (r.empty()) return 0.0f;
     std::nth_element(r.begin(), r.begin() + long(r.size() / 2), r.end());
     return r[r.size() / 2];
+}
+
+// Row y of a term's light bounds from its luminance's sums over each pixel's window (`s`, of
+// its squares `sq`, and with `sx`, `sy` of its products with x - W/2 and y - H/2), the window's
+// rows counting `ny`, their mean row less H/2 `cy` and their variance `vy`: its mean, its
+// standard deviation, and (sx given) the share of its variance a plane leaves, into `off`.
+LF_ROW_KERNEL void bounds_row(const double* s, const double* sq, const double* sx, const double* sy, int W, int r,
+                              int ny, double cy, double vy, float* mean, float* sd, float* off) {
+    for (int x = 0; x < W; ++x) {
+        const int nx = std::min(W - 1, x + r) - std::max(0, x - r) + 1;
+        const double n = double(ny) * nx, m = s[x] / n;
+        const double v = std::max(0.0, sq[x] / n - m * m);
+        mean[x] = float(m);
+        sd[x] = float(std::sqrt(v));
+    }
+    if (!sx) return;
+    for (int x = 0; x < W; ++x) {
+        const int lo = std::max(0, x - r), hi = std::min(W - 1, x + r), nx = hi - lo + 1;
+        const double n = double(ny) * nx, m = s[x] / n;
+        const double v = std::max(0.0, sq[x] / n - m * m);
+        // A plane over a rectangle: its x and y slopes are the covariances over the
+        // positions' variances, and what it explains is cov^2 / var of each.
+        const double cov_x = sx[x] / n - m * (0.5 * (lo + hi) - W / 2), cov_y = sy[x] / n - m * cy;
+        const double vx = (double(nx) * nx - 1) / 12.0;
+        const double plane = (vx > 0 ? cov_x * cov_x / vx : 0.0) + (vy > 0 ? cov_y * cov_y / vy : 0.0);
+        off[x] = v > 0 ? float(std::max(0.0, v - plane) / v) : 1.0f;
+    }
+}
+
+// Row `row`..+W of changed_light for one term: its neighbour's kept samples around each pixel
+// (`count`), their luminance's sum `s` and sum of squares `sq`, against this frame's bounds;
+// with `off` (its noise only), each side's spread less the plane's and at most `cap` times
+// its light.
+LF_ROW_KERNEL void changed_row(const double* count, const double* s, const double* sq, const float* mean,
+                               const float* sd, const float* off, double cap, const unsigned char* valid, float gamma,
+                               int W, unsigned char* changed) {
+    for (int x = 0; x < W; ++x) {
+        const double n = count[x];  // the neighbour's samples around it
+        const double there = s[x] / n;
+        const double there_var = std::max(0.0, sq[x] / n - there * there);
+        // Two means of about n samples each, each with its own spread: the brighter side
+        // is the noisier one, and a tolerance from one side alone would reject more of
+        // the neighbours brighter than this frame than of those darker.
+        double var = double(sd[x]) * sd[x] + there_var;
+        if (off) var = std::min(var * off[x], cap * cap * (double(mean[x]) * mean[x] + there * there));
+        const bool moved = std::abs(there - mean[x]) > gamma * std::sqrt(var / n);
+        changed[x] = valid[x] && n >= 2.0 && moved ? 1 : 0;
+    }
 }
 
 }  // namespace
@@ -45,26 +94,11 @@ LightBounds light_bounds(const Image& stack, int radius, bool noise) {
         }
     }, [&](int y, const double* const* sums) {
         const WindowPositions ys = window_positions(y, radius, H);
-        for (int k = 0; k < L; ++k) {
-            const size_t row = size_t(y) * W;
-            float* mean = b.mean[size_t(k)].data() + row;
-            float* sd = b.sd[size_t(k)].data() + row;
-            for (int x = 0; x < W; ++x) {
-                const WindowPositions xs = window_positions(x, radius, W);
-                const double n = double(ys.count()) * xs.count(), m = sums[M * k][x] / n;
-                const double v = std::max(0.0, sums[M * k + 1][x] / n - m * m);
-                mean[x] = float(m);
-                sd[x] = float(std::sqrt(v));
-                if (!noise) continue;
-                // A plane over a rectangle: its x and y slopes are the covariances over the
-                // positions' variances, and what it explains is cov^2 / var of each.
-                const double cx = sums[M * k + 2][x] / n - m * (xs.mean() - W / 2);
-                const double cy = sums[M * k + 3][x] / n - m * (ys.mean() - H / 2);
-                const double vx = xs.variance(), vy = ys.variance();
-                const double plane = (vx > 0 ? cx * cx / vx : 0.0) + (vy > 0 ? cy * cy / vy : 0.0);
-                b.off_plane[size_t(k)][row + size_t(x)] = v > 0 ? float(std::max(0.0, v - plane) / v) : 1.0f;
-            }
-        }
+        const size_t row = size_t(y) * W;
+        for (int k = 0; k < L; ++k)
+            bounds_row(sums[M * k], sums[M * k + 1], noise ? sums[M * k + 2] : nullptr, noise ? sums[M * k + 3] : nullptr,
+                       W, radius, ys.count(), ys.mean() - H / 2, ys.variance(), b.mean[size_t(k)].data() + row,
+                       b.sd[size_t(k)].data() + row, noise ? b.off_plane[size_t(k)].data() + row : nullptr);
     });
     for (int k = 0; noise && k < L; ++k) b.typical_noise.push_back(median_relative_noise(b, k));
     return b;
@@ -86,25 +120,10 @@ TermMasks changed_light(const Reprojected& r, const LightBounds& bounds, float g
     }, [&](int y, const double* const* sums) {
         const size_t row = size_t(y) * W;
         for (int k = 0; k < L; ++k) {
-            const float* mean = bounds.mean[size_t(k)].data() + row;
-            const float* sd = bounds.sd[size_t(k)].data() + row;
-            for (int x = 0; x < W; ++x) {
-                const double n = sums[0][x];  // the neighbour's samples around it
-                if (!r.valid[row + size_t(x)] || n < 2.0) continue;
-                const double there = sums[1 + 2 * k][x] / n;
-                const double there_var = std::max(0.0, sums[2 + 2 * k][x] / n - there * there);
-                // Two means of about n samples each, each with its own spread: the brighter side
-                // is the noisier one, and a tolerance from one side alone would reject more of
-                // the neighbours brighter than this frame than of those darker.
-                double var = double(sd[x]) * sd[x] + there_var;
-                if (noise) {
-                    const double cap = kTypicalNoiseCap * bounds.typical_noise[size_t(k)];
-                    var = std::min(var * bounds.off_plane[size_t(k)][row + size_t(x)],
-                                   cap * cap * (double(mean[x]) * mean[x] + there * there));
-                }
-                if (std::abs(there - mean[x]) > gamma * std::sqrt(var / n))
-                    changed[size_t(k)][row + size_t(x)] = 1;
-            }
+            const double cap = noise ? kTypicalNoiseCap * bounds.typical_noise[size_t(k)] : 0.0;
+            changed_row(sums[0], sums[1 + 2 * k], sums[2 + 2 * k], bounds.mean[size_t(k)].data() + row,
+                        bounds.sd[size_t(k)].data() + row, noise ? bounds.off_plane[size_t(k)].data() + row : nullptr,
+                        cap, r.valid.data() + row, gamma, W, changed[size_t(k)].data() + row);
         }
     });
     return changed;
