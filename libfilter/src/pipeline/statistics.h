@@ -78,10 +78,11 @@ inline int window_span(int at, int r, int size) { return window_positions(at, r,
 /// Sums of M per-pixel values over each pixel's (2r+1)^2 neighbourhood, clipped at the
 /// image's borders, without a plane of them: `values(y, rows)` writes row y's values (rows[m]
 /// holds W floats of value m), and `use(y, sums)` takes row y's sums (sums[m][x], double).
-/// Column sums slide down bands of kSlidingBand rows (a ring of the 2r + 1 rows in the
-/// window), row sums along each row, in double. Bands run in parallel, each computing its own
-/// first rows' values again: values(y) may be called more than once for a row, and use(y)
-/// once, for any thread count and with the same sums.
+/// Bands of kSlidingBand rows keep a ring of the 2r + 1 rows in the window; the column sums
+/// add those rows, and the row sums the columns, in double (tap by tap up to kDirectTaps,
+/// sliding beyond). Bands run in parallel, each computing its own first rows' values again:
+/// values(y) may be called more than once for a row, and use(y) once, for any thread count
+/// and with the same sums.
 template <class Values, class Use>
 void sliding_box_sums(int W, int H, int r, int M, const Values& values, const Use& use) {
     const int bands = (H + kSlidingBand - 1) / kSlidingBand, R = 2 * r + 1;

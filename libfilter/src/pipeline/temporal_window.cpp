@@ -50,7 +50,7 @@ LF_ROW_KERNEL void bounds_row(const double* s, const double* sq, const double* s
     }
 }
 
-// Row `row`..+W of changed_light for one term: its neighbour's kept samples around each pixel
+// One row of changed_light for one term: its neighbour's kept samples around each pixel
 // (`count`), their luminance's sum `s` and sum of squares `sq`, against this frame's bounds;
 // with `off` (its noise only), each side's spread less the plane's and at most `cap` times
 // its light.

@@ -715,7 +715,7 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     res.passes_used = std::move(in.passes_used);
     res.load_ms = in.load_ms;
 
-    // Online averages the guides before they are shared, once the terms it sums are known.
+    // With neighbours the guides are shared after the gather: online averages them there first.
     Image vector = take_vector(in);
     if (window && window->camera && window->camera->motion_blur) vector = Image();  // zeros, not motions
     Guides raw = take_guide_passes(in, window != nullptr);
