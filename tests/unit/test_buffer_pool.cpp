@@ -1,6 +1,7 @@
 // The buffer pool (core/buffer_pool.h): blocks once faulted in serve later requests of any size.
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <cstring>
 
 #include "core/buffer_pool.h"
