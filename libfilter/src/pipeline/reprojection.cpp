@@ -113,15 +113,16 @@ bool same_surface(const Guides& here, const GuideBounds& bounds, const Guides& t
     }
     if (!here.normal.empty() && !there.normal.empty()) {
         float dot = 0, len_here = 0, len_there = 0, n[3];
-        bool in_range = true;
         for (int c = 0; c < 3; ++c) {
             const float a = here.normal.plane(c)[i];
             n[c] = b.at(there.normal.plane(c));
             dot += a * n[c], len_here += a * a, len_there += n[c] * n[c];
-            in_range = in_range && within(n[c], bounds.lo.normal.plane(c)[i], bounds.hi.normal.plane(c)[i], t.normal);
         }
         if ((len_here > 0) != (len_there > 0) && !silhouette) return false;
-        if (len_here > 0 && len_there > 0 && dot < t.normal_cos * std::sqrt(len_here * len_there) && !in_range) return false;
+        // Within the normals' angle, or else within the range of this frame's neighbourhood.
+        if (len_here > 0 && len_there > 0 && dot < t.normal_cos * std::sqrt(len_here * len_there))
+            for (int c = 0; c < 3; ++c)
+                if (!within(n[c], bounds.lo.normal.plane(c)[i], bounds.hi.normal.plane(c)[i], t.normal)) return false;
     }
     if (!here.albedo.empty() && !there.albedo.empty())
         for (int c = 0; c < 3; ++c)
