@@ -155,12 +155,34 @@ WindowMean begin_window(Image here) {
 
 void add_to_window(WindowMean& w, const Reprojected& n) { add_to_sum(w.planes, w.samples, n); }
 
+namespace {
+
+// ok[i] cleared where v[i] is not finite, i < n.
+LF_ROW_KERNEL void keep_finite(const float* v, unsigned char* ok, size_t n) {
+    for (size_t i = 0; i < n; ++i) ok[i] &= std::isfinite(v[i]) ? 1 : 0;
+}
+
+// s[i] += v[i] where ok[i] and (where given) not changed[i], i < n.
+LF_ROW_KERNEL void add_kept(float* s, const float* v, const unsigned char* ok, const unsigned char* changed, size_t n) {
+    if (changed)
+        for (size_t i = 0; i < n; ++i) s[i] = ok[i] && !changed[i] ? s[i] + v[i] : s[i];
+    else
+        for (size_t i = 0; i < n; ++i) s[i] = ok[i] ? s[i] + v[i] : s[i];
+}
+
+// v[i] = 0 where not ok[i] or (where given) changed[i], i < n.
+LF_ROW_KERNEL void clear_unkept(float* v, const unsigned char* ok, const unsigned char* changed, size_t n) {
+    if (changed)
+        for (size_t i = 0; i < n; ++i) v[i] = ok[i] && !changed[i] ? v[i] : 0.0f;
+    else
+        for (size_t i = 0; i < n; ++i) v[i] = ok[i] ? v[i] : 0.0f;
+}
+
+}  // namespace
+
 std::vector<unsigned char> counted(const std::vector<unsigned char>& valid, const Image& planes, size_t b, size_t e) {
     std::vector<unsigned char> ok(valid.begin() + long(b), valid.begin() + long(e));
-    for (int c = 0; c < planes.channels; ++c) {
-        const float* v = planes.plane(c);
-        for (size_t i = b; i < e; ++i) ok[i - b] &= std::isfinite(v[i]) ? 1 : 0;
-    }
+    for (int c = 0; c < planes.channels; ++c) keep_finite(planes.plane(c) + b, ok.data(), e - b);
     return ok;
 }
 
@@ -191,13 +213,8 @@ void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected
     parallel_chunks(sum.pixels(), size_t(sum.width), [&](size_t b, size_t e) {
         const std::vector<unsigned char> ok = counted(n.valid, n.planes, b, e);
         for (int c = 0; c < sum.channels; ++c) {
-            const float* v = n.planes.plane(c);
-            float* s = sum.plane(c);
-            if (const unsigned char* ch = changed_of(changed, c))
-                for (size_t i = b; i < e; ++i) s[i] += ok[i - b] && !ch[i] ? v[i] : 0.0f;
-            else
-                for (size_t i = b; i < e; ++i)
-                    if (ok[i - b]) s[i] += v[i];
+            const unsigned char* ch = changed_of(changed, c);
+            add_kept(sum.plane(c) + b, n.planes.plane(c) + b, ok.data(), ch ? ch + b : nullptr, e - b);
         }
         for (size_t i = b; i < e; ++i) count[i] += ok[i - b];
         count_terms(changed, term_counts, ok, b, e);
@@ -212,10 +229,8 @@ void start_sum(Image& sum, std::vector<unsigned char>& count, Reprojected&& n, c
     parallel_chunks(sum.pixels(), size_t(sum.width), [&](size_t b, size_t e) {
         const std::vector<unsigned char> ok = counted(n.valid, sum, b, e);
         for (int c = 0; c < sum.channels; ++c) {
-            float* v = sum.plane(c);
             const unsigned char* ch = changed_of(changed, c);
-            for (size_t i = b; i < e; ++i)
-                if (!ok[i - b] || (ch && ch[i])) v[i] = 0.0f;
+            clear_unkept(sum.plane(c) + b, ok.data(), ch ? ch + b : nullptr, e - b);
         }
         for (size_t i = b; i < e; ++i) count[i] = ok[i - b];
         count_terms(changed, term_counts, ok, b, e);
