@@ -98,7 +98,8 @@ Reprojected reproject(const Image& there, const std::vector<const Image*>& chain
 enum class Resample {
     Bilinear,
     /// Catmull-Rom (4x4 taps), clamped to the range of its taps: for a history that
-    /// is fetched again every frame, which a bilinear fetch blurs a little more each time.
+    /// is fetched again every frame, which a bilinear fetch blurs a little more each time,
+    /// and for planes whose detail matters more than their noise (a window's colours).
     CatmullRom,
 };
 

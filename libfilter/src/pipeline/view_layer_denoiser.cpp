@@ -411,6 +411,11 @@ Image camera_step(const FrameWindow& w, const TemporalFrame& f, int offset, cons
                           here.depth_along_ray ? DepthKind::RayFromNearPlane : DepthKind::AlongAxis);
 }
 
+// How a window fetches a neighbour's stack and its colours: the illumination bilinearly (its
+// noise is what the window averages), the colour passes with Catmull-Rom (they hold the
+// surfaces' texture and edges and little noise, which a bilinear fetch blurs).
+const std::vector<Resample> kWindowResample = {Resample::Bilinear, Resample::CatmullRom};
+
 // Each neighbour in turn, nearest first, the previous before the next; each reprojected
 // neighbour is summed in and let go before the next is fetched.
 WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Guides& here, const LightBounds& light,
@@ -448,7 +453,7 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
             continue;
         }
         Reprojected r = reproject(lent_planes(f, false), chain, d < 0 ? Towards::Previous : Towards::Next, here, bounds,
-                                  f.guides, w.tests, {}, std::move(scratch));
+                                  f.guides, w.tests, kWindowResample, std::move(scratch));
         const TermMasks changed = changed_light(r, light, w.light_gamma, true);
         WindowReport::Neighbour& n = rep.neighbours.emplace_back(WindowReport::Neighbour{d, r.counts, {}});
         for (const auto& term : changed) n.light_changed.push_back(changed_where_kept(term, r.valid));
