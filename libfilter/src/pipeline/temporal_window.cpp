@@ -30,21 +30,20 @@ float median_relative_noise(const LightBounds& b, int k) {
 LF_ROW_KERNEL void bounds_row(const double* s, const double* sq, const double* sx, const double* sy, int W, int r,
                               int ny, double cy, double vy, float* mean, float* sd, float* off) {
     for (int x = 0; x < W; ++x) {
-        const int nx = std::min(W - 1, x + r) - std::max(0, x - r) + 1;
-        const double n = double(ny) * nx, m = s[x] / n;
+        const double n = double(ny) * window_positions(x, r, W).count(), m = s[x] / n;
         const double v = std::max(0.0, sq[x] / n - m * m);
         mean[x] = float(m);
         sd[x] = float(std::sqrt(v));
     }
     if (!sx) return;
     for (int x = 0; x < W; ++x) {
-        const int lo = std::max(0, x - r), hi = std::min(W - 1, x + r), nx = hi - lo + 1;
-        const double n = double(ny) * nx, m = s[x] / n;
+        const WindowPositions xs = window_positions(x, r, W);
+        const double n = double(ny) * xs.count(), m = s[x] / n;
         const double v = std::max(0.0, sq[x] / n - m * m);
         // A plane over a rectangle: its x and y slopes are the covariances over the
         // positions' variances, and what it explains is cov^2 / var of each.
-        const double cov_x = sx[x] / n - m * (0.5 * (lo + hi) - W / 2), cov_y = sy[x] / n - m * cy;
-        const double vx = (double(nx) * nx - 1) / 12.0;
+        const double cov_x = sx[x] / n - m * (xs.mean() - W / 2), cov_y = sy[x] / n - m * cy;
+        const double vx = xs.variance();
         const double plane = (vx > 0 ? cov_x * cov_x / vx : 0.0) + (vy > 0 ? cov_y * cov_y / vy : 0.0);
         off[x] = v > 0 ? float(std::max(0.0, v - plane) / v) : 1.0f;
     }
