@@ -159,6 +159,44 @@ BENCHMARK(BM_Temporal)
     ->UseRealTime()
     ->MinTime(1.0);
 
+// One neighbour of a window at 1080p, as the window reprojects it: frame 1 at frame 2's pixels
+// (frame 2's guides and Vector pass). part 0: the positions and the guides' tests alone;
+// part 1: those and the fetch of the stack (bilinear) and the colours (Catmull-Rom).
+void BM_Reproject(benchmark::State& state) {
+    const TemporalWorkload& w = temporal_workload();
+    if (w.here.px.empty()) {
+        state.SkipWithError("set LF_BENCH_FRAMES=render_####.exr");
+        return;
+    }
+    const lf::TemporalFrame &here = *w.window.frames.at(-1), &there = *w.window.frames.at(-2);
+    const lf::ReprojectionTests tests;
+    const lf::GuideBounds bounds = lf::guide_bounds(here.guides, tests.neighbourhood);
+    const std::vector<const lf::Image*> chain = {&here.vector};
+    tbb::task_arena arena(2);
+    long long kept = 0;
+    for (auto _ : state) {
+        arena.execute([&] {
+            if (state.range(0) == 0) {
+                kept = lf::reproject_positions(here.stack.width, here.stack.height, chain, lf::Towards::Previous,
+                                               here.guides, bounds, there.guides, tests).counts.kept;
+            } else {
+                const lf::Reprojected r =
+                    lf::reproject({&there.stack, &there.colour_planes}, chain, lf::Towards::Previous, here.guides, bounds,
+                                  there.guides, tests, {lf::Resample::Bilinear, lf::Resample::CatmullRom});
+                kept = r.counts.kept;
+                benchmark::DoNotOptimize(r.planes.data.data());
+            }
+        });
+    }
+    state.counters["kept"] = double(kept);
+}
+BENCHMARK(BM_Reproject)
+    ->DenseRange(0, 1)
+    ->ArgName("part")
+    ->ComputeStatistics("min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); })
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 void BM_LendFrame(benchmark::State& state) {
     const TemporalWorkload& w = temporal_workload();
     if (w.here.px.empty()) {

@@ -243,6 +243,61 @@ TEST(Reprojection, TheSameForAnyThreadCount) {
     EXPECT_GT(all.counts.kept, 0);
 }
 
+// The fetches take a row's pixels N at a time where their taps lie side by side in the
+// neighbour (one motion by the same whole pixels), one by one elsewhere: both give the
+// bilinear and Catmull-Rom values, here computed pixel by pixel from their definitions.
+TEST(Reprojection, AFetchGivesTheSameValuesWhereItsTapsLieSideBySideAndWhereNot) {
+    Image there(W, H, 1);
+    for (size_t i = 0; i < there.pixels(); ++i) there.plane(0)[i] = float((i * 2654435761u) % 1000) / 1000.0f;
+    const Guides g = flat_depth(3.0f);
+    const GuideBounds bounds = guide_bounds(g, 1);
+    auto bilinear = [&](float x, float y) {
+        const int x0 = int(x), y0 = int(y);
+        const float ax = x - float(x0), ay = y - float(y0);
+        const float* p = there.plane(0);
+        auto at = [&](int cx, int cy) { return p[size_t(std::min(cy, H - 1)) * W + size_t(std::min(cx, W - 1))]; };
+        return (1 - ax) * (1 - ay) * at(x0, y0) + ax * (1 - ay) * at(x0 + 1, y0) + (1 - ax) * ay * at(x0, y0 + 1) +
+               ax * ay * at(x0 + 1, y0 + 1);
+    };
+    auto catmull_rom = [&](float x, float y) {
+        auto weights = [](float t, float w[4]) {
+            w[0] = t * (-0.5f + t * (1.0f - 0.5f * t));
+            w[1] = 1.0f + t * t * (-2.5f + 1.5f * t);
+            w[2] = t * (0.5f + t * (2.0f - 1.5f * t));
+            w[3] = t * t * (-0.5f + 0.5f * t);
+        };
+        const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+        float wx[4], wy[4], v = 0, lo = 1e30f, hi = -1e30f;
+        weights(x - float(x0), wx), weights(y - float(y0), wy);
+        for (int i = 0; i < 4; ++i)
+            for (int j = 0; j < 4; ++j) {
+                const int cx = std::clamp(x0 - 1 + i, 0, W - 1), cy = std::clamp(y0 - 1 + j, 0, H - 1);
+                const float t = there.plane(0)[size_t(cy) * W + size_t(cx)];
+                v += wx[i] * wy[j] * t, lo = std::min(lo, t), hi = std::max(hi, t);
+            }
+        return std::clamp(v, lo, hi);
+    };
+    // One motion everywhere (side by side), and every third pixel moved a pixel further (not).
+    for (int spread : {0, 1}) {
+        Image v = vectors(-2.3f, 1.6f, 0, 0);
+        for (size_t i = 0; i < v.pixels(); i += 3) v.plane(0)[i] -= float(spread);
+        for (Resample how : {Resample::Bilinear, Resample::CatmullRom}) {
+            const Reprojected r = reproject({&there}, {&v}, Towards::Previous, g, bounds, g, {}, {how});
+            int checked = 0;
+            for (int y = 0; y < H; ++y)
+                for (int x = 0; x < W; ++x) {
+                    const size_t i = size_t(y) * W + x;
+                    if (!r.valid[i]) continue;
+                    const float px = float(x) + v.plane(0)[i], py = float(y) - v.plane(1)[i];
+                    const float want = how == Resample::Bilinear ? bilinear(px, py) : catmull_rom(px, py);
+                    EXPECT_NEAR(r.planes.plane(0)[i], want, 1e-5f) << x << "," << y << " spread " << spread;
+                    ++checked;
+                }
+            EXPECT_GT(checked, W * H / 2);
+        }
+    }
+}
+
 TEST(WindowMean, AveragesTheSamplesEachPixelHas) {
     Image here(2, 1, 1);
     here.data = {1.0f, 1.0f};

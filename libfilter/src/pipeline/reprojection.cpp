@@ -1,74 +1,62 @@
 #include "pipeline/reprojection.h"
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <utility>
 
+#include "core/error.h"
 #include "simd/dispatch.h"
 #include "simd/vec.h"
 
 namespace lf {
 namespace {
 
-// The four taps of a bilinear fetch at (x, y), and their weights.
-struct Bilinear {
-    size_t i00, i10, i01, i11;
-    float w00, w10, w01, w11;
-    template <class P>
-    float at(const P* p) const {
-        return w00 * p[i00] + w10 * p[i10] + w01 * p[i01] + w11 * p[i11];
+// What became of a pixel's sample in a row of the reprojection.
+enum : unsigned char { kKept = 0, kNonfinite = 1, kOutside = 2, kDisagree = 3 };
+
+// A row's bilinear taps, side by side (structure of arrays, for the row kernels): each pixel's
+// top-left tap `base` and the weights of it and of the taps +sx, +sy and +sx+sy from it (sx =
+// 1 and sy = W, or 0 on an image one pixel wide or high). A position on the last column or
+// row takes the tap before it with weight 0, so that every tap lies in the image; a pixel
+// not kept has tap 0 and no weight.
+struct RowTaps {
+    std::vector<int32_t> base;
+    std::vector<float> w00, w10, w01, w11;
+    explicit RowTaps(int W) : base(size_t(W)), w00(size_t(W)), w10(size_t(W)), w01(size_t(W)), w11(size_t(W)) {}
+};
+
+// A row's Catmull-Rom taps (4x4), side by side: per pixel, the offsets of its 4 rows (times W)
+// and 4 columns, clamped to the image, and their weights. A pixel not kept has offsets 0 and
+// no weight.
+struct RowCatmullRom {
+    std::vector<int32_t> row[4], col[4];
+    std::vector<float> wy[4], wx[4];
+    explicit RowCatmullRom(int W) {
+        for (int k = 0; k < 4; ++k)
+            row[k].resize(size_t(W)), col[k].resize(size_t(W)), wy[k].resize(size_t(W)), wx[k].resize(size_t(W));
     }
 };
 
-// The taps at (x, y), or false where any tap with weight lies outside the W x H image (a
-// position exactly on the last row or column has weightless taps beyond it).
-bool taps(float x, float y, int W, int H, Bilinear& b) {
-    if (!(x >= 0.0f && y >= 0.0f && x <= float(W - 1) && y <= float(H - 1))) return false;
-    const int x0 = int(x), y0 = int(y);
-    const int x1 = x0 + 1 < W ? x0 + 1 : x0, y1 = y0 + 1 < H ? y0 + 1 : y0;
-    const float ax = x - float(x0), ay = y - float(y0);
-    b = {size_t(y0) * W + x0, size_t(y0) * W + x1, size_t(y1) * W + x0, size_t(y1) * W + x1,
-         (1 - ax) * (1 - ay), ax * (1 - ay), (1 - ax) * ay, ax * ay};
-    return true;
+// Row kernel: the bilinear taps of pixels [0, n) at (px, py), those where `keep` (inside the
+// image: 0 <= px <= W - 1, 0 <= py <= H - 1).
+LF_ROW_KERNEL void bilinear_taps_row(const float* px, const float* py, const unsigned char* keep, int W, int H, int n,
+                                     int32_t* __restrict base, float* __restrict w00, float* __restrict w10,
+                                     float* __restrict w01, float* __restrict w11) {
+    for (int x = 0; x < n; ++x) {
+        const bool k = keep[x] != 0;
+        const float fx = k ? px[x] : 0.0f, fy = k ? py[x] : 0.0f;
+        const int x0 = std::max(0, std::min(int(fx), W - 2)), y0 = std::max(0, std::min(int(fy), H - 2));
+        const float ax = fx - float(x0), ay = fy - float(y0), weight = k ? 1.0f : 0.0f;
+        base[x] = y0 * W + x0;
+        w00[x] = weight * ((1 - ax) * (1 - ay)), w10[x] = weight * (ax * (1 - ay));
+        w01[x] = weight * ((1 - ax) * ay), w11[x] = weight * (ax * ay);
+    }
 }
-
-// The 4x4 taps of a Catmull-Rom fetch at (x, y) (rows and columns clamped to the image), for a
-// history fetched frame after frame: a bilinear fetch blurs it a little more each time.
-struct CatmullRom {
-    size_t row[4], col[4];
-    float wy[4], wx[4];
-    bool inside;  // all 16 taps in the image: rows row[0] + j W, columns col[0] + i
-
-    // The fetch, clamped to the range of its 16 taps: the kernel's negative lobes would ring
-    // past an edge (and could make light negative). Column sums first, then across them, in
-    // the same order on both paths.
-    float at(const float* p, size_t W) const {
-        float s[4], lo, hi;
-        if (inside) {  // the four rows' taps as vectors of 4
-            using V = Vf<4>;
-            const float* q = p + row[0] + col[0];
-            const V r0 = vload<4>(q), r1 = vload<4>(q + W), r2 = vload<4>(q + 2 * W), r3 = vload<4>(q + 3 * W);
-            const V sum = r0 * wy[0] + r1 * wy[1] + r2 * wy[2] + r3 * wy[3];
-            const V mn0 = r0 < r1 ? r0 : r1, mn1 = r2 < r3 ? r2 : r3, mn = mn0 < mn1 ? mn0 : mn1;
-            const V mx0 = r0 > r1 ? r0 : r1, mx1 = r2 > r3 ? r2 : r3, mx = mx0 > mx1 ? mx0 : mx1;
-            vstore(s, sum);
-            lo = std::min(std::min(mn[0], mn[1]), std::min(mn[2], mn[3]));
-            hi = std::max(std::max(mx[0], mx[1]), std::max(mx[2], mx[3]));
-        } else {
-            lo = hi = p[row[0] + col[0]];
-            for (int i = 0; i < 4; ++i) {
-                const float t0 = p[row[0] + col[i]], t1 = p[row[1] + col[i]], t2 = p[row[2] + col[i]], t3 = p[row[3] + col[i]];
-                s[i] = t0 * wy[0] + t1 * wy[1] + t2 * wy[2] + t3 * wy[3];
-                lo = std::min(lo, std::min(std::min(t0, t1), std::min(t2, t3)));
-                hi = std::max(hi, std::max(std::max(t0, t1), std::max(t2, t3)));
-            }
-        }
-        return std::clamp(s[0] * wx[0] + s[1] * wx[1] + s[2] * wx[2] + s[3] * wx[3], lo, hi);
-    }
-};
 
 void catmull_rom_weights(float t, float w[4]) {
     w[0] = t * (-0.5f + t * (1.0f - 0.5f * t));
@@ -77,58 +65,205 @@ void catmull_rom_weights(float t, float w[4]) {
     w[3] = t * t * (-0.5f + 0.5f * t);
 }
 
-CatmullRom catmull_rom_taps(float x, float y, int W, int H) {
-    CatmullRom c;
-    const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
-    c.inside = x0 >= 1 && y0 >= 1 && x0 + 2 < W && y0 + 2 < H;
-    for (int k = 0; k < 4; ++k) {
-        c.col[k] = size_t(std::clamp(x0 - 1 + k, 0, W - 1));
-        c.row[k] = size_t(std::clamp(y0 - 1 + k, 0, H - 1)) * size_t(W);
+// The Catmull-Rom taps of pixels [0, n) of a row at (px, py), where `keep`.
+void catmull_rom_taps_row(const float* px, const float* py, const unsigned char* keep, int W, int H, int n,
+                          RowCatmullRom& t) {
+    for (int x = 0; x < n; ++x) {
+        float wx[4] = {0, 0, 0, 0}, wy[4] = {0, 0, 0, 0};
+        int x0 = 0, y0 = 0;
+        if (keep[x]) {
+            x0 = int(std::floor(px[x])), y0 = int(std::floor(py[x]));
+            catmull_rom_weights(px[x] - float(x0), wx);
+            catmull_rom_weights(py[x] - float(y0), wy);
+        }
+        for (int k = 0; k < 4; ++k) {
+            t.col[k][size_t(x)] = keep[x] ? std::clamp(x0 - 1 + k, 0, W - 1) : 0;
+            t.row[k][size_t(x)] = keep[x] ? std::clamp(y0 - 1 + k, 0, H - 1) * W : 0;
+            t.wx[k][size_t(x)] = wx[k], t.wy[k][size_t(x)] = wy[k];
+        }
     }
-    catmull_rom_weights(x - float(x0), c.wx);
-    catmull_rom_weights(y - float(y0), c.wy);
-    return c;
+}
+
+// The fetches below take N pixels of a row at once where their taps lie side by side in the
+// neighbour (a motion that moves them all by the same whole number of pixels, as a camera's
+// or an object's smooth motion does over most of a row): each tap of the N pixels is then one
+// vector load. Elsewhere they take the pixels one by one, with the same arithmetic. A gather
+// across pixels would load every tap one by one, and is not faster on the machines measured
+// (docs/temporal.md).
+
+// Whether v[k] = v[0] + k * step for the N values from v.
+template <int N>
+LF_INLINE bool in_step(const int32_t* v, int32_t step) {
+    using I = typename Lanes<N>::I;
+    I a, ramp;
+    std::memcpy(&a, v, sizeof a);
+    for (int k = 0; k < N; ++k) ramp[k] = v[0] + k * step;
+    const I d = a - ramp;
+    int32_t any = 0;
+    for (int k = 0; k < N; ++k) any |= d[k];
+    return any == 0;
+}
+
+// The lanes of the N pixels from `keep` that are kept, as a mask.
+template <int N>
+LF_INLINE typename Lanes<N>::I kept_lanes(const unsigned char* keep) {
+    typedef unsigned char B __attribute__((vector_size(N)));
+    B k;
+    std::memcpy(&k, keep, sizeof k);
+    return __builtin_convertvector(k, typename Lanes<N>::I) != 0;
+}
+
+// Plane `p` fetched at a row's bilinear taps into `out`, 0 where `keep` is 0.
+template <int N>
+LF_INLINE void bilinear_row_n(const float* p, const RowTaps& t, int sx, int sy, const unsigned char* keep, int n,
+                              float* out) {
+    using V = Vf<N>;
+    const int32_t* base = t.base.data();
+    const float *w00 = t.w00.data(), *w10 = t.w10.data(), *w01 = t.w01.data(), *w11 = t.w11.data();
+    const auto pixel = [&](int x) LF_LAMBDA_INLINE {
+        const int32_t b = base[x];
+        const float v = w00[x] * p[b] + w10[x] * p[b + sx] + w01[x] * p[b + sy] + w11[x] * p[b + sx + sy];
+        out[x] = keep[x] ? v : 0.0f;
+    };
+    int x = 0;
+    for (; x + N <= n; x += N) {
+        if (!in_step<N>(base + x, 1)) {
+            for (int k = 0; k < N; ++k) pixel(x + k);
+            continue;
+        }
+        const float* q = p + base[x];
+        const V v = vload<N>(w00 + x) * vload<N>(q) + vload<N>(w10 + x) * vload<N>(q + sx) +
+                    vload<N>(w01 + x) * vload<N>(q + sy) + vload<N>(w11 + x) * vload<N>(q + sx + sy);
+        vstore(out + x, kept_lanes<N>(keep + x) ? v : V{});
+    }
+    for (; x < n; ++x) pixel(x);
+}
+
+void bilinear_row(const float* p, const RowTaps& t, int sx, int sy, const unsigned char* keep, int n, float* out) {
+    for_machine_width([&](auto lanes) LF_LAMBDA_INLINE { bilinear_row_n<decltype(lanes)::value>(p, t, sx, sy, keep, n, out); });
+}
+
+// Plane `p` (W wide) fetched with Catmull-Rom at a row's taps into `out`, 0 where `keep` is 0.
+// The fetch is clamped to the range of its 16 taps: the kernel's negative lobes would ring
+// past an edge (and could make light negative). Column sums first, then across them.
+template <int N>
+LF_INLINE void catmull_rom_row_n(const float* p, int32_t W, const RowCatmullRom& t, const unsigned char* keep, int n,
+                                 float* out) {
+    using V = Vf<N>;
+    const int32_t *row0 = t.row[0].data(), *col0 = t.col[0].data();
+    const auto pixel = [&](int x) LF_LAMBDA_INLINE {
+        if (!keep[x]) {
+            out[x] = 0.0f;
+            return;
+        }
+        const size_t i = size_t(x);
+        if (t.col[3][i] == col0[x] + 3 && t.row[3][i] == row0[x] + 3 * W) {  // none clamped: a row is one load of 4
+            using V4 = Vf<4>;
+            const float* q = p + row0[x] + col0[x];
+            const V4 r0 = vload<4>(q), r1 = vload<4>(q + W), r2 = vload<4>(q + 2 * W), r3 = vload<4>(q + 3 * W);
+            const V4 s = r0 * t.wy[0][i] + r1 * t.wy[1][i] + r2 * t.wy[2][i] + r3 * t.wy[3][i];
+            const V4 mn0 = r0 < r1 ? r0 : r1, mn1 = r2 < r3 ? r2 : r3, mn = mn0 < mn1 ? mn0 : mn1;
+            const V4 mx0 = r0 > r1 ? r0 : r1, mx1 = r2 > r3 ? r2 : r3, mx = mx0 > mx1 ? mx0 : mx1;
+            const float lo = std::min(std::min(mn[0], mn[1]), std::min(mn[2], mn[3]));
+            const float hi = std::max(std::max(mx[0], mx[1]), std::max(mx[2], mx[3]));
+            const float v = s[0] * t.wx[0][i] + s[1] * t.wx[1][i] + s[2] * t.wx[2][i] + s[3] * t.wx[3][i];
+            out[x] = v < lo ? lo : v > hi ? hi : v;
+            return;
+        }
+        float v = 0.0f, lo = p[row0[x] + col0[x]], hi = lo;
+        for (int c = 0; c < 4; ++c) {
+            float s = 0.0f;
+            for (int j = 0; j < 4; ++j) {
+                const float tap = p[t.row[j][i] + t.col[c][i]];
+                s = j == 0 ? tap * t.wy[0][i] : s + tap * t.wy[j][i];
+                lo = tap < lo ? tap : lo, hi = tap > hi ? tap : hi;
+            }
+            v = c == 0 ? s * t.wx[0][i] : v + s * t.wx[c][i];
+        }
+        out[x] = v < lo ? lo : v > hi ? hi : v;
+    };
+    int x = 0;
+    for (; x + N <= n; x += N) {
+        // Side by side: one row for all, consecutive columns, none of the 16 clamped.
+        const bool whole = col0[x] + 3 == t.col[3][size_t(x)] && row0[x] + 3 * W == t.row[3][size_t(x)] &&
+                           col0[x + N - 1] + 3 == t.col[3][size_t(x + N - 1)];
+        if (!whole || !in_step<N>(row0 + x, 0) || !in_step<N>(col0 + x, 1)) {
+            for (int k = 0; k < N; ++k) pixel(x + k);
+            continue;
+        }
+        const float* q = p + row0[x] + col0[x];
+        V v{}, lo{}, hi{};
+        for (int i = 0; i < 4; ++i) {
+            V s{};
+            for (int j = 0; j < 4; ++j) {
+                const V tap = vload<N>(q + j * W + i);
+                s = j == 0 ? tap * vload<N>(t.wy[0].data() + x) : s + tap * vload<N>(t.wy[j].data() + x);
+                lo = i + j == 0 ? tap : (tap < lo ? tap : lo), hi = i + j == 0 ? tap : (tap > hi ? tap : hi);
+            }
+            v = i == 0 ? s * vload<N>(t.wx[0].data() + x) : v + s * vload<N>(t.wx[i].data() + x);
+        }
+        const V clamped = v < lo ? lo : (v > hi ? hi : v);
+        vstore(out + x, kept_lanes<N>(keep + x) ? clamped : V{});
+    }
+    for (; x < n; ++x) pixel(x);
+}
+
+void catmull_rom_row(const float* p, int32_t W, const RowCatmullRom& t, const unsigned char* keep, int n, float* out) {
+    for_machine_width([&](auto lanes) LF_LAMBDA_INLINE { catmull_rom_row_n<decltype(lanes)::value>(p, W, t, keep, n, out); });
 }
 
 // Whether value v lies in [lo - tol, hi + tol].
-bool within(float v, float lo, float hi, float tol) { return v >= lo - tol && v <= hi + tol; }
+inline bool within(float v, float lo, float hi, float tol) { return (v >= lo - tol) & (v <= hi + tol); }
 
-// Whether the neighbour's guides at the taps describe this pixel's surface.
-bool same_surface(const Guides& here, const GuideBounds& bounds, const Guides& there, size_t i, const Bilinear& b,
-                  const ReprojectionTests& t) {
-    // On a silhouette against the background a hit and a miss, and any depth up to the
-    // neighbourhood's greatest, are the pixel's part-covered surface (GuideBounds::silhouette).
-    const bool silhouette = t.silhouettes && !bounds.silhouette.empty() && bounds.silhouette[i];
-    if (!here.depth.empty() && !there.depth.empty()) {
-        const float d = here.depth.plane(0)[i];
-        const float* dp = there.depth.plane(0);
-        // Every tap that weighs on the same side of a miss as this pixel, and their depth near its.
-        const std::pair<size_t, float> taps[] = {{b.i00, b.w00}, {b.i10, b.w10}, {b.i01, b.w01}, {b.i11, b.w11}};
-        if (!silhouette)
-            for (const auto& [k, w] : taps)
-                if (w > 0.0f && (dp[k] == 0.0f) != (d == 0.0f)) return false;
-        const float lo = silhouette ? 0.0f : bounds.lo.depth.plane(0)[i], hi = bounds.hi.depth.plane(0)[i];
-        const float there_d = b.at(dp);
-        if (d != 0.0f && !(there_d >= lo * (1 - t.depth_relative) && there_d <= hi * (1 + t.depth_relative))) return false;
+// Row kernel: clears agree[x] where the neighbour's depth, fetched at the taps (`there`, from
+// its plane `dp`), does not describe this pixel's surface: a tap with weight on the other
+// side of a miss (depth 0) from this pixel's depth `d`, or a depth outside this frame's bounds
+// widened by `rel`. On a silhouette against the background (`sil`) a hit and a miss, and any
+// depth up to the neighbourhood's greatest, are the pixel's part-covered surface.
+LF_ROW_KERNEL void depth_agrees_row(const float* d, const float* lo, const float* hi, const unsigned char* sil,
+                                    const float* dp, const int32_t* base, const float* w00, const float* w10,
+                                    const float* w01, const float* w11, int sx, int sy, const float* there, float rel,
+                                    int n, unsigned char* __restrict agree) {
+    for (int x = 0; x < n; ++x) {
+        const bool miss = d[x] == 0.0f, s = sil[x] != 0;
+        const int32_t b = base[x];
+        // Bitwise rather than short-circuit operators: one vector select per test, no branch.
+        const bool across = ((w00[x] > 0.0f) & ((dp[b] == 0.0f) != miss)) |
+                            ((w10[x] > 0.0f) & ((dp[b + sx] == 0.0f) != miss)) |
+                            ((w01[x] > 0.0f) & ((dp[b + sy] == 0.0f) != miss)) |
+                            ((w11[x] > 0.0f) & ((dp[b + sx + sy] == 0.0f) != miss));
+        const float l = s ? 0.0f : lo[x];
+        const bool in_range = miss | ((there[x] >= l * (1 - rel)) & (there[x] <= hi[x] * (1 + rel)));
+        agree[x] = agree[x] & (s | !across) & in_range;
     }
-    if (!here.normal.empty() && !there.normal.empty()) {
-        float dot = 0, len_here = 0, len_there = 0, n[3];
-        for (int c = 0; c < 3; ++c) {
-            const float a = here.normal.plane(c)[i];
-            n[c] = b.at(there.normal.plane(c));
-            dot += a * n[c], len_here += a * a, len_there += n[c] * n[c];
-        }
-        if ((len_here > 0) != (len_there > 0) && !silhouette) return false;
-        // Within the normals' angle, or else within the range of this frame's neighbourhood.
-        if (len_here > 0 && len_there > 0 && dot < t.normal_cos * std::sqrt(len_here * len_there))
-            for (int c = 0; c < 3; ++c)
-                if (!within(n[c], bounds.lo.normal.plane(c)[i], bounds.hi.normal.plane(c)[i], t.normal)) return false;
+}
+
+// Row kernel: clears agree[x] where the neighbour's normal, fetched at the taps (n0, n1, n2),
+// is not this pixel's (h0, h1, h2): one of them has length 0 and the other not (except on a
+// silhouette, `sil`), or their angle's cosine is below `cos` and a channel lies outside this
+// frame's bounds (lo, hi) widened by `tol`.
+LF_ROW_KERNEL void normal_agrees_row(const float* h0, const float* h1, const float* h2, const float* n0,
+                                     const float* n1, const float* n2, const float* lo0, const float* lo1,
+                                     const float* lo2, const float* hi0, const float* hi1, const float* hi2,
+                                     const unsigned char* sil, float cos, float tol, int n,
+                                     unsigned char* __restrict agree) {
+    for (int x = 0; x < n; ++x) {
+        const float dot = h0[x] * n0[x] + h1[x] * n1[x] + h2[x] * n2[x];
+        const float len_here = h0[x] * h0[x] + h1[x] * h1[x] + h2[x] * h2[x];
+        const float len_there = n0[x] * n0[x] + n1[x] * n1[x] + n2[x] * n2[x];
+        const bool lengths = ((len_here > 0) == (len_there > 0)) | (sil[x] != 0);
+        const bool apart = (len_here > 0) & (len_there > 0) & (dot < cos * std::sqrt(len_here * len_there));
+        const bool in_range = within(n0[x], lo0[x], hi0[x], tol) & within(n1[x], lo1[x], hi1[x], tol) &
+                              within(n2[x], lo2[x], hi2[x], tol);
+        agree[x] = agree[x] & lengths & (!apart | in_range);
     }
-    if (!here.albedo.empty() && !there.albedo.empty())
-        for (int c = 0; c < 3; ++c)
-            if (!within(b.at(there.albedo.plane(c)), bounds.lo.albedo.plane(c)[i], bounds.hi.albedo.plane(c)[i], t.albedo))
-                return false;
-    return true;
+}
+
+// Row kernel: clears agree[x] where the neighbour's albedo channel `a` (fetched at the taps)
+// lies outside this frame's bounds (lo, hi) widened by `tol`.
+LF_ROW_KERNEL void albedo_agrees_row(const float* a, const float* lo, const float* hi, float tol, int n,
+                                     unsigned char* __restrict agree) {
+    for (int x = 0; x < n; ++x) agree[x] = agree[x] & within(a[x], lo[x], hi[x], tol);
 }
 
 // Row pass of plane_bounds: the least and greatest of `in` over each pixel's 2r+1 columns,
@@ -199,13 +334,127 @@ void image_bounds(const Image& g, int r, bool skip_zero, Image& lo, Image& hi,
 }
 
 // Whether vector value pair m is a motion: finite, and no longer than max_motion.
-bool is_motion(const float* m, const ReprojectionTests& t) {
-    return std::isfinite(m[0]) && std::isfinite(m[1]) && std::abs(m[0]) <= t.max_motion && std::abs(m[1]) <= t.max_motion;
+bool is_motion(float mx, float my, const ReprojectionTests& t) {
+    return std::isfinite(mx) && std::isfinite(my) && std::abs(mx) <= t.max_motion && std::abs(my) <= t.max_motion;
 }
 
-// The Vector pass values of `v` at pixel i.
-void vector_at(const Image& v, size_t i, float out[4]) {
-    for (int c = 0; c < 4; ++c) out[c] = v.plane(c)[i];
+// The nearest integer to v >= 0, halves rounded up (std::lround for such values).
+int nearest(float v) {
+    const int i = int(v);
+    return v - float(i) >= 0.5f ? i + 1 : i;
+}
+
+// What one block of rows needs per pixel, reused row after row.
+struct RowScratch {
+    std::vector<float> px, py;           // each pixel's position in the neighbour
+    std::vector<unsigned char> state;    // kKept, or why it was rejected
+    std::vector<unsigned char> keep;     // 1 where kept so far
+    std::vector<unsigned char> none;     // 0 everywhere: no silhouette
+    std::vector<float> guide[7];         // the neighbour's guides at the taps: depth, normal, albedo
+    RowTaps taps;
+    explicit RowScratch(int W)
+        : px(size_t(W)), py(size_t(W)), state(size_t(W)), keep(size_t(W)), none(size_t(W), 0), taps(W) {
+        for (auto& g : guide) g.resize(size_t(W));
+    }
+};
+
+// Where each pixel of row y lies in the neighbour, moved by each Vector pass of `chain` in
+// turn (the first at the pixel, each later one at the nearest pixel to where the point is);
+// state kNonfinite where a step's vector is not a motion, kOutside where a position leaves
+// the image.
+void positions_row(int y, int W, int H, const std::vector<const Image*>& chain, Towards towards,
+                   const ReprojectionTests& tests, RowScratch& r) {
+    const int m0 = towards == Towards::Previous ? 0 : 2;  // the half of each vector that points there
+    for (int x = 0; x < W; ++x) {
+        float px = float(x), py = float(y);
+        unsigned char state = kKept;
+        for (size_t step = 0; step < chain.size() && state == kKept; ++step) {
+            const size_t i = step == 0 ? size_t(y) * W + x : size_t(nearest(py)) * W + size_t(nearest(px));
+            float v[4];
+            for (int c = 0; c < 4; ++c) v[c] = chain[step]->plane(c)[i];
+            if (!is_motion(v[m0], v[m0 + 1], tests)) {
+                state = kNonfinite;
+                break;
+            }
+            position_in(towards, v, px, py, px, py);
+            if (!(px >= 0.0f && py >= 0.0f && px <= float(W - 1) && py <= float(H - 1))) state = kOutside;
+        }
+        r.px[size_t(x)] = px, r.py[size_t(x)] = py, r.state[size_t(x)] = state;
+    }
+}
+
+// r.keep from r.state.
+void keep_from_state(RowScratch& r) {
+    for (size_t x = 0; x < r.state.size(); ++x) r.keep[x] = r.state[x] == kKept;
+}
+
+// The planes of image `g` of the neighbour, fetched at the row's taps into r.guide[g0...].
+void fetch_guide(const Image& g, int g0, int sx, int sy, RowScratch& r) {
+    const RowTaps& t = r.taps;
+    for (int c = 0; c < g.channels; ++c)
+        bilinear_row(g.plane(c), t, sx, sy, r.keep.data(), int(r.keep.size()), r.guide[g0 + c].data());
+}
+
+// Marks kDisagree the kept pixels of row y whose neighbour's guides at their taps do not
+// describe their surface: each guide where both frames have it, against this frame's
+// bounds (ReprojectionTests).
+void test_guides_row(int y, const Guides& here, const GuideBounds& bounds, const Guides& there,
+                     const ReprojectionTests& t, int sx, int sy, RowScratch& r) {
+    const size_t i0 = size_t(y) * r.keep.size();
+    const int n = int(r.keep.size());
+    const RowTaps& tp = r.taps;
+    std::vector<unsigned char>& agree = r.keep;  // cleared where a guide disagrees
+    const unsigned char* sil = t.silhouettes && !bounds.silhouette.empty() ? bounds.silhouette.data() + i0 : r.none.data();
+    if (!here.depth.empty() && !there.depth.empty()) {
+        fetch_guide(there.depth, 0, sx, sy, r);
+        depth_agrees_row(here.depth.plane(0) + i0, bounds.lo.depth.plane(0) + i0, bounds.hi.depth.plane(0) + i0, sil,
+                         there.depth.plane(0), tp.base.data(), tp.w00.data(), tp.w10.data(), tp.w01.data(),
+                         tp.w11.data(), sx, sy, r.guide[0].data(), t.depth_relative, n, agree.data());
+    }
+    if (!here.normal.empty() && !there.normal.empty()) {
+        fetch_guide(there.normal, 1, sx, sy, r);
+        const Image &h = here.normal, &lo = bounds.lo.normal, &hi = bounds.hi.normal;
+        normal_agrees_row(h.plane(0) + i0, h.plane(1) + i0, h.plane(2) + i0, r.guide[1].data(), r.guide[2].data(),
+                          r.guide[3].data(), lo.plane(0) + i0, lo.plane(1) + i0, lo.plane(2) + i0, hi.plane(0) + i0,
+                          hi.plane(1) + i0, hi.plane(2) + i0, sil, t.normal_cos, t.normal, n, agree.data());
+    }
+    if (!here.albedo.empty() && !there.albedo.empty()) {
+        fetch_guide(there.albedo, 4, sx, sy, r);
+        for (int c = 0; c < 3; ++c)
+            albedo_agrees_row(r.guide[4 + c].data(), bounds.lo.albedo.plane(c) + i0, bounds.hi.albedo.plane(c) + i0,
+                              t.albedo, n, agree.data());
+    }
+    for (int x = 0; x < n; ++x)
+        if (r.state[size_t(x)] == kKept && !agree[size_t(x)]) r.state[size_t(x)] = kDisagree;
+}
+
+// Rows [y0, y1) of the neighbour's planes `in` fetched at the positions into the planes of
+// `out` (this frame's size), each bilinearly or, where sharp[c], with Catmull-Rom: the taps
+// of a row, then the planes fetched at them one by one.
+void fetch_rows(const Positions& p, const std::vector<const float*>& in, const std::vector<unsigned char>& sharp,
+                int y0, int y1, Image& out) {
+    const int W = p.width, H = p.height;
+    const int sx = W > 1 ? 1 : 0, sy = H > 1 ? W : 0;
+    const bool any_sharp = std::find(sharp.begin(), sharp.end(), 1) != sharp.end();
+    const bool any_bilinear = std::find(sharp.begin(), sharp.end(), 0) != sharp.end();
+    RowTaps t(any_bilinear ? W : 0);
+    RowCatmullRom c(any_sharp ? W : 0);
+    for (int y = y0; y < y1; ++y) {
+        const size_t r0 = size_t(y) * W;
+        const float *px = p.x.data() + r0, *py = p.y.data() + r0;
+        const unsigned char* keep = p.valid.data() + r0;
+        if (any_sharp) catmull_rom_taps_row(px, py, keep, W, H, W, c);
+        if (any_bilinear)
+            bilinear_taps_row(px, py, keep, W, H, W, t.base.data(), t.w00.data(), t.w10.data(), t.w01.data(),
+                              t.w11.data());
+        for (size_t k = 0; k < in.size(); ++k) {
+            float* o = out.plane(int(k)) + r0;
+            if (sharp[k])
+                catmull_rom_row(in[k], W, c, keep, W, o);
+            else
+                bilinear_row(in[k], t, sx, sy, keep, W, o);
+        }
+    }
 }
 
 }  // namespace
@@ -223,18 +472,56 @@ GuideBounds guide_bounds(const Guides& g, int radius) {
     return b;
 }
 
+Positions reproject_positions(int W, int H, const std::vector<const Image*>& chain, Towards towards, const Guides& here,
+                              const GuideBounds& bounds, const Guides& there_guides, const ReprojectionTests& tests) {
+    if (size_t(W) * size_t(H) > size_t(std::numeric_limits<int32_t>::max()))  // the row kernels' tap offsets
+        throw Error(Error::Kind::InvalidArgument, "an image of more than 2^31 pixels cannot be reprojected");
+    Positions p;
+    p.width = W, p.height = H;
+    p.x.resize(size_t(W) * H), p.y.resize(size_t(W) * H);
+    p.valid.resize(size_t(W) * H);
+    std::vector<ReprojectionCounts> rows(static_cast<size_t>(H));
+    const int sx = W > 1 ? 1 : 0, sy = H > 1 ? W : 0;  // from a bilinear fetch's first tap to the others
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& range) {
+        RowScratch r(W);
+        for (int y = range.begin(); y < range.end(); ++y) {
+            // Where each pixel was, its taps there, then the guides' tests.
+            positions_row(y, W, H, chain, towards, tests, r);
+            keep_from_state(r);
+            bilinear_taps_row(r.px.data(), r.py.data(), r.keep.data(), W, H, W, r.taps.base.data(), r.taps.w00.data(),
+                              r.taps.w10.data(), r.taps.w01.data(), r.taps.w11.data());
+            test_guides_row(y, here, bounds, there_guides, tests, sx, sy, r);
+            const size_t r0 = size_t(y) * W;
+            std::copy(r.px.begin(), r.px.end(), p.x.begin() + long(r0));
+            std::copy(r.py.begin(), r.py.end(), p.y.begin() + long(r0));
+            ReprojectionCounts& n = rows[size_t(y)];
+            for (int x = 0; x < W; ++x) {
+                const unsigned char st = r.state[size_t(x)];
+                n.kept += st == kKept, n.nonfinite += st == kNonfinite, n.outside += st == kOutside,
+                    n.disagree += st == kDisagree;
+                p.valid[r0 + size_t(x)] = st == kKept;
+            }
+        }
+    });
+    for (const ReprojectionCounts& r : rows) {  // in row order
+        p.counts.kept += r.kept, p.counts.nonfinite += r.nonfinite;
+        p.counts.outside += r.outside, p.counts.disagree += r.disagree;
+    }
+    return p;
+}
+
 Reprojected reproject(const std::vector<const Image*>& there, const std::vector<const Image*>& chain, Towards towards,
                       const Guides& here, const GuideBounds& bounds, const Guides& there_guides,
                       const ReprojectionTests& tests, const std::vector<Resample>& resample, Image storage) {
     const int W = there.front()->width, H = there.front()->height;
     std::vector<const float*> in;  // every plane fetched, in order
-    std::vector<unsigned char> sharp_plane;  // 1: fetched Catmull-Rom
+    std::vector<unsigned char> sharp;  // 1: fetched Catmull-Rom
     for (size_t k = 0; k < there.size(); ++k)
         for (int c = 0; c < there[k]->channels; ++c) {
             in.push_back(there[k]->plane(c));
-            sharp_plane.push_back(k < resample.size() && resample[k] == Resample::CatmullRom);
+            sharp.push_back(k < resample.size() && resample[k] == Resample::CatmullRom);
         }
-    const bool any_sharp = std::find(sharp_plane.begin(), sharp_plane.end(), 1) != sharp_plane.end();
+    Positions p = reproject_positions(W, H, chain, towards, here, bounds, there_guides, tests);
     Reprojected out;
     if (storage.data.size() == size_t(W) * H * in.size()) {
         out.planes = std::move(storage);
@@ -242,53 +529,11 @@ Reprojected reproject(const std::vector<const Image*>& there, const std::vector<
     } else {
         out.planes = Image::uninitialized(W, H, int(in.size()));
     }
-    out.valid.assign(size_t(W) * H, 0);
-    std::vector<ReprojectionCounts> rows(static_cast<size_t>(H));
-    const int m0 = towards == Towards::Previous ? 0 : 2;  // the half of each vector that points there
-    tbb::parallel_for(0, H, [&](int y) {
-        ReprojectionCounts& n = rows[size_t(y)];
-        std::vector<Bilinear> row(static_cast<size_t>(W));  // each pixel's taps; the planes are fetched after, plane by plane
-        std::vector<CatmullRom> sharp(any_sharp ? size_t(W) : 0);
-        for (int x = 0; x < W; ++x) {
-            const size_t i = size_t(y) * W + x;
-            float px = float(x), py = float(y);
-            bool motion = true, inside = true;
-            for (size_t step = 0; step < chain.size() && motion && inside; ++step) {
-                const long ix = std::lround(px), iy = std::lround(py);
-                float v[4];
-                vector_at(*chain[step], step == 0 ? i : size_t(iy) * W + size_t(ix), v);
-                motion = is_motion(v + m0, tests);
-                if (motion) position_in(towards, v, px, py, px, py);
-                inside = px >= 0.0f && py >= 0.0f && px <= float(W - 1) && py <= float(H - 1);
-            }
-            Bilinear b;
-            if (!motion) {
-                ++n.nonfinite;
-            } else if (!taps(px, py, W, H, b)) {
-                ++n.outside;
-            } else if (!same_surface(here, bounds, there_guides, i, b, tests)) {
-                ++n.disagree;
-            } else {
-                row[size_t(x)] = b;
-                if (!sharp.empty()) sharp[size_t(x)] = catmull_rom_taps(px, py, W, H);
-                out.valid[i] = 1;
-                ++n.kept;
-            }
-        }
-        const size_t r0 = size_t(y) * W;
-        for (size_t c = 0; c < in.size(); ++c) {
-            float* o = out.planes.plane(int(c)) + r0;
-            if (!sharp_plane[c])
-                for (int x = 0; x < W; ++x) o[x] = out.valid[r0 + size_t(x)] ? row[size_t(x)].at(in[c]) : 0.0f;
-            else
-                for (int x = 0; x < W; ++x)
-                    o[x] = out.valid[r0 + size_t(x)] ? sharp[size_t(x)].at(in[c], size_t(W)) : 0.0f;
-        }
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& range) {
+        fetch_rows(p, in, sharp, range.begin(), range.end(), out.planes);
     });
-    for (const ReprojectionCounts& r : rows) {  // in row order
-        out.counts.kept += r.kept, out.counts.nonfinite += r.nonfinite;
-        out.counts.outside += r.outside, out.counts.disagree += r.disagree;
-    }
+    out.valid = std::move(p.valid);
+    out.counts = p.counts;
     return out;
 }
 

@@ -114,4 +114,18 @@ Reprojected reproject(const std::vector<const Image*>& there, const std::vector<
                       const ReprojectionTests& tests = {}, const std::vector<Resample>& resample = {},
                       Image storage = {});
 
+/// Where this frame's pixels lie in a neighbour, and which of them its guides keep: the
+/// first half of reproject(), before the fetch.
+struct Positions {
+    int width = 0, height = 0;
+    Buffer x, y;                       // each pixel's position in the neighbour (where valid)
+    std::vector<unsigned char> valid;  // 1 where kept
+    ReprojectionCounts counts;
+};
+
+/// The positions and tests of reproject() (above) for a W x H frame, without the fetch.
+Positions reproject_positions(int W, int H, const std::vector<const Image*>& chain, Towards towards, const Guides& here,
+                              const GuideBounds& here_bounds, const Guides& there_guides,
+                              const ReprojectionTests& tests = {});
+
 }  // namespace lf
