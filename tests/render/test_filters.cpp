@@ -508,6 +508,27 @@ TEST(Denoise, ATermTooFaintToSeeIsLeftAsIs) {
     EXPECT_TRUE(seen);
 }
 
+// A volume's in-scatter at a few samples is sparse bright samples over black, which the
+// firefly test would take for fireflies: where the clamp would take more than a tenth of its
+// light, the a-trous filters (and regression, whose volume light auto filters) leave it
+// unclipped, and the bilateral family clips it (unclip_sparse_volume).
+TEST(Fireflies, TheAtrousFiltersLeaveAVolumesSparseLightUnclipped) {
+    ExrFile f = open_exr(fixture("fog_4spp.exr"));
+    for (const char* type : kTypes) {
+        FilterSettings s;
+        s.type = type;
+        const ViewLayerResult r = denoise_view_layer(f, f.layers().at(0), s, false);
+        bool seen = false;
+        for (const auto& t : r.terms)
+            if (t.term.light == Pass::VolumeDir && t.filtered) {
+                seen = true;
+                if (s.surface_guided()) EXPECT_EQ(t.fireflies.pixels, 0) << type;
+                else EXPECT_GT(t.fireflies.energy_removed, 0.1) << type << ": the clamp takes more than a tenth";
+            }
+        EXPECT_TRUE(seen) << type;
+    }
+}
+
 // The light the filters take goes back: on a volume and on a dim interior at 4 spp, where
 // light arrives in rare, bright samples, every filter keeps the render's mean (docs/design.md).
 TEST(Light, EveryFilterKeepsTheMeanOfAVolumeAndAnInterior) {

@@ -104,7 +104,8 @@ inline constexpr ParamSpec kParams[] = {
     // Fireflies: every filter.
     {ParamId::Fireflies, "fireflies", ParamType::Int, kEveryFilter, 1, 0, 2, kNone, ParamRole::Filter,
      "0 off, 1 clamp (the light stage, light_radius, returns the clamped light around them), 2 clamp and "
-     "spread the clamped light over the 8 neighbours"},
+     "spread the clamped light over the 8 neighbours; auto, atrous and regression leave a volume's light "
+     "unclipped where the clamp would take more than a tenth of it (sparse samples, not fireflies)"},
     {ParamId::FireflyK, "firefly_k", ParamType::Float, kEveryFilter, 8, 0, kBig, kNone, ParamRole::Filter,
      "a firefly exceeds median + k * 1.4826 * MAD of its 8 neighbours"},
     // The light the filter took from a neighbourhood goes back to it: every filter.
