@@ -49,9 +49,13 @@ struct FrameWindow {
     std::map<int, std::shared_ptr<const TemporalFrame>> frames;
     int radius = 2;  // k: frames t-k .. t+k
     ReprojectionTests tests;
-    // reject_changed_light: a neighbour's light this far from this frame's, in standard
-    // deviations of a difference of means over (2 light_radius + 1)^2 pixels, is another light.
-    float light_gamma = 2.0f;
+    // A neighbour's light this far from this frame's, in standard deviations of a difference
+    // of means over (2 light_radius + 1)^2 pixels, is another light. A window tests term by
+    // term, on the spread of the noise alone (changed_light); online tests whole pixels, on
+    // the whole spread (reject_changed_light). Each bound is the one measured best for its
+    // test (docs/temporal.md).
+    float light_gamma = 2.5f;
+    float online_light_gamma = 2.0f;
     int light_radius = 2;
     /// > 0: online, not a window: frames[-1] is the previous frame's history, and each pixel
     /// averages it with this frame's samples as an exponential moving average over at most

@@ -549,7 +549,7 @@ WindowHistory gather_online(const FrameWindow& w, const Image& vector, const Gui
     const Image step = rep.motion == "camera" ? camera_step(w, f, -1, here) : Image();
     Reprojected r = reproject(lent_planes(f, true), {step.empty() ? &vector : &step}, Towards::Previous, here,
                               guide_bounds(here, w.tests.neighbourhood), f.guides, w.tests, how);
-    const long long changed = reject_changed_light(r, light, w.light_gamma);
+    const long long changed = reject_changed_light(r, light, w.online_light_gamma);
     r.counts.kept -= changed, r.counts.disagree += changed;
     rep.neighbours.push_back({-1, r.counts, {}});
     blend_history(std::move(r), !f.history.empty(), w.history, h);
