@@ -511,7 +511,7 @@ TEST(Denoise, ATermTooFaintToSeeIsLeftAsIs) {
 // A volume's in-scatter at a few samples is sparse bright samples over black, which the
 // firefly test would take for fireflies: where the clamp would take more than a tenth of its
 // light, the a-trous filters (and regression, whose volume light auto filters) leave it
-// unclipped, and the bilateral family clips it (unclip_sparse_volume).
+// unclipped, and the bilateral family clips it (term_fireflies, FireflyParams::max_clipped).
 TEST(Fireflies, TheAtrousFiltersLeaveAVolumesSparseLightUnclipped) {
     ExrFile f = open_exr(fixture("fog_4spp.exr"));
     for (const char* type : kTypes) {

@@ -189,6 +189,7 @@ FireflyStats suppress_fireflies(Image& im, const FireflyParams& p, int c0) {
     const std::vector<Hit> hits = find_fireflies(l, rgb, W, H, floor, p.k);
     double removed = 0;
     for (const Hit& h : hits) removed += h.removed;
+    if (p.mode == FireflyMode::Clamp && removed / total > p.max_clipped) return st;
     st.pixels = (long long)hits.size();
     for (const Hit& h : hits) apply_hit(im, c0, h, p.mode == FireflyMode::Spread);
     st.energy_removed = p.mode == FireflyMode::Spread ? 0.0 : removed / total;

@@ -17,6 +17,10 @@ struct FireflyParams {
     FireflyMode mode = FireflyMode(int(param_default(ParamId::Fireflies, FilterKind::Auto)));
     float k = float(param_default(ParamId::FireflyK, FilterKind::Auto));
     float floor = kFireflyFloor;
+    /// Clamp: where the fireflies found would take more than this share of the term's light,
+    /// they are the term's light, not outliers (sparse samples over black, whose neighbours'
+    /// median and MAD are 0), and the term is left as it is. 1: no such limit.
+    double max_clipped = 1.0;
 };
 
 struct FireflyStats {
@@ -24,7 +28,8 @@ struct FireflyStats {
     double energy_removed = 0;  // luminance removed, as a fraction of the term's total
 };
 
-/// Clamps fireflies to the threshold. With Spread, the removed energy is added to the 8
+/// Clamps fireflies to the threshold (nothing where they would take more than max_clipped of
+/// the term's light). With Spread, the removed energy is added to the 8
 /// neighbours in equal parts, so that the term's total energy is kept. Deterministic: detection reads the input
 /// only. Noise-free terms (Emit, Env) never come here, so visible emitters are never touched.
 /// `c0` is the first of the three channels (the term's triple in a stack of terms).

@@ -352,6 +352,7 @@ struct RowScratch {
     std::vector<unsigned char> none;     // 0 everywhere: no silhouette
     std::vector<float> guide[7];         // the neighbour's guides at the taps: depth, normal, albedo
     RowTaps taps;
+    RowCatmullRom sharp{0};              // a fetch with Catmull-Rom's taps, made for the first row that needs them
     explicit RowScratch(int W)
         : px(size_t(W)), py(size_t(W)), state(size_t(W)), keep(size_t(W)), none(size_t(W), 0), taps(W) {
         for (auto& g : guide) g.resize(size_t(W));
@@ -428,33 +429,43 @@ void test_guides_row(int y, const Guides& here, const GuideBounds& bounds, const
         if (r.state[size_t(x)] == kKept && !agree[size_t(x)]) r.state[size_t(x)] = kDisagree;
 }
 
-// Rows [y0, y1) of the neighbour's planes `in` fetched at the positions into the planes of
-// `out` (this frame's size), each bilinearly or, where sharp[c], with Catmull-Rom: the taps
-// of a row, then the planes fetched at them one by one.
-void fetch_rows(const Positions& p, const std::vector<const float*>& in, const std::vector<unsigned char>& sharp,
-                int y0, int y1, Image& out) {
-    const int W = p.width, H = p.height;
-    const int sx = W > 1 ? 1 : 0, sy = H > 1 ? W : 0;
-    const bool any_sharp = std::find(sharp.begin(), sharp.end(), 1) != sharp.end();
-    const bool any_bilinear = std::find(sharp.begin(), sharp.end(), 0) != sharp.end();
-    RowTaps t(any_bilinear ? W : 0);
-    RowCatmullRom c(any_sharp ? W : 0);
-    for (int y = y0; y < y1; ++y) {
-        const size_t r0 = size_t(y) * W;
-        const float *px = p.x.data() + r0, *py = p.y.data() + r0;
-        const unsigned char* keep = p.valid.data() + r0;
-        if (any_sharp) catmull_rom_taps_row(px, py, keep, W, H, W, c);
-        if (any_bilinear)
-            bilinear_taps_row(px, py, keep, W, H, W, t.base.data(), t.w00.data(), t.w10.data(), t.w01.data(),
-                              t.w11.data());
-        for (size_t k = 0; k < in.size(); ++k) {
-            float* o = out.plane(int(k)) + r0;
-            if (sharp[k])
-                catmull_rom_row(in[k], W, c, keep, W, o);
-            else
-                bilinear_row(in[k], t, sx, sy, keep, W, o);
+// Each row of the W x H frame located in the neighbour, rows in parallel: where each pixel
+// was, its taps there and the guides' tests (RowScratch), then visit(y, r) (its planes
+// fetched, or its positions kept), then the row's counts into valid and the total.
+template <class Visit>
+ReprojectionCounts locate_rows(int W, int H, const std::vector<const Image*>& chain, Towards towards,
+                               const Guides& here, const GuideBounds& bounds, const Guides& there_guides,
+                               const ReprojectionTests& tests, std::vector<unsigned char>& valid, const Visit& visit) {
+    if (size_t(W) * size_t(H) > size_t(std::numeric_limits<int32_t>::max()))  // the row kernels' tap offsets
+        throw Error(Error::Kind::InvalidArgument, "an image of more than 2^31 pixels cannot be reprojected");
+    valid.resize(size_t(W) * H);
+    std::vector<ReprojectionCounts> rows(static_cast<size_t>(H));
+    const int sx = W > 1 ? 1 : 0, sy = H > 1 ? W : 0;  // from a bilinear fetch's first tap to the others
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& range) {
+        RowScratch r(W);
+        for (int y = range.begin(); y < range.end(); ++y) {
+            positions_row(y, W, H, chain, towards, tests, r);
+            keep_from_state(r);
+            bilinear_taps_row(r.px.data(), r.py.data(), r.keep.data(), W, H, W, r.taps.base.data(), r.taps.w00.data(),
+                              r.taps.w10.data(), r.taps.w01.data(), r.taps.w11.data());
+            test_guides_row(y, here, bounds, there_guides, tests, sx, sy, r);  // r.keep: kept after them
+            visit(y, r);
+            const size_t r0 = size_t(y) * W;
+            ReprojectionCounts& n = rows[size_t(y)];
+            for (int x = 0; x < W; ++x) {
+                const unsigned char st = r.state[size_t(x)];
+                n.kept += st == kKept, n.nonfinite += st == kNonfinite, n.outside += st == kOutside,
+                    n.disagree += st == kDisagree;
+                valid[r0 + size_t(x)] = st == kKept;
+            }
         }
+    });
+    ReprojectionCounts total;
+    for (const ReprojectionCounts& r : rows) {  // in row order
+        total.kept += r.kept, total.nonfinite += r.nonfinite;
+        total.outside += r.outside, total.disagree += r.disagree;
     }
+    return total;
 }
 
 }  // namespace
@@ -474,39 +485,14 @@ GuideBounds guide_bounds(const Guides& g, int radius) {
 
 Positions reproject_positions(int W, int H, const std::vector<const Image*>& chain, Towards towards, const Guides& here,
                               const GuideBounds& bounds, const Guides& there_guides, const ReprojectionTests& tests) {
-    if (size_t(W) * size_t(H) > size_t(std::numeric_limits<int32_t>::max()))  // the row kernels' tap offsets
-        throw Error(Error::Kind::InvalidArgument, "an image of more than 2^31 pixels cannot be reprojected");
     Positions p;
     p.width = W, p.height = H;
     p.x.resize(size_t(W) * H), p.y.resize(size_t(W) * H);
-    p.valid.resize(size_t(W) * H);
-    std::vector<ReprojectionCounts> rows(static_cast<size_t>(H));
-    const int sx = W > 1 ? 1 : 0, sy = H > 1 ? W : 0;  // from a bilinear fetch's first tap to the others
-    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& range) {
-        RowScratch r(W);
-        for (int y = range.begin(); y < range.end(); ++y) {
-            // Where each pixel was, its taps there, then the guides' tests.
-            positions_row(y, W, H, chain, towards, tests, r);
-            keep_from_state(r);
-            bilinear_taps_row(r.px.data(), r.py.data(), r.keep.data(), W, H, W, r.taps.base.data(), r.taps.w00.data(),
-                              r.taps.w10.data(), r.taps.w01.data(), r.taps.w11.data());
-            test_guides_row(y, here, bounds, there_guides, tests, sx, sy, r);
-            const size_t r0 = size_t(y) * W;
-            std::copy(r.px.begin(), r.px.end(), p.x.begin() + long(r0));
-            std::copy(r.py.begin(), r.py.end(), p.y.begin() + long(r0));
-            ReprojectionCounts& n = rows[size_t(y)];
-            for (int x = 0; x < W; ++x) {
-                const unsigned char st = r.state[size_t(x)];
-                n.kept += st == kKept, n.nonfinite += st == kNonfinite, n.outside += st == kOutside,
-                    n.disagree += st == kDisagree;
-                p.valid[r0 + size_t(x)] = st == kKept;
-            }
-        }
-    });
-    for (const ReprojectionCounts& r : rows) {  // in row order
-        p.counts.kept += r.kept, p.counts.nonfinite += r.nonfinite;
-        p.counts.outside += r.outside, p.counts.disagree += r.disagree;
-    }
+    p.counts = locate_rows(W, H, chain, towards, here, bounds, there_guides, tests, p.valid,
+                           [&](int y, RowScratch& r) {
+                               std::copy(r.px.begin(), r.px.end(), p.x.begin() + long(size_t(y) * W));
+                               std::copy(r.py.begin(), r.py.end(), p.y.begin() + long(size_t(y) * W));
+                           });
     return p;
 }
 
@@ -521,7 +507,7 @@ Reprojected reproject(const std::vector<const Image*>& there, const std::vector<
             in.push_back(there[k]->plane(c));
             sharp.push_back(k < resample.size() && resample[k] == Resample::CatmullRom);
         }
-    Positions p = reproject_positions(W, H, chain, towards, here, bounds, there_guides, tests);
+    const bool any_sharp = std::find(sharp.begin(), sharp.end(), 1) != sharp.end();
     Reprojected out;
     if (storage.data.size() == size_t(W) * H * in.size()) {
         out.planes = std::move(storage);
@@ -529,11 +515,23 @@ Reprojected reproject(const std::vector<const Image*>& there, const std::vector<
     } else {
         out.planes = Image::uninitialized(W, H, int(in.size()));
     }
-    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& range) {
-        fetch_rows(p, in, sharp, range.begin(), range.end(), out.planes);
-    });
-    out.valid = std::move(p.valid);
-    out.counts = p.counts;
+    const int sx = W > 1 ? 1 : 0, sy = H > 1 ? W : 0;
+    // The planes fetched at the taps the tests used (a rejected pixel's come out 0), each
+    // bilinearly or with Catmull-Rom, plane by plane.
+    out.counts = locate_rows(W, H, chain, towards, here, bounds, there_guides, tests, out.valid,
+                             [&](int y, RowScratch& r) {
+                                 RowCatmullRom& c = r.sharp;
+                                 if (any_sharp) {
+                                     if (c.wx[0].size() != size_t(W)) c = RowCatmullRom(W);
+                                     catmull_rom_taps_row(r.px.data(), r.py.data(), r.keep.data(), W, H, W, c);
+                                 }
+                                 const size_t r0 = size_t(y) * W;
+                                 for (size_t k = 0; k < in.size(); ++k) {
+                                     float* o = out.planes.plane(int(k)) + r0;
+                                     if (sharp[k]) catmull_rom_row(in[k], W, c, r.keep.data(), W, o);
+                                     else bilinear_row(in[k], r.taps, sx, sy, r.keep.data(), W, o);
+                                 }
+                             });
     return out;
 }
 

@@ -231,18 +231,20 @@ void measure_with_halves(const LoadedViewLayer& in, const FilterSettings& s, con
     });
 }
 
-// Whether a term whose firefly clip took `clipped` of its light is left as it was instead.
-// auto, atrous and regression (whose volume light auto filters) leave a volume's light
-// unclipped where the clip takes more than kSparseVolumeClip of it: at a few samples a
-// volume's in-scatter is sparse, bright samples over black (a lit pixel's 8 neighbours mostly
-// hold none: their median and MAD are 0), and the firefly test takes its light for fireflies
-// (on the fog sample at 4 spp, a quarter of it), which the light stage then gives back as
-// blotches. The a-trous levels spread those samples, as a volume's smooth light wants; the
-// bilateral family's colour term (3x3 box means) keeps each of them apart instead, and is
-// better with them clipped. Where the clip takes less, what it takes are fireflies.
+// A term's firefly settings. auto, atrous and regression (whose volume light auto filters)
+// leave a volume's light unclipped where the clamp would take more than kSparseVolumeClip of
+// it: at a few samples a volume's in-scatter is sparse, bright samples over black (a lit
+// pixel's 8 neighbours mostly hold none: their median and MAD are 0), and the firefly test
+// takes its light for fireflies (on the fog sample at 4 spp, a quarter of it), which the
+// light stage then gives back as blotches. The a-trous levels spread those samples, as a
+// volume's smooth light wants; the bilateral family's colour term (3x3 box means) keeps each
+// of them apart instead, and is better with them clipped. Where the clamp takes less, what it
+// takes are fireflies.
 constexpr double kSparseVolumeClip = 0.1;
-bool unclip_sparse_volume(const FilterSettings& s, Pass light, double clipped) {
-    return s.surface_guided() && is_volume_light(light) && clipped > kSparseVolumeClip;
+FireflyParams term_fireflies(const FilterSettings& s, Pass light) {
+    FireflyParams p = s.fireflies;
+    if (s.surface_guided() && is_volume_light(light)) p.max_clipped = kSparseVolumeClip;
+    return p;
 }
 
 // Each term to filter into the stack: its illumination, fireflies suppressed, its noise
@@ -256,13 +258,8 @@ Stack build_stack(LoadedViewLayer& in, const FilterSettings& s, const SharedGuid
     tbb::parallel_for(size_t(0), todo.size(), [&](size_t j) {
         TermResult& tr = res.terms[todo[j]];
         const int c0 = int(3 * j);
-        const Planes3 planes = {st.planes.plane(c0), st.planes.plane(c0 + 1), st.planes.plane(c0 + 2)};
-        term_illumination(tr.term, in.px, planes);
-        tr.fireflies = suppress_fireflies(st.planes, s.fireflies, c0);
-        if (unclip_sparse_volume(s, tr.term.light, tr.fireflies.energy_removed)) {
-            term_illumination(tr.term, in.px, planes);  // as it was
-            tr.fireflies = FireflyStats();
-        }
+        term_illumination(tr.term, in.px, {st.planes.plane(c0), st.planes.plane(c0 + 1), st.planes.plane(c0 + 2)});
+        tr.fireflies = suppress_fireflies(st.planes, term_fireflies(s, tr.term.light), c0);
         tr.noise = relative_noise(st.planes, guides.flat, c0, is_volume_light(tr.term.light));
     });
     measure_with_halves(in, s, todo, res, st);
