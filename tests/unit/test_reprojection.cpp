@@ -13,6 +13,7 @@
 #include "pipeline/reprojection.h"
 #include "pipeline/statistics.h"
 #include "pipeline/temporal_window.h"
+#include "simd/dispatch.h"
 
 namespace lf {
 namespace {
@@ -243,9 +244,10 @@ TEST(Reprojection, TheSameForAnyThreadCount) {
     EXPECT_GT(all.counts.kept, 0);
 }
 
-// The fetches take a row's pixels N at a time where their taps lie side by side in the
-// neighbour (one motion by the same whole pixels), one by one elsewhere: both give the
-// bilinear and Catmull-Rom values, here computed pixel by pixel from their definitions.
+// The fetches take a row's pixels N at a time where their taps lie close together in the
+// neighbour (one motion by the same whole pixels, or one that varies smoothly), one by one
+// elsewhere: each gives the bilinear and Catmull-Rom values, here computed pixel by pixel from
+// their definitions, at every vector width the machine has.
 TEST(Reprojection, AFetchGivesTheSameValuesWhereItsTapsLieSideBySideAndWhereNot) {
     Image there(W, H, 1);
     for (size_t i = 0; i < there.pixels(); ++i) there.plane(0)[i] = float((i * 2654435761u) % 1000) / 1000.0f;
@@ -277,10 +279,17 @@ TEST(Reprojection, AFetchGivesTheSameValuesWhereItsTapsLieSideBySideAndWhereNot)
             }
         return std::clamp(v, lo, hi);
     };
-    // One motion everywhere (side by side), and every third pixel moved a pixel further (not).
-    for (int spread : {0, 1}) {
+    // One motion everywhere (side by side), every third pixel moved a pixel further (not), and
+    // a motion that grows across each row and down the image (close together).
+    for (int lanes : {16, 8, 4})
+    for (int spread : {0, 1, 2}) {
+        if (lanes > machine_lanes()) continue;
+        limit_machine_lanes(lanes);
         Image v = vectors(-2.3f, 1.6f, 0, 0);
-        for (size_t i = 0; i < v.pixels(); i += 3) v.plane(0)[i] -= float(spread);
+        for (size_t i = 0; i < v.pixels(); ++i) {
+            if (spread == 1 && i % 3 == 0) v.plane(0)[i] -= 1.0f;
+            if (spread == 2) v.plane(0)[i] += 0.11f * float(i % W), v.plane(1)[i] -= 0.05f * float(i / W);
+        }
         for (Resample how : {Resample::Bilinear, Resample::CatmullRom}) {
             const Reprojected r = reproject({&there}, {&v}, Towards::Previous, g, bounds, g, {}, {how});
             int checked = 0;
@@ -290,12 +299,14 @@ TEST(Reprojection, AFetchGivesTheSameValuesWhereItsTapsLieSideBySideAndWhereNot)
                     if (!r.valid[i]) continue;
                     const float px = float(x) + v.plane(0)[i], py = float(y) - v.plane(1)[i];
                     const float want = how == Resample::Bilinear ? bilinear(px, py) : catmull_rom(px, py);
-                    EXPECT_NEAR(r.planes.plane(0)[i], want, 1e-5f) << x << "," << y << " spread " << spread;
+                    EXPECT_NEAR(r.planes.plane(0)[i], want, 1e-5f)
+                        << x << "," << y << " spread " << spread << ", " << lanes << " lanes";
                     ++checked;
                 }
             EXPECT_GT(checked, W * H / 2);
         }
     }
+    limit_machine_lanes(0);
 }
 
 TEST(WindowMean, AveragesTheSamplesEachPixelHas) {
@@ -311,43 +322,86 @@ TEST(WindowMean, AveragesTheSamplesEachPixelHas) {
     EXPECT_EQ(w.planes.data[1], 1.0f);        // its own value, untouched
 }
 
-TEST(WindowMean, TheFirstNeighbourStartsTheSumAsAZeroedSumWouldTakeIt) {
-    auto neighbour = [](std::vector<float> v, std::vector<unsigned char> valid) {
-        Reprojected r;
-        r.planes = Image(3, 1, 2);
-        r.planes.data.assign(v.begin(), v.end()), r.valid = std::move(valid);
-        return r;
+// A window sums each neighbour as it fetches it, band by band, with no plane of it
+// (sum_neighbour): the same sums and counts as its planes fetched (reproject), tested
+// (changed_light) and summed (add_to_sum into zeros) in turn, for any thread count. The frame
+// is 3 bands of rows high; the motion varies across it, leaves the image at its edges and is
+// NaN at some pixels; a NaN in a neighbour's plane keeps the pixels it reaches out; the light
+// of the first term changed over a block, and the depth there is another surface.
+TEST(WindowMean, ANeighbourSummedAsItIsFetchedIsItsPlanesTestedAndSummed) {
+    constexpr int w = 45, h = 3 * kSlidingBand + 5;
+    auto noise = [](size_t i, int c) { return float(((i + 977 * size_t(c)) * 2654435761u) % 1000) / 1000.0f; };
+    Image here(w, h, 6);
+    for (size_t i = 0; i < here.pixels(); ++i)
+        for (int c = 0; c < 6; ++c) here.plane(c)[i] = 0.5f + (c < 3 ? 1.0f : 0.2f) * noise(i, c);
+    Guides g_here, g_there;
+    g_here.depth = Image(w, h, 1), g_there.depth = Image(w, h, 1);
+    for (float& d : g_here.depth.data) d = 3.0f;
+    g_there.depth = g_here.depth;
+    auto neighbour = [&](int seed, Image& stack, Image& colours) {
+        stack = Image(w, h, 6), colours = Image(w, h, 3);
+        for (size_t i = 0; i < stack.pixels(); ++i) {
+            for (int c = 0; c < 6; ++c) stack.plane(c)[i] = 0.5f + (c < 3 ? 1.0f : 0.2f) * noise(i + seed, c);
+            for (int c = 0; c < 3; ++c) colours.plane(c)[i] = 0.2f + 0.6f * noise(i + 7 * seed, c + 6);
+            const int x = int(i % w), y = int(i / w);
+            if (x >= 20 && x < 30 && y >= 30 && y < 50)
+                for (int c = 0; c < 3; ++c) stack.plane(c)[i] = 6.0f;  // the first term's light changed
+        }
+        stack.plane(1)[size_t(60) * w + 10] = std::numeric_limits<float>::quiet_NaN();
     };
-    const float nan = std::numeric_limits<float>::quiet_NaN();
-    // Pixel 1 rejected (its planes hold what the fetch left), pixel 2 kept but not finite.
-    const Reprojected first = neighbour({1.0f, 9.0f, 2.0f, 3.0f, 9.0f, nan}, {1, 0, 1});
-    const Reprojected second = neighbour({10.0f, 20.0f, 30.0f, 40.0f, 50.0f, 60.0f}, {1, 1, 1});
-    Image added = Image::zeros(3, 1, 2), started;
-    std::vector<unsigned char> count_added(3, 0), count_started;
-    add_to_sum(added, count_added, first);
-    add_to_sum(added, count_added, second);
-    start_sum(started, count_started, Reprojected(first));
-    add_to_sum(started, count_started, second);
-    EXPECT_EQ(count_started, (std::vector<unsigned char>{2, 1, 1}));
-    EXPECT_EQ(count_started, count_added);
-    EXPECT_EQ(started.data, added.data);
-    EXPECT_EQ(started.data[2], 30.0f);  // the NaN's pixel holds the second neighbour's alone
+    for (int y = 70; y < 80; ++y)
+        for (int x = 5; x < 15; ++x) g_there.depth.plane(0)[size_t(y) * w + x] = 9.0f;  // another surface
+    Image v(w, h, 4);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const size_t i = size_t(y) * w + x;
+            v.plane(0)[i] = -1.3f + 0.07f * float(x), v.plane(1)[i] = 0.6f - 0.03f * float(y);
+            v.plane(2)[i] = 0.8f + 0.05f * float(y), v.plane(3)[i] = -0.4f + 0.02f * float(x);
+        }
+    v.plane(0)[size_t(40) * w + 3] = std::numeric_limits<float>::quiet_NaN();
+    const GuideBounds bounds = guide_bounds(g_here, 1);
+    const LightBounds light = light_bounds(here, 2, true);
+    const std::vector<Resample> how = {Resample::Bilinear, Resample::CatmullRom};
+    Image stack[2], colours[2];
+    neighbour(11, stack[0], colours[0]), neighbour(23, stack[1], colours[1]);
+    const Towards towards[2] = {Towards::Previous, Towards::Next};
 
-    // Term by term: the second neighbour's light of its one term (planes 0-2, here both)
-    // changed at pixel 0, which keeps it out of that term there.
-    const TermMasks changed = {{1, 0, 0}};
-    TermMasks terms_added(1, std::vector<unsigned char>(3, 0)), terms_started;
-    Image added_t = Image::zeros(3, 1, 2), started_t;
-    std::vector<unsigned char> count_added_t(3, 0), count_started_t;
-    add_to_sum(added_t, count_added_t, second, &changed, &terms_added);
-    start_sum(started_t, count_started_t, Reprojected(second), &changed, &terms_started);
-    EXPECT_EQ(started_t.data, added_t.data);
-    EXPECT_EQ(terms_started, terms_added);
-    EXPECT_EQ(terms_started[0], (std::vector<unsigned char>{0, 1, 1}));
-    EXPECT_EQ(count_started_t, (std::vector<unsigned char>{1, 1, 1}));  // its guides agreed everywhere
-    EXPECT_EQ(started_t.data[0], 0.0f);
-    EXPECT_EQ(started_t.data[3], 0.0f);
-    EXPECT_EQ(started_t.data[4], 50.0f);
+    Image want = Image::zeros(w, h, 9);
+    std::vector<unsigned char> want_count(here.pixels(), 0);
+    TermMasks want_terms(2, std::vector<unsigned char>(here.pixels(), 0));
+    std::vector<NeighbourSummed> want_n;
+    for (int k = 0; k < 2; ++k) {
+        const Reprojected r = reproject({&stack[k], &colours[k]}, {&v}, towards[k], g_here, bounds, g_there, {}, how);
+        const TermMasks changed = changed_light(r, light, 2.5f, true);
+        add_to_sum(want, want_count, r, &changed, &want_terms);
+        NeighbourSummed n{r.counts, {}};
+        for (const auto& term : changed) n.light_changed.push_back(changed_where_kept(term, r.valid));
+        want_n.push_back(n);
+    }
+    ASSERT_GT(want_n[0].light_changed[0], 0);
+    ASSERT_GT(want_n[0].counts.disagree, 0);
+    ASSERT_GT(want_n[0].counts.outside, 0);
+    ASSERT_GT(want_n[0].counts.nonfinite, 0);
+
+    for (int threads : {1, 2}) {
+        WindowSum sum;
+        std::vector<NeighbourSummed> got;
+        tbb::task_arena(threads).execute([&] {
+            for (int k = 0; k < 2; ++k)
+                got.push_back(sum_neighbour(sum, {&stack[k], &colours[k]}, {&v}, towards[k], g_here, bounds, g_there,
+                                            {}, how, light, 2.5f));
+        });
+        EXPECT_EQ(sum.planes.data, want.data) << threads << " threads";
+        EXPECT_EQ(sum.count, want_count);
+        EXPECT_EQ(sum.term_count, want_terms);
+        for (int k = 0; k < 2; ++k) {
+            EXPECT_EQ(got[size_t(k)].counts.kept, want_n[size_t(k)].counts.kept);
+            EXPECT_EQ(got[size_t(k)].counts.disagree, want_n[size_t(k)].counts.disagree);
+            EXPECT_EQ(got[size_t(k)].counts.outside, want_n[size_t(k)].counts.outside);
+            EXPECT_EQ(got[size_t(k)].counts.nonfinite, want_n[size_t(k)].counts.nonfinite);
+            EXPECT_EQ(got[size_t(k)].light_changed, want_n[size_t(k)].light_changed);
+        }
+    }
 }
 
 TEST(Reprojection, AChainAddsTheMotionOfEachFrameOnTheWay) {

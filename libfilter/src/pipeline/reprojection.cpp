@@ -1,12 +1,14 @@
 #include "pipeline/reprojection.h"
 
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <utility>
 
 #include "core/error.h"
@@ -19,6 +21,17 @@ namespace {
 // What became of a pixel's sample in a row of the reprojection.
 enum : unsigned char { kKept = 0, kNonfinite = 1, kOutside = 2, kDisagree = 3 };
 
+// How a row's fetches take each block of N pixels (BlockPlan::start): where its kept pixels'
+// taps lie close together, the start of the values they are read from (>= 0); else one by
+// one, or none kept. Made once per row for all the planes fetched at its taps.
+enum : int32_t { kBlockPixels = -1, kBlockNone = -2 };
+struct BlockPlan {
+    int lanes = 0;                // N, the width the plan was made for
+    std::vector<int32_t> start;   // per block of N pixels
+    std::vector<int32_t> offset;  // per pixel: its first tap less its block's start (0 where not kept)
+    explicit BlockPlan(int W) : start(size_t(W) / 4 + 1), offset(size_t(W)) {}
+};
+
 // A row's bilinear taps, side by side (structure of arrays, for the row kernels): each pixel's
 // top-left tap `base` and the weights of it and of the taps +sx, +sy and +sx+sy from it (sx =
 // 1 and sy = W, or 0 on an image one pixel wide or high). A position on the last column or
@@ -27,7 +40,9 @@ enum : unsigned char { kKept = 0, kNonfinite = 1, kOutside = 2, kDisagree = 3 };
 struct RowTaps {
     std::vector<int32_t> base;
     std::vector<float> w00, w10, w01, w11;
-    explicit RowTaps(int W) : base(size_t(W)), w00(size_t(W)), w10(size_t(W)), w01(size_t(W)), w11(size_t(W)) {}
+    BlockPlan plan;
+    explicit RowTaps(int W)
+        : base(size_t(W)), w00(size_t(W)), w10(size_t(W)), w01(size_t(W)), w11(size_t(W)), plan(W) {}
 };
 
 // A row's Catmull-Rom taps (4x4), side by side: per pixel, the offsets of its 4 rows (times W)
@@ -36,7 +51,8 @@ struct RowTaps {
 struct RowCatmullRom {
     std::vector<int32_t> row[4], col[4];
     std::vector<float> wy[4], wx[4];
-    explicit RowCatmullRom(int W) {
+    BlockPlan plan{0};
+    explicit RowCatmullRom(int W) : plan(W) {
         for (int k = 0; k < 4; ++k)
             row[k].resize(size_t(W)), col[k].resize(size_t(W)), wy[k].resize(size_t(W)), wx[k].resize(size_t(W));
     }
@@ -58,101 +74,205 @@ LF_ROW_KERNEL void bilinear_taps_row(const float* px, const float* py, const uns
     }
 }
 
-void catmull_rom_weights(float t, float w[4]) {
-    w[0] = t * (-0.5f + t * (1.0f - 0.5f * t));
-    w[1] = 1.0f + t * t * (-2.5f + 1.5f * t);
-    w[2] = t * (0.5f + t * (2.0f - 1.5f * t));
-    w[3] = t * t * (-0.5f + 0.5f * t);
+// Row kernel: the Catmull-Rom taps of pixels [0, n) of a row at (px, py), where `keep`:
+// columns c[k] and rows r[k] (times W) of the 4x4 taps, clamped to the image, and their
+// weights wx[k], wy[k]; offsets 0 and no weight where not kept.
+LF_ROW_KERNEL void catmull_rom_taps_row(const float* px, const float* py, const unsigned char* keep, int W, int H,
+                                        int n, int32_t* __restrict c0, int32_t* __restrict c1, int32_t* __restrict c2,
+                                        int32_t* __restrict c3, int32_t* __restrict r0, int32_t* __restrict r1,
+                                        int32_t* __restrict r2, int32_t* __restrict r3, float* __restrict wx0,
+                                        float* __restrict wx1, float* __restrict wx2, float* __restrict wx3,
+                                        float* __restrict wy0, float* __restrict wy1, float* __restrict wy2,
+                                        float* __restrict wy3) {
+    for (int x = 0; x < n; ++x) {
+        const bool k = keep[x] != 0;
+        const float fx = k ? px[x] : 0.0f, fy = k ? py[x] : 0.0f, m = k ? 1.0f : 0.0f;
+        const float flx = std::floor(fx), fly = std::floor(fy);
+        const int x0 = int(flx), y0 = int(fly);
+        const float tx = fx - flx, ty = fy - fly;
+        wx0[x] = m * (tx * (-0.5f + tx * (1.0f - 0.5f * tx))), wx1[x] = m * (1.0f + tx * tx * (-2.5f + 1.5f * tx));
+        wx2[x] = m * (tx * (0.5f + tx * (2.0f - 1.5f * tx))), wx3[x] = m * (tx * tx * (-0.5f + 0.5f * tx));
+        wy0[x] = m * (ty * (-0.5f + ty * (1.0f - 0.5f * ty))), wy1[x] = m * (1.0f + ty * ty * (-2.5f + 1.5f * ty));
+        wy2[x] = m * (ty * (0.5f + ty * (2.0f - 1.5f * ty))), wy3[x] = m * (ty * ty * (-0.5f + 0.5f * ty));
+        c0[x] = k ? std::clamp(x0 - 1, 0, W - 1) : 0, c1[x] = k ? std::clamp(x0, 0, W - 1) : 0;
+        c2[x] = k ? std::clamp(x0 + 1, 0, W - 1) : 0, c3[x] = k ? std::clamp(x0 + 2, 0, W - 1) : 0;
+        r0[x] = k ? std::clamp(y0 - 1, 0, H - 1) * W : 0, r1[x] = k ? std::clamp(y0, 0, H - 1) * W : 0;
+        r2[x] = k ? std::clamp(y0 + 1, 0, H - 1) * W : 0, r3[x] = k ? std::clamp(y0 + 2, 0, H - 1) * W : 0;
+    }
 }
 
-// The Catmull-Rom taps of pixels [0, n) of a row at (px, py), where `keep`.
-void catmull_rom_taps_row(const float* px, const float* py, const unsigned char* keep, int W, int H, int n,
-                          RowCatmullRom& t) {
-    for (int x = 0; x < n; ++x) {
-        float wx[4] = {0, 0, 0, 0}, wy[4] = {0, 0, 0, 0};
-        int x0 = 0, y0 = 0;
-        if (keep[x]) {
-            x0 = int(std::floor(px[x])), y0 = int(std::floor(py[x]));
-            catmull_rom_weights(px[x] - float(x0), wx);
-            catmull_rom_weights(py[x] - float(y0), wy);
-        }
-        for (int k = 0; k < 4; ++k) {
-            t.col[k][size_t(x)] = keep[x] ? std::clamp(x0 - 1 + k, 0, W - 1) : 0;
-            t.row[k][size_t(x)] = keep[x] ? std::clamp(y0 - 1 + k, 0, H - 1) * W : 0;
-            t.wx[k][size_t(x)] = wx[k], t.wy[k][size_t(x)] = wy[k];
+// The Catmull-Rom taps of pixels [0, n) of a row at (px, py), where `keep`, into t.
+void catmull_rom_taps(const float* px, const float* py, const unsigned char* keep, int W, int H, int n,
+                      RowCatmullRom& t) {
+    catmull_rom_taps_row(px, py, keep, W, H, n, t.col[0].data(), t.col[1].data(), t.col[2].data(), t.col[3].data(),
+                         t.row[0].data(), t.row[1].data(), t.row[2].data(), t.row[3].data(), t.wx[0].data(),
+                         t.wx[1].data(), t.wx[2].data(), t.wx[3].data(), t.wy[0].data(), t.wy[1].data(),
+                         t.wy[2].data(), t.wy[3].data());
+}
+
+// The fetches below take N pixels of a row at once where their taps lie close together in
+// the neighbour, as a camera's or an object's smooth motion leaves them over most of a row.
+// At 8 lanes and more: where the N pixels' first taps lie within 2N values of each other,
+// pixels not kept among them left out (so that a row of their taps spans at most 2N values
+// from the least), each tap row of the N pixels is two vector loads and each tap a permute of
+// them. At 4 lanes: where the taps lie side by side (the same whole-pixel motion for all),
+// each tap is one vector load. Elsewhere the pixels go one by one, with the same arithmetic.
+// Which block goes which way is planned once per row (BlockPlan), for all the planes fetched.
+// A gather across pixels would load every tap one by one, and is not faster on the machines
+// measured (docs/temporal.md).
+
+// Whether v[k] = v[0] + k * step for the N values from v.
+template <int N>
+LF_INLINE bool in_step(const typename Lanes<N>::I& a, int32_t step) {
+    using I = typename Lanes<N>::I;
+    I ramp;
+    for (int k = 0; k < N; ++k) ramp[k] = k * step;
+    const I d = a - ramp - a[0];
+    return vfold(d, [](const I& l, const I& r) LF_LAMBDA_INLINE { return l | r; }) == 0;
+}
+
+// Row kernel: the lane masks of a row's flags, ~0 where keep[x] is set, else 0: the fetches
+// read them N pixels at a time as one vector (a vector of bytes widened to ints is not one
+// instruction in every compiler).
+LF_ROW_KERNEL void lane_masks(const unsigned char* keep, int n, int32_t* __restrict mask) {
+    for (int x = 0; x < n; ++x) mask[x] = keep[x] ? -1 : 0;
+}
+
+template <int N>
+LF_INLINE typename Lanes<N>::I load_ints(const int32_t* v) {
+    typename Lanes<N>::I k;
+    std::memcpy(&k, v, sizeof k);
+    return k;
+}
+
+// Asks for the cache line of p[i] ahead of its use, where i may lie past the plane's end (a
+// prefetch never faults; the address is formed as an integer). A row's fetch prefetches the
+// tap row that the next row of pixels adds below its taps: the rows in turn read each of the
+// planes' tap rows in turn, more streams than the hardware prefetchers follow.
+LF_INLINE void prefetch_at(const float* p, size_t i) {
+    __builtin_prefetch(reinterpret_cast<const void*>(reinterpret_cast<std::uintptr_t>(p) + sizeof(float) * i));
+}
+
+// The plan of the blocks of a row whose pixels' first taps are `first` (lane masks `kept`):
+// each block's taps reach `across` values to the right of its first and `down` below it in
+// a plane of `size` values; `clamped` lanes have taps that are not first + (a fixed pattern).
+template <int N>
+LF_INLINE void plan_row_n(const int32_t* first, const int32_t* kept_mask, const int32_t* clamped_mask, int32_t across,
+                          size_t down, size_t size, int n, BlockPlan& plan) {
+    using I = typename Lanes<N>::I;
+    const auto any = [](const I& m) LF_LAMBDA_INLINE {
+        return vfold(m, [](const I& l, const I& r) LF_LAMBDA_INLINE { return l | r; }) != 0;
+    };
+    plan.lanes = N;
+    for (int x = 0; x + N <= n; x += N) {
+        const I f = load_ints<N>(first + x), kept = load_ints<N>(kept_mask + x), clamped = load_ints<N>(clamped_mask + x);
+        int32_t& start = plan.start[size_t(x / N)];
+        if (!any(kept)) {
+            start = kBlockNone;
+        } else if constexpr (N >= 8) {
+            const I up = kept ? f : I{} + std::numeric_limits<int32_t>::max();
+            const I down_ = kept ? f : I{} + std::numeric_limits<int32_t>::min();
+            const int32_t lo = vfold(up, [](const I& l, const I& r) LF_LAMBDA_INLINE { return l < r ? l : r; });
+            const int32_t hi = vfold(down_, [](const I& l, const I& r) LF_LAMBDA_INLINE { return l > r ? l : r; });
+            const bool fits = !any(kept & clamped) && hi + across - lo < 2 * N && size_t(lo) + down + 2 * N <= size;
+            start = fits ? lo : kBlockPixels;
+            const I offset = kept ? f - lo : I{};
+            std::memcpy(plan.offset.data() + x, &offset, sizeof offset);
+        } else {
+            start = in_step<N>(f, 1) && !any(clamped) ? f[0] : kBlockPixels;
         }
     }
 }
 
-// The fetches below take N pixels of a row at once where their taps lie side by side in the
-// neighbour (a motion that moves them all by the same whole number of pixels, as a camera's
-// or an object's smooth motion does over most of a row): each tap of the N pixels is then one
-// vector load. Elsewhere they take the pixels one by one, with the same arithmetic. A gather
-// across pixels would load every tap one by one, and is not faster on the machines measured
-// (docs/temporal.md).
-
-// Whether v[k] = v[0] + k * step for the N values from v.
-template <int N>
-LF_INLINE bool in_step(const int32_t* v, int32_t step) {
-    using I = typename Lanes<N>::I;
-    I a, ramp;
-    std::memcpy(&a, v, sizeof a);
-    for (int k = 0; k < N; ++k) ramp[k] = v[0] + k * step;
-    const I d = a - ramp;
-    int32_t any = 0;
-    for (int k = 0; k < N; ++k) any |= d[k];
-    return any == 0;
+// The plan of a row's bilinear taps, for the pixels of `kept_mask`.
+void plan_bilinear_row(RowTaps& t, const int32_t* kept_mask, int sx, int sy, size_t size, std::vector<int32_t>& none) {
+    const int n = int(t.base.size());
+    for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
+        plan_row_n<decltype(lanes)::value>(t.base.data(), kept_mask, none.data(), sx, size_t(sy), size, n, t.plan);
+    });
 }
 
-// The lanes of the N pixels from `keep` that are kept, as a mask.
-template <int N>
-LF_INLINE typename Lanes<N>::I kept_lanes(const unsigned char* keep) {
-    typedef unsigned char B __attribute__((vector_size(N)));
-    B k;
-    std::memcpy(&k, keep, sizeof k);
-    return __builtin_convertvector(k, typename Lanes<N>::I) != 0;
+// Row kernel: the lanes of a row's Catmull-Rom taps that are clamped to the image (not 4
+// columns and 4 rows in turn from the first; a pixel not kept has all its taps at 0): ~0
+// there.
+LF_ROW_KERNEL void clamped_lanes(const int32_t* row0, const int32_t* row3, const int32_t* col0, const int32_t* col3,
+                                 int32_t W, int n, int32_t* __restrict out) {
+    for (int x = 0; x < n; ++x) out[x] = (col3[x] != col0[x] + 3) | (row3[x] != row0[x] + 3 * W) ? -1 : 0;
 }
 
-// Plane `p` fetched at a row's bilinear taps into `out`, 0 where `keep` is 0.
+// The plan of a row's Catmull-Rom taps (first + i + j W, i, j < 4, where none is clamped).
+void plan_catmull_rom_row(RowCatmullRom& t, const int32_t* kept_mask, int W, size_t size, std::vector<int32_t>& first,
+                          std::vector<int32_t>& clamped) {
+    const int n = int(t.row[0].size());
+    for (int x = 0; x < n; ++x) first[size_t(x)] = t.row[0][size_t(x)] + t.col[0][size_t(x)];
+    clamped_lanes(t.row[0].data(), t.row[3].data(), t.col[0].data(), t.col[3].data(), W, n, clamped.data());
+    for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
+        plan_row_n<decltype(lanes)::value>(first.data(), kept_mask, clamped.data(), 3, 3 * size_t(W), size, n, t.plan);
+    });
+}
+
+// Plane `p` fetched at a row's bilinear taps (planned for N lanes) into `out`, 0 where
+// `kept_mask` is 0.
 template <int N>
-LF_INLINE void bilinear_row_n(const float* p, const RowTaps& t, int sx, int sy, const unsigned char* keep, int n,
+LF_INLINE void bilinear_row_n(const float* p, const RowTaps& t, int sx, int sy, const int32_t* kept_mask, int n,
                               float* out) {
+    using I = typename Lanes<N>::I;
     using V = Vf<N>;
     const int32_t* base = t.base.data();
     const float *w00 = t.w00.data(), *w10 = t.w10.data(), *w01 = t.w01.data(), *w11 = t.w11.data();
     const auto pixel = [&](int x) LF_LAMBDA_INLINE {
         const int32_t b = base[x];
         const float v = w00[x] * p[b] + w10[x] * p[b + sx] + w01[x] * p[b + sy] + w11[x] * p[b + sx + sy];
-        out[x] = keep[x] ? v : 0.0f;
+        out[x] = kept_mask[x] ? v : 0.0f;
     };
+    const bool planned = t.plan.lanes == N;  // else (the width changed since) one by one
     int x = 0;
     for (; x + N <= n; x += N) {
-        if (!in_step<N>(base + x, 1)) {
+        prefetch_at(p, size_t(base[x]) + 2 * size_t(sy));
+        const int32_t start = planned ? t.plan.start[size_t(x / N)] : kBlockPixels;
+        if (start == kBlockPixels) {
             for (int k = 0; k < N; ++k) pixel(x + k);
             continue;
         }
-        const float* q = p + base[x];
-        const V v = vload<N>(w00 + x) * vload<N>(q) + vload<N>(w10 + x) * vload<N>(q + sx) +
-                    vload<N>(w01 + x) * vload<N>(q + sy) + vload<N>(w11 + x) * vload<N>(q + sx + sy);
-        vstore(out + x, kept_lanes<N>(keep + x) ? v : V{});
+        const I kept = load_ints<N>(kept_mask + x);
+        V v00{}, v10{}, v01{}, v11{};
+        if (start >= 0) {
+            const float* q = p + start;
+            if constexpr (N >= 8) {
+                const I i0 = load_ints<N>(t.plan.offset.data() + x), i1 = i0 + sx;
+                const V a0 = vload<N>(q), b0 = vload<N>(q + N), a1 = vload<N>(q + sy), b1 = vload<N>(q + sy + N);
+                v00 = vpick2<N>(a0, b0, i0), v10 = vpick2<N>(a0, b0, i1);
+                v01 = vpick2<N>(a1, b1, i0), v11 = vpick2<N>(a1, b1, i1);
+            } else {
+                v00 = vload<N>(q), v10 = vload<N>(q + sx), v01 = vload<N>(q + sy), v11 = vload<N>(q + sx + sy);
+            }
+        }
+        const V v = vload<N>(w00 + x) * v00 + vload<N>(w10 + x) * v10 + vload<N>(w01 + x) * v01 +
+                    vload<N>(w11 + x) * v11;
+        vstore(out + x, kept ? v : V{});
     }
     for (; x < n; ++x) pixel(x);
 }
 
-void bilinear_row(const float* p, const RowTaps& t, int sx, int sy, const unsigned char* keep, int n, float* out) {
-    for_machine_width([&](auto lanes) LF_LAMBDA_INLINE { bilinear_row_n<decltype(lanes)::value>(p, t, sx, sy, keep, n, out); });
+void bilinear_row(const float* p, const RowTaps& t, int sx, int sy, const int32_t* kept, int n, float* out) {
+    for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
+        constexpr int N = decltype(lanes)::value;
+        bilinear_row_n<N>(p, t, sx, sy, kept, n, out);
+    });
 }
 
-// Plane `p` (W wide) fetched with Catmull-Rom at a row's taps into `out`, 0 where `keep` is 0.
-// The fetch is clamped to the range of its 16 taps: the kernel's negative lobes would ring
-// past an edge (and could make light negative). Column sums first, then across them.
+// Plane `p` (W wide) fetched with Catmull-Rom at a row's taps (planned for N lanes) into
+// `out`, 0 where `kept_mask` is 0. The fetch is clamped to the range of its 16 taps: the
+// kernel's negative lobes would ring past an edge (and could make light negative). Column
+// sums first, then across them.
 template <int N>
-LF_INLINE void catmull_rom_row_n(const float* p, int32_t W, const RowCatmullRom& t, const unsigned char* keep, int n,
+LF_INLINE void catmull_rom_row_n(const float* p, int32_t W, const RowCatmullRom& t, const int32_t* kept_mask, int n,
                                  float* out) {
     using V = Vf<N>;
+    using I = typename Lanes<N>::I;
     const int32_t *row0 = t.row[0].data(), *col0 = t.col[0].data();
     const auto pixel = [&](int x) LF_LAMBDA_INLINE {
-        if (!keep[x]) {
+        if (!kept_mask[x]) {
             out[x] = 0.0f;
             return;
         }
@@ -182,34 +302,48 @@ LF_INLINE void catmull_rom_row_n(const float* p, int32_t W, const RowCatmullRom&
         }
         out[x] = v < lo ? lo : v > hi ? hi : v;
     };
-    int x = 0;
-    for (; x + N <= n; x += N) {
-        // Side by side: one row for all, consecutive columns, none of the 16 clamped.
-        const bool whole = col0[x] + 3 == t.col[3][size_t(x)] && row0[x] + 3 * W == t.row[3][size_t(x)] &&
-                           col0[x + N - 1] + 3 == t.col[3][size_t(x + N - 1)];
-        if (!whole || !in_step<N>(row0 + x, 0) || !in_step<N>(col0 + x, 1)) {
-            for (int k = 0; k < N; ++k) pixel(x + k);
-            continue;
-        }
-        const float* q = p + row0[x] + col0[x];
+    // The N pixels' fetch, tap (column i, row j) of each taken by tap(i, j).
+    const auto block = [&](int x, const auto& tap) LF_LAMBDA_INLINE {
         V v{}, lo{}, hi{};
         for (int i = 0; i < 4; ++i) {
             V s{};
             for (int j = 0; j < 4; ++j) {
-                const V tap = vload<N>(q + j * W + i);
-                s = j == 0 ? tap * vload<N>(t.wy[0].data() + x) : s + tap * vload<N>(t.wy[j].data() + x);
-                lo = i + j == 0 ? tap : (tap < lo ? tap : lo), hi = i + j == 0 ? tap : (tap > hi ? tap : hi);
+                const V a = tap(i, j);
+                s = j == 0 ? a * vload<N>(t.wy[0].data() + x) : s + a * vload<N>(t.wy[j].data() + x);
+                lo = i + j == 0 ? a : (a < lo ? a : lo), hi = i + j == 0 ? a : (a > hi ? a : hi);
             }
             v = i == 0 ? s * vload<N>(t.wx[0].data() + x) : v + s * vload<N>(t.wx[i].data() + x);
         }
         const V clamped = v < lo ? lo : (v > hi ? hi : v);
-        vstore(out + x, kept_lanes<N>(keep + x) ? clamped : V{});
+        vstore(out + x, load_ints<N>(kept_mask + x) ? clamped : V{});
+    };
+    const bool planned = t.plan.lanes == N;  // else (the width changed since) one by one
+    int x = 0;
+    for (; x + N <= n; x += N) {
+        prefetch_at(p, size_t(row0[x]) + size_t(col0[x]) + 4 * size_t(W));
+        const int32_t start = planned ? t.plan.start[size_t(x / N)] : kBlockPixels;
+        if (start == kBlockNone) {
+            vstore(out + x, V{});
+        } else if (start == kBlockPixels) {
+            for (int k = 0; k < N; ++k) pixel(x + k);
+        } else if constexpr (N >= 8) {
+            const I i0 = load_ints<N>(t.plan.offset.data() + x);
+            V a[4], b[4];
+            for (int j = 0; j < 4; ++j) a[j] = vload<N>(p + start + j * W), b[j] = vload<N>(p + start + j * W + N);
+            block(x, [&](int i, int j) LF_LAMBDA_INLINE { return vpick2<N>(a[j], b[j], i0 + i); });
+        } else {
+            const float* q = p + start;
+            block(x, [&](int i, int j) LF_LAMBDA_INLINE { return vload<N>(q + j * W + i); });
+        }
     }
     for (; x < n; ++x) pixel(x);
 }
 
-void catmull_rom_row(const float* p, int32_t W, const RowCatmullRom& t, const unsigned char* keep, int n, float* out) {
-    for_machine_width([&](auto lanes) LF_LAMBDA_INLINE { catmull_rom_row_n<decltype(lanes)::value>(p, W, t, keep, n, out); });
+void catmull_rom_row(const float* p, int32_t W, const RowCatmullRom& t, const int32_t* kept, int n, float* out) {
+    for_machine_width([&](auto lanes) LF_LAMBDA_INLINE {
+        constexpr int N = decltype(lanes)::value;
+        catmull_rom_row_n<N>(p, W, t, kept, n, out);
+    });
 }
 
 // Whether value v lies in [lo - tol, hi + tol].
@@ -333,9 +467,24 @@ void image_bounds(const Image& g, int r, bool skip_zero, Image& lo, Image& hi,
                      zero_near && c == 0 ? zero_near->data() : nullptr);
 }
 
-// Whether vector value pair m is a motion: finite, and no longer than max_motion.
-bool is_motion(float mx, float my, const ReprojectionTests& t) {
-    return std::isfinite(mx) && std::isfinite(my) && std::abs(mx) <= t.max_motion && std::abs(my) <= t.max_motion;
+// Whether vector value pair m is a motion: finite, and no longer than max_motion. Bitwise
+// and branch-free, for the row kernels (v - v is 0 for a finite v, NaN otherwise).
+inline bool is_motion(float mx, float my, float max_motion) {
+    return (mx - mx == 0.0f) & (my - my == 0.0f) & (std::abs(mx) <= max_motion) & (std::abs(my) <= max_motion);
+}
+
+// Row kernel: the first step of positions_row for a row at height fy: each pixel moved by its
+// own vector (mx, my) as (x + dx mx, fy + dy my), dx and dy the signs position_in gives them.
+LF_ROW_KERNEL void first_step_row(const float* mx, const float* my, float fy, float dx, float dy, float max_motion,
+                                  int W, int H, float* __restrict px, float* __restrict py,
+                                  unsigned char* __restrict state) {
+    for (int x = 0; x < W; ++x) {
+        const bool motion = is_motion(mx[x], my[x], max_motion);
+        const float nx = float(x) + dx * mx[x], ny = fy + dy * my[x];
+        const bool inside = (nx >= 0.0f) & (ny >= 0.0f) & (nx <= float(W - 1)) & (ny <= float(H - 1));
+        px[x] = motion ? nx : float(x), py[x] = motion ? ny : fy;
+        state[x] = motion ? (inside ? kKept : kOutside) : kNonfinite;
+    }
 }
 
 // The nearest integer to v >= 0, halves rounded up (std::lround for such values).
@@ -349,12 +498,16 @@ struct RowScratch {
     std::vector<float> px, py;           // each pixel's position in the neighbour
     std::vector<unsigned char> state;    // kKept, or why it was rejected
     std::vector<unsigned char> keep;     // 1 where kept so far
+    std::vector<int32_t> kept_mask;      // the fetches' lane masks (lane_masks): of keep before the tests, then after
+    std::vector<int32_t> no_lanes;       // 0 everywhere: no lane clamped
+    std::vector<int32_t> first, clamped;  // the Catmull-Rom taps' first and clamped lanes, for its plan
     std::vector<unsigned char> none;     // 0 everywhere: no silhouette
     std::vector<float> guide[7];         // the neighbour's guides at the taps: depth, normal, albedo
     RowTaps taps;
     RowCatmullRom sharp{0};              // a fetch with Catmull-Rom's taps, made for the first row that needs them
     explicit RowScratch(int W)
-        : px(size_t(W)), py(size_t(W)), state(size_t(W)), keep(size_t(W)), none(size_t(W), 0), taps(W) {
+        : px(size_t(W)), py(size_t(W)), state(size_t(W)), keep(size_t(W)), kept_mask(size_t(W)),
+          no_lanes(size_t(W), 0), first(size_t(W)), clamped(size_t(W)), none(size_t(W), 0), taps(W) {
         for (auto& g : guide) g.resize(size_t(W));
     }
 };
@@ -366,14 +519,20 @@ struct RowScratch {
 void positions_row(int y, int W, int H, const std::vector<const Image*>& chain, Towards towards,
                    const ReprojectionTests& tests, RowScratch& r) {
     const int m0 = towards == Towards::Previous ? 0 : 2;  // the half of each vector that points there
-    for (int x = 0; x < W; ++x) {
-        float px = float(x), py = float(y);
-        unsigned char state = kKept;
-        for (size_t step = 0; step < chain.size() && state == kKept; ++step) {
-            const size_t i = step == 0 ? size_t(y) * W + x : size_t(nearest(py)) * W + size_t(nearest(px));
-            float v[4];
-            for (int c = 0; c < 4; ++c) v[c] = chain[step]->plane(c)[i];
-            if (!is_motion(v[m0], v[m0 + 1], tests)) {
+    const float unit[4] = {1.0f, 1.0f, 1.0f, 1.0f};
+    float dx, dy;  // the signs with which position_in adds a vector's half
+    position_in(towards, unit, 0.0f, 0.0f, dx, dy);
+    const size_t r0 = size_t(y) * W;
+    first_step_row(chain[0]->plane(m0) + r0, chain[0]->plane(m0 + 1) + r0, float(y), dx, dy, tests.max_motion, W, H,
+                   r.px.data(), r.py.data(), r.state.data());
+    for (int x = 0; x < W && chain.size() > 1; ++x) {
+        float px = r.px[size_t(x)], py = r.py[size_t(x)];
+        unsigned char state = r.state[size_t(x)];
+        for (size_t step = 1; step < chain.size() && state == kKept; ++step) {
+            const size_t i = size_t(nearest(py)) * W + size_t(nearest(px));
+            float v[4] = {0, 0, 0, 0};  // only the half that points there is read
+            v[m0] = chain[step]->plane(m0)[i], v[m0 + 1] = chain[step]->plane(m0 + 1)[i];
+            if (!is_motion(v[m0], v[m0 + 1], tests.max_motion)) {
                 state = kNonfinite;
                 break;
             }
@@ -389,11 +548,13 @@ void keep_from_state(RowScratch& r) {
     for (size_t x = 0; x < r.state.size(); ++x) r.keep[x] = r.state[x] == kKept;
 }
 
-// The planes of image `g` of the neighbour, fetched at the row's taps into r.guide[g0...].
+// The planes of image `g` of the neighbour, fetched at the row's taps into r.guide[g0...],
+// for the pixels kept before the tests (a pixel a test has rejected stays rejected whatever
+// the next test reads).
 void fetch_guide(const Image& g, int g0, int sx, int sy, RowScratch& r) {
     const RowTaps& t = r.taps;
     for (int c = 0; c < g.channels; ++c)
-        bilinear_row(g.plane(c), t, sx, sy, r.keep.data(), int(r.keep.size()), r.guide[g0 + c].data());
+        bilinear_row(g.plane(c), t, sx, sy, r.kept_mask.data(), int(r.keep.size()), r.guide[g0 + c].data());
 }
 
 // Marks kDisagree the kept pixels of row y whose neighbour's guides at their taps do not
@@ -429,44 +590,100 @@ void test_guides_row(int y, const Guides& here, const GuideBounds& bounds, const
         if (r.state[size_t(x)] == kKept && !agree[size_t(x)]) r.state[size_t(x)] = kDisagree;
 }
 
-// Each row of the W x H frame located in the neighbour, rows in parallel: where each pixel
-// was, its taps there and the guides' tests (RowScratch), then visit(y, r) (its planes
-// fetched, or its positions kept), then the row's counts into valid and the total.
-template <class Visit>
-ReprojectionCounts locate_rows(int W, int H, const std::vector<const Image*>& chain, Towards towards,
-                               const Guides& here, const GuideBounds& bounds, const Guides& there_guides,
-                               const ReprojectionTests& tests, std::vector<unsigned char>& valid, const Visit& visit) {
-    if (size_t(W) * size_t(H) > size_t(std::numeric_limits<int32_t>::max()))  // the row kernels' tap offsets
-        throw Error(Error::Kind::InvalidArgument, "an image of more than 2^31 pixels cannot be reprojected");
-    valid.resize(size_t(W) * H);
-    std::vector<ReprojectionCounts> rows(static_cast<size_t>(H));
+// Row y of the W x H frame located in the neighbour: where each pixel was, its taps there and
+// the guides' tests (RowScratch; r.keep: kept after them).
+void locate_row(int y, int W, int H, const std::vector<const Image*>& chain, Towards towards, const Guides& here,
+                const GuideBounds& bounds, const Guides& there_guides, const ReprojectionTests& tests, RowScratch& r) {
     const int sx = W > 1 ? 1 : 0, sy = H > 1 ? W : 0;  // from a bilinear fetch's first tap to the others
-    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& range) {
-        RowScratch r(W);
-        for (int y = range.begin(); y < range.end(); ++y) {
-            positions_row(y, W, H, chain, towards, tests, r);
-            keep_from_state(r);
-            bilinear_taps_row(r.px.data(), r.py.data(), r.keep.data(), W, H, W, r.taps.base.data(), r.taps.w00.data(),
-                              r.taps.w10.data(), r.taps.w01.data(), r.taps.w11.data());
-            test_guides_row(y, here, bounds, there_guides, tests, sx, sy, r);  // r.keep: kept after them
-            visit(y, r);
-            const size_t r0 = size_t(y) * W;
-            ReprojectionCounts& n = rows[size_t(y)];
-            for (int x = 0; x < W; ++x) {
-                const unsigned char st = r.state[size_t(x)];
-                n.kept += st == kKept, n.nonfinite += st == kNonfinite, n.outside += st == kOutside,
-                    n.disagree += st == kDisagree;
-                valid[r0 + size_t(x)] = st == kKept;
-            }
-        }
-    });
+    positions_row(y, W, H, chain, towards, tests, r);
+    keep_from_state(r);
+    bilinear_taps_row(r.px.data(), r.py.data(), r.keep.data(), W, H, W, r.taps.base.data(), r.taps.w00.data(),
+                      r.taps.w10.data(), r.taps.w01.data(), r.taps.w11.data());
+    lane_masks(r.keep.data(), W, r.kept_mask.data());
+    plan_bilinear_row(r.taps, r.kept_mask.data(), sx, sy, size_t(W) * H, r.no_lanes);  // for every fetch of the row
+    test_guides_row(y, here, bounds, there_guides, tests, sx, sy, r);
+    lane_masks(r.keep.data(), W, r.kept_mask.data());
+}
+
+// A located row's states into its counts and its flags (1 where kept).
+void count_row(const RowScratch& r, ReprojectionCounts& n, unsigned char* valid) {
+    for (size_t x = 0; x < r.state.size(); ++x) {
+        const unsigned char st = r.state[x];
+        n.kept += st == kKept, n.nonfinite += st == kNonfinite, n.outside += st == kOutside,
+            n.disagree += st == kDisagree;
+        valid[x] = st == kKept;
+    }
+}
+
+// The counts of the parts (rows, bands) in order.
+ReprojectionCounts total_of(const std::vector<ReprojectionCounts>& parts) {
     ReprojectionCounts total;
-    for (const ReprojectionCounts& r : rows) {  // in row order
+    for (const ReprojectionCounts& r : parts) {
         total.kept += r.kept, total.nonfinite += r.nonfinite;
         total.outside += r.outside, total.disagree += r.disagree;
     }
     return total;
 }
+
+void check_size(int W, int H) {
+    if (size_t(W) * size_t(H) > size_t(std::numeric_limits<int32_t>::max()))  // the row kernels' tap offsets
+        throw Error(Error::Kind::InvalidArgument, "an image of more than 2^31 pixels cannot be reprojected");
+}
+
+// Each row of the W x H frame located in the neighbour (locate_row), rows in parallel, then
+// visit(y, r) (its planes fetched, or its positions kept), then the row's counts into valid
+// and the total.
+template <class Visit>
+ReprojectionCounts locate_rows(int W, int H, const std::vector<const Image*>& chain, Towards towards,
+                               const Guides& here, const GuideBounds& bounds, const Guides& there_guides,
+                               const ReprojectionTests& tests, std::vector<unsigned char>& valid, const Visit& visit) {
+    check_size(W, H);
+    valid.resize(size_t(W) * H);
+    std::vector<ReprojectionCounts> rows(static_cast<size_t>(H));
+    tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& range) {
+        RowScratch r(W);
+        for (int y = range.begin(); y < range.end(); ++y) {
+            locate_row(y, W, H, chain, towards, here, bounds, there_guides, tests, r);
+            visit(y, r);
+            count_row(r, rows[size_t(y)], valid.data() + size_t(y) * W);
+        }
+    });
+    return total_of(rows);
+}
+
+// The planes of the neighbour's images, fetched at a located row's taps: each bilinearly, or
+// with Catmull-Rom where its image's Resample says so.
+struct PlaneFetch {
+    std::vector<const float*> in;      // every plane fetched, in order
+    std::vector<unsigned char> sharp;  // 1: fetched with Catmull-Rom
+    bool any_sharp = false;
+    int W = 0, H = 0;
+    PlaneFetch(const std::vector<const Image*>& there, const std::vector<Resample>& resample)
+        : W(there.front()->width), H(there.front()->height) {
+        for (size_t k = 0; k < there.size(); ++k)
+            for (int c = 0; c < there[k]->channels; ++c) {
+                in.push_back(there[k]->plane(c));
+                sharp.push_back(k < resample.size() && resample[k] == Resample::CatmullRom);
+            }
+        any_sharp = std::find(sharp.begin(), sharp.end(), 1) != sharp.end();
+    }
+    int planes() const { return int(in.size()); }
+    // Row r's planes into out[k] (W floats each); a rejected pixel's come out 0.
+    void row(RowScratch& r, float* const* out) const {
+        const int sx = W > 1 ? 1 : 0, sy = H > 1 ? W : 0;
+        const size_t size = size_t(W) * H;
+        RowCatmullRom& c = r.sharp;
+        if (any_sharp) {
+            if (c.wx[0].size() != size_t(W)) c = RowCatmullRom(W);
+            catmull_rom_taps(r.px.data(), r.py.data(), r.keep.data(), W, H, W, c);
+            plan_catmull_rom_row(c, r.kept_mask.data(), W, size, r.first, r.clamped);
+        }
+        for (size_t k = 0; k < in.size(); ++k) {
+            if (sharp[k]) catmull_rom_row(in[k], W, c, r.kept_mask.data(), W, out[k]);
+            else bilinear_row(in[k], r.taps, sx, sy, r.kept_mask.data(), W, out[k]);
+        }
+    }
+};
 
 }  // namespace
 
@@ -498,41 +715,45 @@ Positions reproject_positions(int W, int H, const std::vector<const Image*>& cha
 
 Reprojected reproject(const std::vector<const Image*>& there, const std::vector<const Image*>& chain, Towards towards,
                       const Guides& here, const GuideBounds& bounds, const Guides& there_guides,
-                      const ReprojectionTests& tests, const std::vector<Resample>& resample, Image storage) {
-    const int W = there.front()->width, H = there.front()->height;
-    std::vector<const float*> in;  // every plane fetched, in order
-    std::vector<unsigned char> sharp;  // 1: fetched Catmull-Rom
-    for (size_t k = 0; k < there.size(); ++k)
-        for (int c = 0; c < there[k]->channels; ++c) {
-            in.push_back(there[k]->plane(c));
-            sharp.push_back(k < resample.size() && resample[k] == Resample::CatmullRom);
-        }
-    const bool any_sharp = std::find(sharp.begin(), sharp.end(), 1) != sharp.end();
+                      const ReprojectionTests& tests, const std::vector<Resample>& resample) {
+    const PlaneFetch fetch(there, resample);
+    const int W = fetch.W, H = fetch.H;
     Reprojected out;
-    if (storage.data.size() == size_t(W) * H * in.size()) {
-        out.planes = std::move(storage);
-        out.planes.width = W, out.planes.height = H, out.planes.channels = int(in.size());
-    } else {
-        out.planes = Image::uninitialized(W, H, int(in.size()));
-    }
-    const int sx = W > 1 ? 1 : 0, sy = H > 1 ? W : 0;
-    // The planes fetched at the taps the tests used (a rejected pixel's come out 0), each
-    // bilinearly or with Catmull-Rom, plane by plane.
+    out.planes = Image::uninitialized(W, H, fetch.planes());
     out.counts = locate_rows(W, H, chain, towards, here, bounds, there_guides, tests, out.valid,
                              [&](int y, RowScratch& r) {
-                                 RowCatmullRom& c = r.sharp;
-                                 if (any_sharp) {
-                                     if (c.wx[0].size() != size_t(W)) c = RowCatmullRom(W);
-                                     catmull_rom_taps_row(r.px.data(), r.py.data(), r.keep.data(), W, H, W, c);
-                                 }
-                                 const size_t r0 = size_t(y) * W;
-                                 for (size_t k = 0; k < in.size(); ++k) {
-                                     float* o = out.planes.plane(int(k)) + r0;
-                                     if (sharp[k]) catmull_rom_row(in[k], W, c, r.keep.data(), W, o);
-                                     else bilinear_row(in[k], r.taps, sx, sy, r.keep.data(), W, o);
-                                 }
+                                 std::vector<float*> rows;
+                                 for (int k = 0; k < fetch.planes(); ++k)
+                                     rows.push_back(out.planes.plane(k) + size_t(y) * W);
+                                 fetch.row(r, rows.data());
                              });
     return out;
+}
+
+ReprojectionCounts reproject_rows(const std::vector<const Image*>& there, const std::vector<const Image*>& chain,
+                                  Towards towards, const Guides& here, const GuideBounds& bounds,
+                                  const Guides& there_guides, const ReprojectionTests& tests,
+                                  const std::vector<Resample>& resample, int band, int halo, const RowSinks& sinks) {
+    const PlaneFetch fetch(there, resample);
+    const int W = fetch.W, H = fetch.H, bands = (H + band - 1) / band;
+    check_size(W, H);
+    std::vector<ReprojectionCounts> counts(static_cast<size_t>(bands));
+    tbb::enumerable_thread_specific<std::pair<RowScratch, std::vector<unsigned char>>> scratch(
+        [W] { return std::make_pair(RowScratch(W), std::vector<unsigned char>(size_t(W))); });
+    tbb::parallel_for(0, bands, [&](int b) {
+        const int y0 = b * band, y1 = std::min(H, y0 + band);
+        const std::unique_ptr<RowSink> sink = sinks(y0, y1);
+        auto& [r, valid] = scratch.local();  // a band runs on one thread, its rows in turn
+        ReprojectionCounts halo_counts;  // of the rows either side, which other bands count
+        for (int y = std::max(0, y0 - halo); y < std::min(H, y1 + halo); ++y) {
+            locate_row(y, W, H, chain, towards, here, bounds, there_guides, tests, r);
+            fetch.row(r, sink->planes_of(y));
+            count_row(r, y >= y0 && y < y1 ? counts[size_t(b)] : halo_counts, valid.data());
+            sink->fetched(y, valid.data());
+        }
+        sink->finish();
+    });
+    return total_of(counts);
 }
 
 Reprojected reproject(const Image& there, const std::vector<const Image*>& chain, Towards towards, const Guides& here,

@@ -12,6 +12,8 @@
 // (x - Z, row + W) in the next.
 #pragma once
 
+#include <functional>
+#include <memory>
 #include <vector>
 
 #include "core/image.h"
@@ -106,13 +108,34 @@ enum class Resample {
 /// The same for the planes of several images of the neighbour at once (one fetch, their
 /// planes in order in the result), with this frame's bounds computed once by the caller
 /// (guide_bounds with tests.neighbourhood) for all its neighbours. `resample[k]` is how
-/// image k is fetched (bilinear where not given). `storage`, where it holds as many values as
-/// the result's planes, becomes them (a window's neighbours in turn, each summed before the
-/// next is fetched: the pages of one are not faulted in again for the next).
+/// image k is fetched (bilinear where not given).
 Reprojected reproject(const std::vector<const Image*>& there, const std::vector<const Image*>& chain, Towards towards,
                       const Guides& here, const GuideBounds& here_bounds, const Guides& there_guides,
-                      const ReprojectionTests& tests = {}, const std::vector<Resample>& resample = {},
-                      Image storage = {});
+                      const ReprojectionTests& tests = {}, const std::vector<Resample>& resample = {});
+
+/// Takes the rows of a reprojection as reproject_rows fetches them, for one band of rows.
+class RowSink {
+public:
+    virtual ~RowSink() = default;
+    /// Where row y's planes go: one pointer per plane fetched, each to W floats.
+    virtual float* const* planes_of(int y) = 0;
+    /// Row y has been fetched into planes_of(y); valid[x] is 1 where its sample was kept.
+    virtual void fetched(int y, const unsigned char* valid) = 0;
+    /// After the band's last row.
+    virtual void finish() = 0;
+};
+/// The sink for the band of rows [y0, y1).
+using RowSinks = std::function<std::unique_ptr<RowSink>(int y0, int y1)>;
+
+/// reproject() with no plane of the result, for a caller that takes each row's neighbourhood
+/// of rows as it comes and keeps only what it makes of them. Bands of `band` rows run in
+/// parallel; each fetches, in order, its rows and the `halo` rows either side of them that
+/// lie in the image, into a sink made for it. The rows are those reproject() fetches, and the
+/// counts those of the bands' own rows: the same for any thread count.
+ReprojectionCounts reproject_rows(const std::vector<const Image*>& there, const std::vector<const Image*>& chain,
+                                  Towards towards, const Guides& here, const GuideBounds& here_bounds,
+                                  const Guides& there_guides, const ReprojectionTests& tests,
+                                  const std::vector<Resample>& resample, int band, int halo, const RowSinks& sinks);
 
 /// Where this frame's pixels lie in a neighbour, and which of them its guides keep: the
 /// first half of reproject(), before the fetch.

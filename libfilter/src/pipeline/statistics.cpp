@@ -14,20 +14,24 @@ namespace lf {
 namespace {
 // term_luminance over pixels [b, e), into out[0, e - b).
 void luminance_range(const Image& im, int k, const unsigned char* mask, float outside, float* out, size_t b, size_t e) {
-    const int c0 = 3 * k, nc = std::min(3, im.channels - c0);
-    const size_t n = e - b;
-    if (nc < 3) {
-        if (nc > 0) std::copy(im.plane(c0) + b, im.plane(c0) + e, out);
+    const float* planes[3] = {};
+    for (int c = 3 * k; c < std::min(3 * k + 3, im.channels); ++c) planes[c - 3 * k] = im.plane(c) + b;
+    term_luminance_row(planes, std::min(3, std::max(0, im.channels - 3 * k)), e - b, out);
+    if (mask)
+        for (size_t i = 0; i < e - b; ++i) out[i] = mask[b + i] ? out[i] : outside;
+}
+}  // namespace
+
+void term_luminance_row(const float* const* planes, int channels, size_t n, float* out) {
+    if (channels < 3) {
+        if (channels > 0) std::copy(planes[0], planes[0] + n, out);
         else std::fill(out, out + n, 0.0f);
     } else {
-        const float *r = im.plane(c0) + b, *g = im.plane(c0 + 1) + b, *bl = im.plane(c0 + 2) + b;
+        const float *r = planes[0], *g = planes[1], *bl = planes[2];
         for (size_t i = 0; i < n; ++i) out[i] = rec709(r[i], g[i], bl[i]);
     }
     for (size_t i = 0; i < n; ++i) out[i] = std::isfinite(out[i]) ? out[i] : 0.0f;
-    if (mask)
-        for (size_t i = 0; i < n; ++i) out[i] = mask[b + i] ? out[i] : outside;
 }
-}  // namespace
 
 void term_luminance_row(const Image& im, int k, int y, float* row) {
     const size_t b = size_t(y) * im.width;
@@ -114,7 +118,14 @@ Buffer term_luminance(const Image& im, int k, const unsigned char* mask, float o
     return l;
 }
 
+// column_sums of a window of 5 rows, each sum in the same order in one pass.
+LF_ROW_KERNEL void column_sums_of_5(double* __restrict col, const float* r0, const float* r1, const float* r2,
+                                    const float* r3, const float* r4, size_t n) {
+    for (size_t i = 0; i < n; ++i) col[i] = (((double(r0[i]) + r1[i]) + r2[i]) + r3[i]) + r4[i];
+}
+
 LF_ROW_KERNEL void column_sums(double* col, const float* const* rows, int count, size_t n) {
+    if (count == 5) return column_sums_of_5(col, rows[0], rows[1], rows[2], rows[3], rows[4], n);
     std::fill(col, col + n, 0.0);
     for (int k = 0; k < count; ++k) {
         const float* row = rows[k];
@@ -129,7 +140,20 @@ LF_ROW_KERNEL void slide_column_sums(double* col, const float* add, const float*
         for (size_t i = 0; i < n; ++i) col[i] += double(add[i]);
 }
 
+// box_row_sums at r = 2 over x in [2, W - 2), each sum in the same order in one pass.
+LF_ROW_KERNEL void box_row_sums_of_5(const double* c, double* __restrict out, int W) {
+    for (int x = 2; x < W - 2; ++x) out[x] = (((c[x - 2] + c[x - 1]) + c[x]) + c[x + 1]) + c[x + 2];
+}
+
 LF_ROW_KERNEL void box_row_sums(const double* c, double* out, int W, int r) {
+    if (r == 2 && W > 4) {  // the border columns tap by tap, the others in one pass
+        for (int x : {0, 1, W - 2, W - 1}) {
+            double s = 0.0;
+            for (int k = std::max(0, x - 2); k <= std::min(W - 1, x + 2); ++k) s += c[k];
+            out[x] = s;
+        }
+        return box_row_sums_of_5(c, out, W);
+    }
     if (2 * r + 1 <= kDirectTaps) {
         std::fill(out, out + W, 0.0);
         for (int k = -r; k <= r; ++k)

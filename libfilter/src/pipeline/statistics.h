@@ -31,6 +31,8 @@ Buffer box_variance(const Buffer& v, const Buffer& mean, int W, int H, int r);
 Buffer term_luminance(const Image& stack, int k, const unsigned char* mask = nullptr, float outside = 0.0f);
 /// Row y of term_luminance (no mask), into `row` (stack.width floats).
 void term_luminance_row(const Image& stack, int k, int y, float* row);
+/// The same of n pixels of one term's planes (`channels` of them, at most 3 read), into `row`.
+void term_luminance_row(const float* const* planes, int channels, size_t n, float* row);
 
 /// The k-th smallest of values >= 0 (not NaN), as std::nth_element would put at v[k], found
 /// by a histogram of the top 16 bits of each float (floats >= 0 order as their bits do) and a

@@ -1,8 +1,13 @@
 #include "pipeline/temporal_window.h"
 
+#include <tbb/enumerable_thread_specific.h>
+
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <string>
 
+#include "core/error.h"
 #include "core/parallel.h"
 #include "pipeline/statistics.h"
 #include "simd/dispatch.h"
@@ -220,20 +225,150 @@ void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected
     });
 }
 
-void start_sum(Image& sum, std::vector<unsigned char>& count, Reprojected&& n, const TermMasks* changed,
-               TermMasks* term_counts) {
-    sum = std::move(n.planes);
-    count.assign(n.valid.size(), 0);
-    if (changed && term_counts) term_counts->assign(changed->size(), std::vector<unsigned char>(n.valid.size(), 0));
-    parallel_chunks(sum.pixels(), size_t(sum.width), [&](size_t b, size_t e) {
-        const std::vector<unsigned char> ok = counted(n.valid, sum, b, e);
-        for (int c = 0; c < sum.channels; ++c) {
-            const unsigned char* ch = changed_of(changed, c);
-            clear_unkept(sum.plane(c) + b, ok.data(), ch ? ch + b : nullptr, e - b);
+namespace {
+
+// The rows of one band of a window's neighbour (reproject_rows' sink): a ring of the 2r + 1
+// rows a row's light test reads (r the light bounds' radius), each with its fetched planes,
+// its flags and the values changed_light sums (the kept samples, their luminance and its
+// square per term); a row is tested and summed in once the row r below it is fetched, the
+// band's last rows when it ends. The column sums take the window's rows tap by tap in order
+// and the row sums as sliding_box_sums does at this width (kDirectTaps), so the test sees the
+// same sums as changed_light.
+class WindowRows final : public RowSink {
+public:
+    struct Shared {
+        int W, H, C, L, r;
+        const LightBounds& light;
+        float gamma;
+        WindowSum& sum;
+        bool first;  // the window's first neighbour: the sum is written, not added to
+    };
+    // What a band's rows are kept in: made once per thread, for each band it runs in turn.
+    struct Storage {
+        std::vector<float> planes, values;
+        std::vector<unsigned char> valid, changed, ok;
+        std::vector<float*> pointers;
+        std::vector<double> col, sums;
+    };
+    WindowRows(const Shared& s, int y0, int y1, Storage& storage, std::vector<long long>& light_changed)
+        : s_(s), y0_(y0), y1_(y1), fetched_end_(std::min(s.H, y1 + s.r)), R_(2 * s.r + 1), M_(1 + 2 * s.L),
+          planes_(storage.planes), valid_(storage.valid), values_(storage.values), pointers_(storage.pointers),
+          col_(storage.col), sums_(storage.sums), changed_(storage.changed), ok_(storage.ok),
+          light_changed_(light_changed) {
+        planes_.resize(size_t(R_) * s.C * s.W), valid_.resize(size_t(R_) * s.W);
+        values_.resize(size_t(R_) * M_ * s.W), pointers_.resize(size_t(R_) * s.C);
+        col_.resize(size_t(M_) * s.W), sums_.resize(size_t(M_) * s.W);
+        changed_.resize(size_t(s.L) * s.W), ok_.resize(size_t(s.W));
+        for (int slot = 0; slot < R_; ++slot)
+            for (int c = 0; c < s.C; ++c)
+                pointers_[size_t(slot) * s.C + c] = planes_.data() + (size_t(slot) * s.C + c) * s.W;
+    }
+    float* const* planes_of(int y) override { return pointers_.data() + size_t(y % R_) * s_.C; }
+    void fetched(int y, const unsigned char* valid) override {
+        const int W = s_.W, slot = y % R_;
+        std::copy(valid, valid + W, valid_.data() + size_t(slot) * W);
+        float* v = values_.data() + size_t(slot) * M_ * W;  // the kept samples, then per term l and l^2
+        for (int x = 0; x < W; ++x) v[x] = valid[x] ? 1.0f : 0.0f;
+        float* const* planes = planes_of(y);
+        for (int k = 0; k < s_.L; ++k) {
+            float *l = v + size_t(1 + 2 * k) * W, *sq = v + size_t(2 + 2 * k) * W;
+            term_luminance_row(planes + 3 * k, std::min(3, s_.C - 3 * k), size_t(W), l);
+            for (int x = 0; x < W; ++x) l[x] *= v[x], sq[x] = l[x] * l[x];
         }
-        for (size_t i = b; i < e; ++i) count[i] = ok[i - b];
-        count_terms(changed, term_counts, ok, b, e);
-    });
+        if (y - s_.r >= y0_ && y - s_.r < y1_) finish_row(y - s_.r);
+    }
+    void finish() override {
+        for (int y = std::max(y0_, fetched_end_ - s_.r); y < y1_; ++y) finish_row(y);
+    }
+
+private:
+    // Row y's light tested term by term (changed_light's test), then its samples summed in
+    // where they count (add_to_sum's).
+    void finish_row(int y) {
+        const int W = s_.W, r = s_.r;
+        const float* window[kDirectTaps];
+        int rows = 0;
+        for (int k = std::max(0, y - r); k <= std::min(s_.H - 1, y + r); ++k)
+            window[rows++] = values_.data() + size_t(k % R_) * M_ * W;
+        column_sums(col_.data(), window, rows, size_t(M_) * W);
+        for (int m = 0; m < M_; ++m) box_row_sums(col_.data() + size_t(m) * W, sums_.data() + size_t(m) * W, W, r);
+        const size_t row = size_t(y) * W;
+        const unsigned char* valid = valid_.data() + size_t(y % R_) * W;
+        for (int k = 0; k < s_.L; ++k) {
+            const double cap = kTypicalNoiseCap * s_.light.typical_noise[size_t(k)];
+            unsigned char* changed = changed_.data() + size_t(k) * W;
+            changed_row(sums_.data(), sums_.data() + size_t(1 + 2 * k) * W, sums_.data() + size_t(2 + 2 * k) * W,
+                        s_.light.mean[size_t(k)].data() + row, s_.light.sd[size_t(k)].data() + row,
+                        s_.light.off_plane[size_t(k)].data() + row, cap, valid, s_.gamma, W, changed);
+            long long n = 0;
+            for (int x = 0; x < W; ++x) n += changed[x];
+            light_changed_[size_t(k)] += n;
+        }
+        std::copy(valid, valid + W, ok_.begin());
+        float* const* planes = planes_of(y);
+        for (int c = 0; c < s_.C; ++c) keep_finite(planes[c], ok_.data(), size_t(W));
+        for (int c = 0; c < s_.C; ++c) {
+            const unsigned char* ch = c / 3 < s_.L ? changed_.data() + size_t(c / 3) * W : nullptr;
+            float* out = s_.sum.planes.plane(c) + row;
+            if (s_.first) std::copy(planes[c], planes[c] + W, out), clear_unkept(out, ok_.data(), ch, size_t(W));
+            else add_kept(out, planes[c], ok_.data(), ch, size_t(W));
+        }
+        unsigned char* count = s_.sum.count.data() + row;
+        for (int x = 0; x < W; ++x) count[x] = (s_.first ? 0 : count[x]) + ok_[size_t(x)];
+        for (int k = 0; k < s_.L; ++k) {
+            const unsigned char* ch = changed_.data() + size_t(k) * W;
+            unsigned char* n = s_.sum.term_count[size_t(k)].data() + row;
+            for (int x = 0; x < W; ++x) n[x] = (s_.first ? 0 : n[x]) + (ok_[size_t(x)] && !ch[x]);
+        }
+    }
+
+    const Shared& s_;
+    const int y0_, y1_, fetched_end_, R_, M_;
+    std::vector<float>& planes_;
+    std::vector<unsigned char>& valid_;
+    std::vector<float>& values_;
+    std::vector<float*>& pointers_;
+    std::vector<double>& col_;
+    std::vector<double>& sums_;
+    std::vector<unsigned char>& changed_;
+    std::vector<unsigned char>& ok_;
+    std::vector<long long>& light_changed_;
+};
+
+}  // namespace
+
+NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& there,
+                              const std::vector<const Image*>& chain, Towards towards, const Guides& here,
+                              const GuideBounds& here_bounds, const Guides& there_guides,
+                              const ReprojectionTests& tests, const std::vector<Resample>& resample,
+                              const LightBounds& light, float gamma) {
+    const int W = there.front()->width, H = there.front()->height, L = light.terms();
+    int C = 0;
+    for (const Image* im : there) C += im->channels;
+    if (light.radius > kDirectTaps / 2 || light.typical_noise.size() != size_t(L) || 3 * L > C)
+        throw Error(Error::Kind::InvalidArgument,
+                    "a window's light test takes this frame's light bounds with their noise, of every term summed, over "
+                    "at most " + std::to_string(kDirectTaps) + " pixels across");
+    const bool first = sum.empty();
+    if (first) {
+        sum.planes = Image::uninitialized(W, H, C);
+        sum.count.resize(size_t(W) * H);  // every row is written below
+        sum.term_count.assign(size_t(L), std::vector<unsigned char>(size_t(W) * H));
+    }
+    const WindowRows::Shared shared{W, H, C, L, light.radius, light, gamma, sum, first};
+    const int bands = (H + kSlidingBand - 1) / kSlidingBand;
+    std::vector<std::vector<long long>> changed(static_cast<size_t>(bands), std::vector<long long>(size_t(L), 0));
+    tbb::enumerable_thread_specific<WindowRows::Storage> storage;
+    NeighbourSummed out;
+    out.counts = reproject_rows(there, chain, towards, here, here_bounds, there_guides, tests, resample, kSlidingBand,
+                                light.radius, [&](int y0, int y1) -> std::unique_ptr<RowSink> {
+                                    return std::make_unique<WindowRows>(shared, y0, y1, storage.local(),
+                                                                        changed[size_t(y0 / kSlidingBand)]);
+                                });
+    out.light_changed.assign(size_t(L), 0);
+    for (const auto& band : changed)
+        for (int k = 0; k < L; ++k) out.light_changed[size_t(k)] += band[size_t(k)];
+    return out;
 }
 
 void finish_window(WindowMean& w) {

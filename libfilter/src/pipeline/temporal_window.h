@@ -85,10 +85,32 @@ std::vector<unsigned char> counted(const std::vector<unsigned char>& valid, cons
 /// many masks as `changed`).
 void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected& neighbour,
                 const TermMasks* changed = nullptr, TermMasks* term_counts = nullptr);
-/// The same into an empty sum, taking the neighbour's planes as the sum (0 where they do not
-/// count): the first neighbour of a window, whose planes need no zeroed sum to go into.
-void start_sum(Image& sum, std::vector<unsigned char>& count, Reprojected&& neighbour,
-               const TermMasks* changed = nullptr, TermMasks* term_counts = nullptr);
+/// A window's neighbours summed in: per pixel the sum of each plane (the stack's triples
+/// first), how many neighbours it holds, and per stack term how many of them its light holds.
+struct WindowSum {
+    Image planes;
+    std::vector<unsigned char> count;
+    TermMasks term_count;
+    bool empty() const { return count.empty(); }
+};
+
+/// What a window makes of one neighbour.
+struct NeighbourSummed {
+    ReprojectionCounts counts;
+    std::vector<long long> light_changed;  // per stack term, the kept pixels whose light of it changed
+};
+
+/// One neighbour of a window, as reproject() (`there` and the rest, as it takes them),
+/// changed_light() with its noise (`light`, `gamma`) and add_to_sum() with its masks would
+/// make of it in turn (an empty sum as a sum of zeros), with the same sums and counts, in one
+/// pass that keeps no plane of the neighbour: bands of rows, each row fetched, tested against
+/// this frame's light over its neighbourhood of rows and summed in while those rows are at
+/// hand (reproject_rows). A window's neighbours are summed in one by one.
+NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& there,
+                              const std::vector<const Image*>& chain, Towards towards, const Guides& here,
+                              const GuideBounds& here_bounds, const Guides& there_guides,
+                              const ReprojectionTests& tests, const std::vector<Resample>& resample,
+                              const LightBounds& light, float gamma);
 
 /// Divides each pixel's sum by its samples: every sample weighs 1.
 void finish_window(WindowMean& w);

@@ -432,8 +432,8 @@ Image camera_step(const FrameWindow& w, const TemporalFrame& f, int offset, cons
 // surfaces' texture and edges and little noise, which a bilinear fetch blurs).
 const std::vector<Resample> kWindowResample = {Resample::Bilinear, Resample::CatmullRom};
 
-// Each neighbour in turn, nearest first, the previous before the next; each reprojected
-// neighbour is summed in and let go before the next is fetched.
+// Each neighbour in turn, nearest first, the previous before the next, each summed in as it
+// is fetched (sum_neighbour).
 WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Guides& here, const LightBounds& light,
                              const std::vector<Pass>& terms, const std::vector<Pass>& colours, ViewLayerResult& res) {
     WindowReport& rep = res.window;
@@ -450,7 +450,7 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
     std::vector<int> offsets;
     for (int d = 1; d <= w.radius; ++d) offsets.insert(offsets.end(), {-d, d});
     std::string left_out;
-    Image scratch;  // one neighbour's reprojected planes, reused for the next
+    WindowSum sum;
     for (int d : offsets) {
         auto it = w.frames.find(d);
         if (it == w.frames.end()) continue;
@@ -468,18 +468,11 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
             left_out += (left_out.empty() ? "" : ", ") + std::to_string(d);
             continue;
         }
-        Reprojected r = reproject(lent_planes(f, false), chain, d < 0 ? Towards::Previous : Towards::Next, here, bounds,
-                                  f.guides, w.tests, kWindowResample, std::move(scratch));
-        const TermMasks changed = changed_light(r, light, w.light_gamma, true);
-        WindowReport::Neighbour& n = rep.neighbours.emplace_back(WindowReport::Neighbour{d, r.counts, {}});
-        for (const auto& term : changed) n.light_changed.push_back(changed_where_kept(term, r.valid));
-        if (h.count.empty()) {
-            start_sum(h.sum, h.count, std::move(r), &changed, &h.term_count);
-        } else {
-            add_to_sum(h.sum, h.count, r, &changed, &h.term_count);
-            scratch = std::move(r.planes);  // the next neighbour's
-        }
+        NeighbourSummed n = sum_neighbour(sum, lent_planes(f, false), chain, d < 0 ? Towards::Previous : Towards::Next,
+                                          here, bounds, f.guides, w.tests, kWindowResample, light, w.light_gamma);
+        rep.neighbours.push_back(WindowReport::Neighbour{d, n.counts, std::move(n.light_changed)});
     }
+    h.sum = std::move(sum.planes), h.count = std::move(sum.count), h.term_count = std::move(sum.term_count);
     if (!left_out.empty())
         rep.warnings.push_back("frames at offset " + left_out + " left out of the window: they filter other light terms, "
                                "have other colour or guide passes, or (by the cameras) no camera in their header");

@@ -213,4 +213,40 @@ LF_INLINE Vf<N> vload_lanes(std::uintptr_t p, int lo, int hi) {
     return vload<N>(t);
 }
 
+/// The fold of the lanes of v by op (min, max, or): log2 N butterfly steps, each a permute of
+/// v with its lanes k ^ h (h = N/2 ... 1) and op of the two, leave the result in every lane.
+template <class V, class Op>
+LF_INLINE auto vfold(V v, const Op& op) {
+    using I = IntsOf<V>;
+    constexpr int N = lanes_of<V>;
+    for (int h = N / 2; h >= 1; h /= 2) {
+        I m;
+        for (int k = 0; k < N; ++k) m[k] = k ^ h;
+#if defined(__GNUC__) && !defined(__clang__)
+        v = op(v, __builtin_shuffle(v, m));
+#else
+        V p;
+        for (int k = 0; k < N; ++k) p[k] = v[m[k]];
+        v = op(v, p);
+#endif
+    }
+    return v[0];
+}
+
+/// Lane k of the result is lane idx[k] of the 2N values a then b (0 <= idx[k] < 2N): one
+/// two-source permute (vpermt2ps at 16 lanes). Clang's vector extension has no such shuffle
+/// with indices known only at run time; it picks lane by lane, the same values.
+template <int N>
+LF_INLINE Vf<N> vpick2(const Vf<N>& a, const Vf<N>& b, const typename Lanes<N>::I& idx) {
+#if defined(__GNUC__) && !defined(__clang__)
+    return __builtin_shuffle(a, b, idx);
+#else
+    float t[2 * N];
+    std::memcpy(t, &a, sizeof a), std::memcpy(t + N, &b, sizeof b);
+    Vf<N> r;
+    for (int k = 0; k < N; ++k) r[k] = t[idx[k] & (2 * N - 1)];
+    return r;
+#endif
+}
+
 }  // namespace lf
