@@ -142,7 +142,9 @@ TEST_P(HardCase, DegenerateFeatures) {
     for (const Guides& g : {zero, pure_noise, Guides{}}) {
         const Image out = pipeline(GetParam(), in, g);
         for (float v : out.data) ASSERT_TRUE(std::isfinite(v));
-        EXPECT_LE(max_of(out), max_of(in) * 1.0001f);
+        // Nothing blows up; the light stage may give the brightest pixel a little of what the
+        // filters took from around it.
+        EXPECT_LE(max_of(out), max_of(in) * 1.001f);
     }
 }
 

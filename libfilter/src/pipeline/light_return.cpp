@@ -20,10 +20,10 @@ using Doubles = std::vector<double, PageAllocator<double>>;
 
 // The most one pixel's returned light may change any pixel around it over the scales the
 // whole residual goes back at, as a multiple of that pixel's own light: each scale takes a
-// third of it (the fine scales too).
+// quarter of it (the fine scales too).
 constexpr double kMaxGain = 8.0;
-// The scales the whole residual goes back at: the radius, then twice and four times it.
-constexpr int kScales = 3;
+// The scales the whole residual goes back at: the radius, then 2, 4 and 8 times it.
+constexpr int kScales = 4;
 
 // One box of half width r along a row of n values (stride apart), zero outside: out[i] =
 // sum of in[i - r .. i + r] inside, summed in double. in and out may not alias.
@@ -166,6 +166,17 @@ constexpr float kInputFloor = 0.2f;
 // sample, not light the return may follow.
 constexpr double kBrokenOverMean = 1e4;
 
+// The least value of channel c of the input that is a broken sample: kBrokenOverMean times
+// the mean of the filters' output there, which the filters and the repair keep clear of
+// broken samples.
+double broken_value(const Image& filtered, int c) {
+    double sum = 0.0;
+    const size_t n = filtered.pixels();
+    for (size_t i = 0; i < n; ++i)
+        if (const float v = filtered.plane(c)[i]; std::isfinite(v) && v > 0.0f) sum += v;
+    return kBrokenOverMean * sum / double(std::max<size_t>(n, 1));
+}
+
 // The filters' output, raised to kInputFloor times the 3x3 mean of the input's light
 // (negative, non-finite and broken values as 0) at each pixel the input lights, or whose 3x3
 // window it mostly lights (a sparse source's samples with the pixels between them). A black
@@ -180,10 +191,7 @@ Image return_guide(const Image& filtered, const Image& input) {
     for (int c = 0; c < 3; ++c) {
         const float* in = input.plane(c);
         float* g = guide.plane(c);
-        double sum = 0.0;  // of the output, which the filters and the repair keep clear of broken samples
-        for (size_t i = 0; i < n; ++i)
-            if (const float v = filtered.plane(c)[i]; std::isfinite(v) && v > 0.0f) sum += v;
-        const double broken = kBrokenOverMean * sum / double(std::max<size_t>(n, 1));
+        const double broken = broken_value(filtered, c);
         parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
             for (size_t i = b; i < e; ++i) {
                 light[i] = std::isfinite(in[i]) && in[i] > 0.0f && double(in[i]) < broken ? in[i] : 0.0f;
@@ -349,8 +357,17 @@ LightReturn return_light(Image& denoised, const Image& input, int radius, bool f
         const size_t n = denoised.pixels(), chunks = (n + size_t(W) * 16 - 1) / (size_t(W) * 16);
         Doubles res(3 * n);
         std::vector<double> returned(3 * chunks, 0.0);  // per chunk: the same sum for any thread count
-        for (int c = 0; c < 3; ++c)
-            for (size_t i = 0; i < n; ++i) res[size_t(c) * n + i] = double(input.plane(c)[i]) - double(denoised.plane(c)[i]);
+        // The residual, but none of a broken sample's: it is held back whole, where it would
+        // otherwise go to whatever light the wider scales reach.
+        for (int c = 0; c < 3; ++c) {
+            const double broken = broken_value(denoised, c);
+            for (size_t i = 0; i < n; ++i) {
+                const double in = input.plane(c)[i], r = in - double(denoised.plane(c)[i]);
+                const bool keep = in < broken;
+                res[size_t(c) * n + i] = keep ? r : 0.0;
+                if (!keep && std::isfinite(r)) lr.held_back += r;
+            }
+        }
         const Image guide = return_guide(denoised, input);
         // First the fine scales, each the share of the residual that is the filters' error;
         // then all that is left at the radius, and what that could not return wider.

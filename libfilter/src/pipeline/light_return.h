@@ -11,7 +11,7 @@ namespace lf {
 /// difference between the output's total and the input's (rounding), all over RGB.
 struct LightReturn {
     double returned = 0.0;
-    double held_back = 0.0;  // residual not returned: more than a neighbourhood's light can take
+    double held_back = 0.0;  // residual not returned: a broken sample's, or more than a neighbourhood's light can take
     double input_total = 0.0;
     double balance = 0.0;  // (output total - input total) / input total, after the return
 };
@@ -27,9 +27,9 @@ struct LightReturn {
 /// most half the output's light (a few bright samples are noise that stands out too).
 /// The light goes back in proportion to the output's light around it (raised, where the
 /// filters left a lit pixel far darker than its input around it, to 0.2 of the input's 3x3
-/// mean), and no pixel's return at one scale may change another pixel by more than 8/3 times
-/// its light; what a neighbourhood cannot take at the radius goes back at twice and four times
-/// it, and what is left then is held back (and counted): a broken sample is not light to give
+/// mean), and no pixel's return at one scale may change another pixel by more than 2 times
+/// its light; what a neighbourhood cannot take at the radius goes back at 2, 4 and 8 times it,
+/// and what is left then is held back (and counted): a broken sample is not light to give
 /// back.
 /// Without `fine`, the fine scales are left out: for an input that is a mean over frames, each
 /// of them fetched bilinearly at this frame's pixels, so that its noise is shared between
