@@ -20,10 +20,10 @@ using Doubles = std::vector<double, PageAllocator<double>>;
 
 // The most one pixel's returned light may change any pixel around it over the scales the
 // whole residual goes back at, as a multiple of that pixel's own light: each scale takes a
-// quarter of it (the fine scales too).
+// third of it (the fine scales too).
 constexpr double kMaxGain = 8.0;
-// The scales the whole residual goes back at: the radius, then 2, 4 and 8 times it.
-constexpr int kScales = 4;
+// The scales the whole residual goes back at: the radius, then twice and four times it.
+constexpr int kScales = 3;
 
 // One box of half width r along a row of n values (stride apart), zero outside: out[i] =
 // sum of in[i - r .. i + r] inside, summed in double. in and out may not alias.
@@ -357,8 +357,8 @@ LightReturn return_light(Image& denoised, const Image& input, int radius, bool f
         const size_t n = denoised.pixels(), chunks = (n + size_t(W) * 16 - 1) / (size_t(W) * 16);
         Doubles res(3 * n);
         std::vector<double> returned(3 * chunks, 0.0);  // per chunk: the same sum for any thread count
-        // The residual, but none of a broken sample's: it is held back whole, where it would
-        // otherwise go to whatever light the wider scales reach.
+        // The residual, but none of a broken sample's: it is held back whole, where the wider
+        // scales would take it to whatever light they reach.
         for (int c = 0; c < 3; ++c) {
             const double broken = broken_value(denoised, c);
             for (size_t i = 0; i < n; ++i) {

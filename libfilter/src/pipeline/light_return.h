@@ -27,10 +27,10 @@ struct LightReturn {
 /// most half the output's light (a few bright samples are noise that stands out too).
 /// The light goes back in proportion to the output's light around it (raised, where the
 /// filters left a lit pixel far darker than its input around it, to 0.2 of the input's 3x3
-/// mean), and no pixel's return at one scale may change another pixel by more than 2 times
-/// its light; what a neighbourhood cannot take at the radius goes back at 2, 4 and 8 times it,
-/// and what is left then is held back (and counted): a broken sample is not light to give
-/// back.
+/// mean), and no pixel's return at one scale may change another pixel by more than 8/3 times
+/// its light; what a neighbourhood cannot take at the radius goes back at twice and four times
+/// it, and what is left then is held back (and counted), as a broken sample's residual is
+/// whole: a broken sample is not light to give back.
 /// Without `fine`, the fine scales are left out: for an input that is a mean over frames, each
 /// of them fetched bilinearly at this frame's pixels, so that its noise is shared between
 /// neighbouring pixels and the fine scales' estimate of it (which takes the pixels to be
