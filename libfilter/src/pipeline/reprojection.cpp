@@ -153,12 +153,13 @@ LF_INLINE void prefetch_at(const float* p, size_t i) {
     __builtin_prefetch(reinterpret_cast<const void*>(reinterpret_cast<std::uintptr_t>(p) + sizeof(float) * i));
 }
 
-// The plan of the blocks of a row whose pixels' first taps are `first` (lane masks `kept`):
-// each block's taps reach `across` values to the right of its first and `down` below it in
-// a plane of `size` values; `clamped` lanes have taps that are not first + (a fixed pattern).
+// The plan of the blocks of a row whose pixels' first taps are `first`, those of
+// `kept_mask`: each pixel's taps reach `across` values to the right of its first and `below`
+// values past it, in a plane of `size` values, except in the lanes of `clamped_mask`, whose
+// taps are not at their fixed offsets from the first (clamped to the image).
 template <int N>
 LF_INLINE void plan_row_n(const int32_t* first, const int32_t* kept_mask, const int32_t* clamped_mask, int32_t across,
-                          size_t down, size_t size, int n, BlockPlan& plan) {
+                          size_t below, size_t size, int n, BlockPlan& plan) {
     using I = typename Lanes<N>::I;
     const auto any = [](const I& m) LF_LAMBDA_INLINE {
         return vfold(m, [](const I& l, const I& r) LF_LAMBDA_INLINE { return l | r; }) != 0;
@@ -170,11 +171,11 @@ LF_INLINE void plan_row_n(const int32_t* first, const int32_t* kept_mask, const 
         if (!any(kept)) {
             start = kBlockNone;
         } else if constexpr (N >= 8) {
-            const I up = kept ? f : I{} + std::numeric_limits<int32_t>::max();
-            const I down_ = kept ? f : I{} + std::numeric_limits<int32_t>::min();
-            const int32_t lo = vfold(up, [](const I& l, const I& r) LF_LAMBDA_INLINE { return l < r ? l : r; });
-            const int32_t hi = vfold(down_, [](const I& l, const I& r) LF_LAMBDA_INLINE { return l > r ? l : r; });
-            const bool fits = !any(kept & clamped) && hi + across - lo < 2 * N && size_t(lo) + down + 2 * N <= size;
+            const I for_lo = kept ? f : I{} + std::numeric_limits<int32_t>::max();
+            const I for_hi = kept ? f : I{} + std::numeric_limits<int32_t>::min();
+            const int32_t lo = vfold(for_lo, [](const I& l, const I& r) LF_LAMBDA_INLINE { return l < r ? l : r; });
+            const int32_t hi = vfold(for_hi, [](const I& l, const I& r) LF_LAMBDA_INLINE { return l > r ? l : r; });
+            const bool fits = !any(kept & clamped) && hi + across - lo < 2 * N && size_t(lo) + below + 2 * N <= size;
             start = fits ? lo : kBlockPixels;
             const I offset = kept ? f - lo : I{};
             std::memcpy(plan.offset.data() + x, &offset, sizeof offset);
