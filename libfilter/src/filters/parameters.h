@@ -139,7 +139,7 @@ inline constexpr ParamSpec kParams[] = {
     {ParamId::Slices, "slices", ParamType::Int, bit(FilterKind::Manifold), 2, 1, 16, kNone, ParamRole::Filter,
      "depth slices, at quantiles of the log depth, besides one slice of misses"},
     // The a-trous family.
-    {ParamId::Levels, "levels", ParamType::Int, bit(FilterKind::Atrous), 5, 1, 10, kNone, ParamRole::Filter,
+    {ParamId::Levels, "levels", ParamType::Int, bit(FilterKind::Atrous), 4, 1, 10, kNone, ParamRole::Filter,
      "a-trous iterations; the kernel reaches 2^levels pixels"},
     {ParamId::SigmaLuminance, "sigma_luminance", ParamType::Float, kAtrousFamily, 4, 0, kBig, kNone, ParamRole::Filter,
      "SVGF s_l: luminance difference over the standard deviation of the noise"},

@@ -13,7 +13,7 @@ std::vector<Setting> sweep(const std::string& f, bool quick) {
     std::vector<Setting> s;
     if (f == "auto") s = {{f, "strength 1", {{"strength", 1.0}}}, {f, "strength 0.5", {{"strength", 0.5}}},
                           {f, "strength 2", {{"strength", 2.0}}}};
-    else if (f == "atrous") s = {{f, "levels 5", {{"levels", 5}}}, {f, "levels 3", {{"levels", 3}}}};
+    else if (f == "atrous") s = {{f, "levels 4", {{"levels", 4}}}, {f, "levels 5", {{"levels", 5}}}};
     else if (f == "separable") s = {{f, "radius 6", {{"radius", 6}}}, {f, "radius 3", {{"radius", 3}}}};
     else if (f == "bilateral") s = {{f, "radius 6", {{"radius", 6}}}, {f, "radius 3", {{"radius", 3}}}};
     else if (f == "manifold") s = {{f, "slices 2", {{"slices", 2}}}, {f, "slices 4", {{"slices", 4}}}};
