@@ -325,9 +325,10 @@ TEST(WindowMean, AveragesTheSamplesEachPixelHas) {
 // A window sums each neighbour as it fetches it, band by band, with no plane of it
 // (sum_neighbour): the same sums and counts as its planes fetched (reproject), tested
 // (changed_light) and summed (add_to_sum into zeros) in turn, for any thread count. The frame
-// is 3 bands of rows high; the motion varies across it, leaves the image at its edges and is
-// NaN at some pixels; a NaN in a neighbour's plane keeps the pixels it reaches out; the light
-// of the first term changed over a block, and the depth there is another surface.
+// is 4 bands of rows high, the last of 5 rows; the motion varies across it, leaves the image
+// at its edges and is NaN at some pixels; a NaN in a neighbour's plane keeps the pixels it
+// reaches out; the light of the first term changed over a block, and another block's depth
+// is another surface.
 TEST(WindowMean, ANeighbourSummedAsItIsFetchedIsItsPlanesTestedAndSummed) {
     constexpr int w = 45, h = 3 * kSlidingBand + 5;
     auto noise = [](size_t i, int c) { return float(((i + 977 * size_t(c)) * 2654435761u) % 1000) / 1000.0f; };
