@@ -180,10 +180,9 @@ double broken_value(const Image& filtered, int c) {
 // The filters' output, raised to kInputFloor times the 3x3 mean of the input's light
 // (negative, non-finite and broken values as 0) at each pixel the input lights, or whose 3x3
 // window it mostly lights (a sparse source's samples with the pixels between them). A black
-// pixel beside a lit edge gets no floor (black stays black), and a broken sample
-// (kBrokenOverMean times the output's mean) is no light to follow. The same for any thread
-// count.
-Image return_guide(const Image& filtered, const Image& input) {
+// pixel beside a lit edge gets no floor (black stays black), and a broken sample (at or
+// above broken_at[c], broken_value's) is no light to follow. The same for any thread count.
+Image return_guide(const Image& filtered, const Image& input, const double broken_at[3]) {
     const int W = filtered.width, H = filtered.height;
     const size_t n = filtered.pixels();
     Image guide = filtered;
@@ -191,7 +190,7 @@ Image return_guide(const Image& filtered, const Image& input) {
     for (int c = 0; c < 3; ++c) {
         const float* in = input.plane(c);
         float* g = guide.plane(c);
-        const double broken = broken_value(filtered, c);
+        const double broken = broken_at[c];
         parallel_chunks(n, size_t(W), [&](size_t b, size_t e) {
             for (size_t i = b; i < e; ++i) {
                 light[i] = std::isfinite(in[i]) && in[i] > 0.0f && double(in[i]) < broken ? in[i] : 0.0f;
@@ -359,16 +358,17 @@ LightReturn return_light(Image& denoised, const Image& input, int radius, bool f
         std::vector<double> returned(3 * chunks, 0.0);  // per chunk: the same sum for any thread count
         // The residual, but none of a broken sample's: it is held back whole, where the wider
         // scales would take it to whatever light they reach.
+        double broken[3];
         for (int c = 0; c < 3; ++c) {
-            const double broken = broken_value(denoised, c);
+            broken[c] = broken_value(denoised, c);
             for (size_t i = 0; i < n; ++i) {
                 const double in = input.plane(c)[i], r = in - double(denoised.plane(c)[i]);
-                const bool keep = in < broken;
+                const bool keep = in < broken[c];
                 res[size_t(c) * n + i] = keep ? r : 0.0;
                 if (!keep && std::isfinite(r)) lr.held_back += r;
             }
         }
-        const Image guide = return_guide(denoised, input);
+        const Image guide = return_guide(denoised, input, broken);
         // First the fine scales, each the share of the residual that is the filters' error;
         // then all that is left at the radius, and what that could not return wider.
         for (int scale : fine ? fine_scales(radius) : std::vector<int>()) {

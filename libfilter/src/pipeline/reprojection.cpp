@@ -504,6 +504,7 @@ struct RowScratch {
     std::vector<int32_t> first, clamped;  // the Catmull-Rom taps' first and clamped lanes, for its plan
     std::vector<unsigned char> none;     // 0 everywhere: no silhouette
     std::vector<float> guide[7];         // the neighbour's guides at the taps: depth, normal, albedo
+    std::vector<float*> out;             // where a row's fetched planes go
     RowTaps taps;
     RowCatmullRom sharp{0};              // a fetch with Catmull-Rom's taps, made for the first row that needs them
     explicit RowScratch(int W)
@@ -723,10 +724,9 @@ Reprojected reproject(const std::vector<const Image*>& there, const std::vector<
     out.planes = Image::uninitialized(W, H, fetch.planes());
     out.counts = locate_rows(W, H, chain, towards, here, bounds, there_guides, tests, out.valid,
                              [&](int y, RowScratch& r) {
-                                 std::vector<float*> rows;
-                                 for (int k = 0; k < fetch.planes(); ++k)
-                                     rows.push_back(out.planes.plane(k) + size_t(y) * W);
-                                 fetch.row(r, rows.data());
+                                 r.out.resize(size_t(fetch.planes()));
+                                 for (int k = 0; k < fetch.planes(); ++k) r.out[size_t(k)] = out.planes.plane(k) + size_t(y) * W;
+                                 fetch.row(r, r.out.data());
                              });
     return out;
 }

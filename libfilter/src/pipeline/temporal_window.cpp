@@ -75,6 +75,31 @@ LF_ROW_KERNEL void changed_row(const double* count, const double* s, const doubl
     }
 }
 
+// One row of the values changed_light sums over each pixel's neighbourhood, from the row's
+// planes (`channels` of them, the terms' triples first) and flags: rows[0] the kept samples,
+// then per term k of L the luminance of its kept samples (rows[1 + 2k]) and its square.
+void light_values_row(const float* const* planes, int channels, int L, const unsigned char* valid, int W,
+                      float* const* rows) {
+    for (int x = 0; x < W; ++x) rows[0][x] = valid[x] ? 1.0f : 0.0f;
+    for (int k = 0; k < L; ++k) {
+        float *l = rows[1 + 2 * k], *sq = rows[2 + 2 * k];
+        term_luminance_row(planes + 3 * k, std::min(3, std::max(0, channels - 3 * k)), size_t(W), l);
+        for (int x = 0; x < W; ++x) l[x] *= rows[0][x], sq[x] = l[x] * l[x];
+    }
+}
+
+// Image row `row` (W pixels) of changed_light's test from the row's sums of light_values_row:
+// per term k, changed[k][x] set where its light changed.
+void changed_terms_row(const double* const* sums, const LightBounds& b, size_t row, float gamma, bool noise,
+                       const unsigned char* valid, int W, unsigned char* const* changed) {
+    for (int k = 0; k < b.terms(); ++k) {
+        const double cap = noise ? kTypicalNoiseCap * b.typical_noise[size_t(k)] : 0.0;
+        changed_row(sums[0], sums[1 + 2 * k], sums[2 + 2 * k], b.mean[size_t(k)].data() + row,
+                    b.sd[size_t(k)].data() + row, noise ? b.off_plane[size_t(k)].data() + row : nullptr, cap, valid,
+                    gamma, W, changed[k]);
+    }
+}
+
 }  // namespace
 
 LightBounds light_bounds(const Image& stack, int radius, bool noise) {
@@ -113,22 +138,16 @@ TermMasks changed_light(const Reprojected& r, const LightBounds& bounds, float g
     TermMasks changed(size_t(L), std::vector<unsigned char>(r.valid.size(), 0));
     // The neighbour's kept samples around each pixel: their count, then per term the sum of
     // their luminance and of its square.
+    const int C = std::min(r.planes.channels, 3 * L);  // the terms' planes
     sliding_box_sums(W, H, bounds.radius, 1 + 2 * L, [&](int y, float* const* rows) {
-        const unsigned char* valid = r.valid.data() + size_t(y) * W;
-        for (int x = 0; x < W; ++x) rows[0][x] = valid[x] ? 1.0f : 0.0f;
-        for (int k = 0; k < L; ++k) {
-            float *l = rows[1 + 2 * k], *sq = rows[2 + 2 * k];
-            term_luminance_row(r.planes, k, y, l);
-            for (int x = 0; x < W; ++x) l[x] *= rows[0][x], sq[x] = l[x] * l[x];
-        }
+        std::vector<const float*> planes;
+        for (int c = 0; c < C; ++c) planes.push_back(r.planes.plane(c) + size_t(y) * W);
+        light_values_row(planes.data(), C, L, r.valid.data() + size_t(y) * W, W, rows);
     }, [&](int y, const double* const* sums) {
         const size_t row = size_t(y) * W;
-        for (int k = 0; k < L; ++k) {
-            const double cap = noise ? kTypicalNoiseCap * bounds.typical_noise[size_t(k)] : 0.0;
-            changed_row(sums[0], sums[1 + 2 * k], sums[2 + 2 * k], bounds.mean[size_t(k)].data() + row,
-                        bounds.sd[size_t(k)].data() + row, noise ? bounds.off_plane[size_t(k)].data() + row : nullptr,
-                        cap, r.valid.data() + row, gamma, W, changed[size_t(k)].data() + row);
-        }
+        std::vector<unsigned char*> out;
+        for (auto& term : changed) out.push_back(term.data() + row);
+        changed_terms_row(sums, bounds, row, gamma, noise, r.valid.data() + row, W, out.data());
     });
     return changed;
 }
@@ -192,36 +211,42 @@ std::vector<unsigned char> counted(const std::vector<unsigned char>& valid, cons
 
 namespace {
 
-// The mask of the pixels whose light of plane c's term changed (its triple's), or null: a
-// plane after the terms' triples, or no masks.
-const unsigned char* changed_of(const TermMasks* changed, int c) {
-    return changed && size_t(c / 3) < changed->size() ? (*changed)[size_t(c / 3)].data() : nullptr;
-}
-
-// The terms' counts over pixels [b, e) where `ok` (from b) holds.
-void count_terms(const TermMasks* changed, TermMasks* term_counts, const std::vector<unsigned char>& ok, size_t b,
-                 size_t e) {
-    if (!changed || !term_counts) return;
-    for (size_t k = 0; k < changed->size(); ++k) {
-        const unsigned char* ch = (*changed)[k].data();
-        unsigned char* n = (*term_counts)[k].data();
-        for (size_t i = b; i < e; ++i) n[i] += ok[i - b] && !ch[i];
+// Pixels [0, n) of a neighbour's C planes summed into the sum's (written instead, `first`)
+// where they count: kept (`valid`), every plane finite, and for a plane of term k's triple
+// (k < L) its light not changed (changed[k], where given); `ok` is scratch of n. Counts them
+// into `count` and, with `changed`, per term into term_count[k].
+void sum_row(float* const* sum, const float* const* planes, int C, const unsigned char* valid,
+             const unsigned char* const* changed, int L, bool first, size_t n, unsigned char* count,
+             unsigned char* const* term_count, std::vector<unsigned char>& ok) {
+    ok.assign(valid, valid + n);
+    for (int c = 0; c < C; ++c) keep_finite(planes[c], ok.data(), n);
+    for (int c = 0; c < C; ++c) {
+        const unsigned char* ch = changed && c / 3 < L ? changed[c / 3] : nullptr;
+        if (first) std::copy(planes[c], planes[c] + n, sum[c]), clear_unkept(sum[c], ok.data(), ch, n);
+        else add_kept(sum[c], planes[c], ok.data(), ch, n);
     }
+    for (size_t i = 0; i < n; ++i) count[i] = (first ? 0 : count[i]) + ok[i];
+    for (int k = 0; changed && term_count && k < L; ++k)
+        for (size_t i = 0; i < n; ++i) term_count[k][i] = (first ? 0 : term_count[k][i]) + (ok[i] && !changed[k][i]);
 }
 
 }  // namespace
 
 void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected& n, const TermMasks* changed,
                 TermMasks* term_counts) {
-    // Plane by plane over each chunk: first which pixels count, then their values.
+    const int C = sum.channels, L = changed ? int(changed->size()) : 0;
+    // Chunk by chunk: first which pixels count, then their values.
     parallel_chunks(sum.pixels(), size_t(sum.width), [&](size_t b, size_t e) {
-        const std::vector<unsigned char> ok = counted(n.valid, n.planes, b, e);
-        for (int c = 0; c < sum.channels; ++c) {
-            const unsigned char* ch = changed_of(changed, c);
-            add_kept(sum.plane(c) + b, n.planes.plane(c) + b, ok.data(), ch ? ch + b : nullptr, e - b);
-        }
-        for (size_t i = b; i < e; ++i) count[i] += ok[i - b];
-        count_terms(changed, term_counts, ok, b, e);
+        std::vector<float*> to;
+        std::vector<const float*> from;
+        for (int c = 0; c < C; ++c) to.push_back(sum.plane(c) + b), from.push_back(n.planes.plane(c) + b);
+        std::vector<const unsigned char*> ch;
+        std::vector<unsigned char*> terms;
+        for (int k = 0; k < L; ++k) ch.push_back((*changed)[size_t(k)].data() + b);
+        for (int k = 0; k < L && term_counts; ++k) terms.push_back((*term_counts)[size_t(k)].data() + b);
+        std::vector<unsigned char> ok;
+        sum_row(to.data(), from.data(), C, n.valid.data() + b, changed ? ch.data() : nullptr, L, false, e - b,
+                count.data() + b, term_counts ? terms.data() : nullptr, ok);
     });
 }
 
@@ -243,38 +268,36 @@ public:
         WindowSum& sum;
         bool first;  // the window's first neighbour: the sum is written, not added to
     };
-    // What a band's rows are kept in: made once per thread, for each band it runs in turn.
+    // What a band's rows are kept in, and pointers to its rows: made once per thread, for
+    // each band it runs in turn.
     struct Storage {
-        std::vector<float> planes, values;
+        std::vector<float> planes, values;  // per slot of the ring: C planes; 1 + 2L values
         std::vector<unsigned char> valid, changed, ok;
-        std::vector<float*> pointers;
         std::vector<double> col, sums;
+        std::vector<float*> plane_rows, value_rows, sum_out;
+        std::vector<const double*> sum_rows;
+        std::vector<unsigned char*> changed_rows, term_out;
     };
-    WindowRows(const Shared& s, int y0, int y1, Storage& storage, std::vector<long long>& light_changed)
-        : s_(s), y0_(y0), y1_(y1), fetched_end_(std::min(s.H, y1 + s.r)), R_(2 * s.r + 1), M_(1 + 2 * s.L),
-          planes_(storage.planes), valid_(storage.valid), values_(storage.values), pointers_(storage.pointers),
-          col_(storage.col), sums_(storage.sums), changed_(storage.changed), ok_(storage.ok),
-          light_changed_(light_changed) {
-        planes_.resize(size_t(R_) * s.C * s.W), valid_.resize(size_t(R_) * s.W);
-        values_.resize(size_t(R_) * M_ * s.W), pointers_.resize(size_t(R_) * s.C);
-        col_.resize(size_t(M_) * s.W), sums_.resize(size_t(M_) * s.W);
-        changed_.resize(size_t(s.L) * s.W), ok_.resize(size_t(s.W));
-        for (int slot = 0; slot < R_; ++slot)
-            for (int c = 0; c < s.C; ++c)
-                pointers_[size_t(slot) * s.C + c] = planes_.data() + (size_t(slot) * s.C + c) * s.W;
+    WindowRows(const Shared& s, int y0, int y1, Storage& st, std::vector<long long>& light_changed)
+        : s_(s), st_(st), y0_(y0), y1_(y1), fetched_end_(std::min(s.H, y1 + s.r)), R_(2 * s.r + 1),
+          M_(1 + 2 * s.L), light_changed_(light_changed) {
+        const size_t W = size_t(s.W);
+        st.planes.resize(size_t(R_) * s.C * W), st.values.resize(size_t(R_) * M_ * W);
+        st.valid.resize(size_t(R_) * W), st.changed.resize(size_t(s.L) * W), st.ok.resize(W);
+        st.col.resize(size_t(M_) * W), st.sums.resize(size_t(M_) * W);
+        st.plane_rows.resize(size_t(R_) * s.C), st.value_rows.resize(size_t(R_) * M_);
+        st.sum_rows.resize(size_t(M_)), st.changed_rows.resize(size_t(s.L));
+        st.sum_out.resize(size_t(s.C)), st.term_out.resize(size_t(s.L));
+        for (size_t i = 0; i < st.plane_rows.size(); ++i) st.plane_rows[i] = st.planes.data() + i * W;
+        for (size_t i = 0; i < st.value_rows.size(); ++i) st.value_rows[i] = st.values.data() + i * W;
+        for (int m = 0; m < M_; ++m) st.sum_rows[size_t(m)] = st.sums.data() + size_t(m) * W;
+        for (int k = 0; k < s.L; ++k) st.changed_rows[size_t(k)] = st.changed.data() + size_t(k) * W;
     }
-    float* const* planes_of(int y) override { return pointers_.data() + size_t(y % R_) * s_.C; }
+    float* const* planes_of(int y) override { return st_.plane_rows.data() + size_t(y % R_) * s_.C; }
     void fetched(int y, const unsigned char* valid) override {
         const int W = s_.W, slot = y % R_;
-        std::copy(valid, valid + W, valid_.data() + size_t(slot) * W);
-        float* v = values_.data() + size_t(slot) * M_ * W;  // the kept samples, then per term l and l^2
-        for (int x = 0; x < W; ++x) v[x] = valid[x] ? 1.0f : 0.0f;
-        float* const* planes = planes_of(y);
-        for (int k = 0; k < s_.L; ++k) {
-            float *l = v + size_t(1 + 2 * k) * W, *sq = v + size_t(2 + 2 * k) * W;
-            term_luminance_row(planes + 3 * k, std::min(3, s_.C - 3 * k), size_t(W), l);
-            for (int x = 0; x < W; ++x) l[x] *= v[x], sq[x] = l[x] * l[x];
-        }
+        std::copy(valid, valid + W, st_.valid.data() + size_t(slot) * W);
+        light_values_row(planes_of(y), s_.C, s_.L, valid, W, st_.value_rows.data() + size_t(slot) * M_);
         if (y - s_.r >= y0_ && y - s_.r < y1_) finish_row(y - s_.r);
     }
     void finish() override {
@@ -289,49 +312,26 @@ private:
         const float* window[kDirectTaps];
         int rows = 0;
         for (int k = std::max(0, y - r); k <= std::min(s_.H - 1, y + r); ++k)
-            window[rows++] = values_.data() + size_t(k % R_) * M_ * W;
-        column_sums(col_.data(), window, rows, size_t(M_) * W);
-        for (int m = 0; m < M_; ++m) box_row_sums(col_.data() + size_t(m) * W, sums_.data() + size_t(m) * W, W, r);
+            window[rows++] = st_.values.data() + size_t(k % R_) * M_ * W;
+        column_sums(st_.col.data(), window, rows, size_t(M_) * W);
+        for (int m = 0; m < M_; ++m) box_row_sums(st_.col.data() + size_t(m) * W, st_.sums.data() + size_t(m) * W, W, r);
         const size_t row = size_t(y) * W;
-        const unsigned char* valid = valid_.data() + size_t(y % R_) * W;
+        const unsigned char* valid = st_.valid.data() + size_t(y % R_) * W;
+        changed_terms_row(st_.sum_rows.data(), s_.light, row, s_.gamma, true, valid, W, st_.changed_rows.data());
         for (int k = 0; k < s_.L; ++k) {
-            const double cap = kTypicalNoiseCap * s_.light.typical_noise[size_t(k)];
-            unsigned char* changed = changed_.data() + size_t(k) * W;
-            changed_row(sums_.data(), sums_.data() + size_t(1 + 2 * k) * W, sums_.data() + size_t(2 + 2 * k) * W,
-                        s_.light.mean[size_t(k)].data() + row, s_.light.sd[size_t(k)].data() + row,
-                        s_.light.off_plane[size_t(k)].data() + row, cap, valid, s_.gamma, W, changed);
             long long n = 0;
-            for (int x = 0; x < W; ++x) n += changed[x];
+            for (int x = 0; x < W; ++x) n += st_.changed_rows[size_t(k)][x];
             light_changed_[size_t(k)] += n;
         }
-        std::copy(valid, valid + W, ok_.begin());
-        float* const* planes = planes_of(y);
-        for (int c = 0; c < s_.C; ++c) keep_finite(planes[c], ok_.data(), size_t(W));
-        for (int c = 0; c < s_.C; ++c) {
-            const unsigned char* ch = c / 3 < s_.L ? changed_.data() + size_t(c / 3) * W : nullptr;
-            float* out = s_.sum.planes.plane(c) + row;
-            if (s_.first) std::copy(planes[c], planes[c] + W, out), clear_unkept(out, ok_.data(), ch, size_t(W));
-            else add_kept(out, planes[c], ok_.data(), ch, size_t(W));
-        }
-        unsigned char* count = s_.sum.count.data() + row;
-        for (int x = 0; x < W; ++x) count[x] = (s_.first ? 0 : count[x]) + ok_[size_t(x)];
-        for (int k = 0; k < s_.L; ++k) {
-            const unsigned char* ch = changed_.data() + size_t(k) * W;
-            unsigned char* n = s_.sum.term_count[size_t(k)].data() + row;
-            for (int x = 0; x < W; ++x) n[x] = (s_.first ? 0 : n[x]) + (ok_[size_t(x)] && !ch[x]);
-        }
+        for (int c = 0; c < s_.C; ++c) st_.sum_out[size_t(c)] = s_.sum.planes.plane(c) + row;
+        for (int k = 0; k < s_.L; ++k) st_.term_out[size_t(k)] = s_.sum.term_count[size_t(k)].data() + row;
+        sum_row(st_.sum_out.data(), planes_of(y), s_.C, valid, st_.changed_rows.data(), s_.L, s_.first, size_t(W),
+                s_.sum.count.data() + row, st_.term_out.data(), st_.ok);
     }
 
     const Shared& s_;
+    Storage& st_;
     const int y0_, y1_, fetched_end_, R_, M_;
-    std::vector<float>& planes_;
-    std::vector<unsigned char>& valid_;
-    std::vector<float>& values_;
-    std::vector<float*>& pointers_;
-    std::vector<double>& col_;
-    std::vector<double>& sums_;
-    std::vector<unsigned char>& changed_;
-    std::vector<unsigned char>& ok_;
     std::vector<long long>& light_changed_;
 };
 
