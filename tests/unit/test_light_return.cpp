@@ -142,3 +142,71 @@ TEST(LightReturn, EveryFilterKeepsTheLightOfSparseSamplesOverBlack) {
             << type << ": the return does not make it worse";
     }
 }
+
+// A filter that took light from a dim strip beside a bright edge (a one-sided kernel over the
+// strip's gradient, on a render of many samples). The fine scales give more than half of it
+// back to the strip it was taken from, though the strip's light is a seventh of the bright
+// side's: spread in proportion to each pixel's own light, 43% went back there and the rest to
+// the bright side. Kernels that straddle the edge still give part of it across.
+TEST(LightReturn, ADimStripBesideABrightEdgeGetsMostOfItsLightBack) {
+    constexpr int kSize = 64, kEdge = 32, kStrip = 4;
+    constexpr float kBright = 1.4f, kDim = 0.2f, kTaken = 0.03f;
+    Image clean(kSize, kSize, 3), input(kSize, kSize, 3);
+    std::mt19937 rng(11);
+    std::normal_distribution<float> noise(0.0f, 0.04f);  // relative
+    for (int c = 0; c < 3; ++c)
+        for (int y = 0; y < kSize; ++y)
+            for (int x = 0; x < kSize; ++x) {
+                const float v = x < kEdge ? kBright : kDim;
+                clean.at(c, x, y) = v;
+                input.at(c, x, y) = v * (1.0f + noise(rng));
+            }
+    Image out = clean;  // the filter's output: the noise gone, and light taken from the strip
+    for (int c = 0; c < 3; ++c)
+        for (int y = 0; y < kSize; ++y)
+            for (int x = kEdge; x < kEdge + kStrip; ++x) out.at(c, x, y) -= kTaken;
+    // What the output gained over the input on columns [x0, x1), per pixel and channel.
+    auto gained = [&](int x0, int x1) {
+        double s = 0.0;
+        for (int c = 0; c < 3; ++c)
+            for (int y = 0; y < kSize; ++y)
+                for (int x = x0; x < x1; ++x) s += double(out.at(c, x, y)) - input.at(c, x, y);
+        return s / (3.0 * kSize * (x1 - x0));
+    };
+    const LightReturn lr = return_light(out, input, 3);
+    EXPECT_NEAR(lr.balance, 0.0, 1e-6);
+    const double strip = gained(kEdge, kEdge + kStrip), bright = gained(kEdge - kStrip, kEdge);
+    RecordProperty("strip_left_dark", std::to_string(-strip / kTaken));
+    RecordProperty("bright_side_raised", std::to_string(bright / kTaken));
+    EXPECT_GT(strip, -0.5 * kTaken);  // more than half of what was taken is back in the strip
+    EXPECT_LT(bright, 0.375 * kTaken);
+}
+
+// A band 4 px wide where the filters kept a fifth of a dim render's light (a render of many
+// samples: 2% noise). The band's own edges make most of its residual's local variance, which
+// is not the input's noise: its neighbours' differences tell the noise, and the fine scales
+// take the band for the filters' error and give most of its light back there. Taken as noise,
+// 88% of it stayed missing and the blocks' means over the band were 3.7 times as wrong as the
+// input's.
+TEST(LightReturn, ABandTheFiltersDarkenedStandsOutOfTheNoise) {
+    constexpr int kSize = 64, kBand = 4, kAt = 30;
+    constexpr float kDim = 0.05f, kKept = 0.2f;
+    Image clean(kSize, kSize, 3, kDim), input(kSize, kSize, 3);
+    std::mt19937 rng(13);
+    std::normal_distribution<float> noise(0.0f, 0.02f);  // relative
+    for (float& v : input.data) v = kDim * (1.0f + noise(rng));
+    Image out = clean;
+    for (int c = 0; c < 3; ++c)
+        for (int y = 0; y < kSize; ++y)
+            for (int x = kAt; x < kAt + kBand; ++x) out.at(c, x, y) *= kKept;
+    const LightReturn lr = return_light(out, input, 3);
+    EXPECT_NEAR(lr.balance, 0.0, 1e-6);
+    double gained = 0.0;
+    for (int c = 0; c < 3; ++c)
+        for (int y = 0; y < kSize; ++y)
+            for (int x = kAt; x < kAt + kBand; ++x) gained += double(out.at(c, x, y)) - input.at(c, x, y);
+    const double left_dark = -gained / (3.0 * kSize * kBand) / (kDim * (1.0f - kKept));
+    RecordProperty("band_left_dark", std::to_string(left_dark));
+    EXPECT_LT(left_dark, 0.7);
+    EXPECT_LT(relmse_low_frequency(out, clean), relmse_low_frequency(input, clean));
+}

@@ -206,10 +206,35 @@ Image return_guide(const Image& filtered, const Image& input, const double broke
     return guide;
 }
 
+// What blur3 (or blur_taps, `taps`) sums along a line of n ones at half width r: the
+// kernel's weight at each position, less near the ends.
+std::vector<double> line_weights(int n, int r, bool taps) {
+    std::vector<double> ones(static_cast<size_t>(n), 1.0), a(static_cast<size_t>(n)), b(static_cast<size_t>(n));
+    if (taps) {
+        const std::vector<double> k = three_box_kernel(r);
+        for (int x = 0; x < n; ++x) {
+            double w = 0.0;
+            for (int j = 0; j < int(k.size()); ++j)
+                if (const int at = x + j - 3 * r; at >= 0 && at < n) w += k[size_t(j)];
+            ones[size_t(x)] = w;
+        }
+        return ones;
+    }
+    box_line(ones.data(), a.data(), n, 1, r);
+    box_line(a.data(), b.data(), n, 1, r);
+    box_line(b.data(), ones.data(), n, 1, r);
+    return ones;
+}
+
 // One scale of the return: each pixel's residual res (per channel, n each), or the part
 // `share` gives of it (one per pixel; all of it if null), goes to the pixels around it in
-// proportion to the light the guide has there (the normalised scatter g * K (res / K g), K
-// symmetric): back where light is, never lighting up what is black. No pixel's return at one
+// proportion to their weights t (the normalised scatter t * K (res / K t), K symmetric):
+// back where light is, never lighting up what is black. At the radius and wider, t is the
+// guide's light: what goes back there is mostly noise (a bright sample's light, a firefly's),
+// which belongs where the light is. At a fine scale, what goes back is the filters' error,
+// which belongs where it was taken: t is the guide's light raised to its own mean over the
+// scale's kernel, where it is lit, so that a dim pixel beside a bright edge gets back what the
+// filters took from it rather than giving it to the bright side. No pixel's return at one
 // scale raises (or lowers) any pixel around it by more than kMaxGain / kScales times its
 // light, the light being the guide's; what it does not return is left in res for a wider
 // scale. Adds the light returned.
@@ -220,7 +245,12 @@ void return_at(Image& denoised, const Image& guide, Doubles& res, int radius, st
     auto blur = [&](Doubles& p) { share ? blur_taps(p, W, H, radius) : blur3(p, W, H, radius); };
     const double peak = centre_weight(radius);
     const size_t n = denoised.pixels(), chunk = size_t(W) * 16, chunks = (n + chunk - 1) / chunk;
-    Doubles light(n), r(n);  // each written in full before it is read
+    // Each written in full before it is read: the guide's light (then its K sum), the residual
+    // each pixel returns over the K sum of the weights (then its K sum); at a fine scale the
+    // weights t and their K sum.
+    Doubles light(n), r(n), t(share ? n : 0), t_sum(share ? n : 0);
+    const std::vector<double> wx = share ? line_weights(W, radius, true) : std::vector<double>(),
+                              wy = share ? line_weights(H, radius, true) : std::vector<double>();
     for (int c = 0; c < 3; ++c) {
         float* out = denoised.plane(c);
         const float* base = guide.plane(c);
@@ -229,18 +259,28 @@ void return_at(Image& denoised, const Image& guide, Doubles& res, int radius, st
             for (size_t i = k * chunk; i < std::min(n, (k + 1) * chunk); ++i) light[i] = std::max(0.0, double(base[i]));
         });
         blur(light);
+        if (share) {
+            tbb::parallel_for(size_t(0), chunks, [&](size_t k) {
+                for (size_t i = k * chunk; i < std::min(n, (k + 1) * chunk); ++i) {
+                    const double mean = light[i] / (wx[i % size_t(W)] * wy[i / size_t(W)]);
+                    t[i] = t_sum[i] = base[i] > 0.0f ? std::max(double(base[i]), mean) : 0.0;
+                }
+            });
+            blur(t_sum);
+        }
+        const double* spread = share ? t_sum.data() : light.data();
         tbb::parallel_for(size_t(0), chunks, [&](size_t k) {
             for (size_t i = k * chunk; i < std::min(n, (k + 1) * chunk); ++i) {
                 const double cap = kMaxGain / kScales * light[i] / peak,
                              back = std::clamp(share ? (*share)[i] * rc[i] : rc[i], -cap, cap);
                 rc[i] -= back;
-                r[i] = light[i] > 0.0 ? back / light[i] : 0.0;
+                r[i] = spread[i] > 0.0 ? back / spread[i] : 0.0;
             }
         });
         blur(r);
         tbb::parallel_for(size_t(0), chunks, [&](size_t k) {
             for (size_t i = k * chunk; i < std::min(n, (k + 1) * chunk); ++i) {
-                const double add = std::max(0.0, double(base[i])) * r[i];
+                const double add = (share ? t[i] : std::max(0.0, double(base[i]))) * r[i];
                 out[i] = float(double(out[i]) + add);
                 returned[size_t(c) * chunks + k] += add;
             }
@@ -264,26 +304,6 @@ constexpr double kNoiseMargin = 1.25;
 // much as the filters' error does.
 constexpr double kMaxRelativeNoise = 0.5;
 
-// What blur3 (or blur_taps, `taps`) sums along a line of n ones at half width r: the
-// kernel's weight at each position, less near the ends.
-std::vector<double> line_weights(int n, int r, bool taps) {
-    std::vector<double> ones(static_cast<size_t>(n), 1.0), a(static_cast<size_t>(n)), b(static_cast<size_t>(n));
-    if (taps) {
-        const std::vector<double> k = three_box_kernel(r);
-        for (int x = 0; x < n; ++x) {
-            double w = 0.0;
-            for (int j = 0; j < int(k.size()); ++j)
-                if (const int at = x + j - 3 * r; at >= 0 && at < n) w += k[size_t(j)];
-            ones[size_t(x)] = w;
-        }
-        return ones;
-    }
-    box_line(ones.data(), a.data(), n, 1, r);
-    box_line(a.data(), b.data(), n, 1, r);
-    box_line(b.data(), ones.data(), n, 1, r);
-    return ones;
-}
-
 // The sum of squares of the kernel of three boxes of half width r in x and y, normalised, away
 // from the borders: the variance of a K-weighted mean of unit-variance independent noise.
 double kernel_energy(int r) {
@@ -295,24 +315,34 @@ double kernel_energy(int r) {
 
 // Per pixel, the share of the residual at scale r that is the filters' error: a Wiener
 // estimate (kNoiseMargin) from the residual s (over RGB) around the pixel. Its
-// K-weighted mean m holds the error and the input's noise; the noise is the local variance of
-// s times kernel_energy(r) (the residual is mostly the input's noise), and m^2 is averaged over
-// `wide` (the return's radius), so that one noise-made mean is not taken for an error. 0 where
-// the pixel's noise exceeds kMaxRelativeNoise of the output's light there. The same for any
-// thread count.
+// K-weighted mean m holds the error and the input's noise; the noise's variance is half the
+// K-weighted mean square of s's differences to its neighbours to the right and below (the
+// residual is mostly the input's noise, independent from pixel to pixel), times
+// kernel_energy(r). An error of the filters that is smooth over a few pixels (light taken
+// from one side of an edge) hardly reaches those differences, where it would make most of
+// s's local variance. m^2 is averaged over `wide` (the return's radius), so that one
+// noise-made mean is not taken for an error. 0 where the pixel's noise exceeds
+// kMaxRelativeNoise of the output's light there. The same for any thread count.
 Buffer filter_error_share(const Doubles& res, const Image& output, int r, int wide) {
     const int W = output.width, H = output.height;
     const size_t n = output.pixels();
+    auto residual = [&](size_t i) { return res[i] + res[n + i] + res[2 * n + i]; };
     // In float: planes of the image's size, which the buffer pool holds from the filters.
     Buffer mean(n), square(n), light(n), evidence(n);
     tbb::parallel_for(tbb::blocked_range<int>(0, H), [&](const tbb::blocked_range<int>& rg) {
-        for (size_t i = size_t(rg.begin()) * W; i < size_t(rg.end()) * W; ++i) {
-            const double v = res[i] + res[n + i] + res[2 * n + i];
-            mean[i] = float(v), square[i] = float(v * v);
-            float l = 0.0f;
-            for (int c = 0; c < 3; ++c) l += std::max(0.0f, output.plane(c)[i]);
-            light[i] = l;
-        }
+        for (int y = rg.begin(); y < rg.end(); ++y)
+            for (int x = 0; x < W; ++x) {
+                const size_t i = size_t(y) * W + x;
+                const double v = residual(i);
+                double sq = 0.0;
+                int pairs = 0;
+                if (x + 1 < W) sq += (v - residual(i + 1)) * (v - residual(i + 1)), ++pairs;
+                if (y + 1 < H) sq += (v - residual(i + size_t(W))) * (v - residual(i + size_t(W))), ++pairs;
+                mean[i] = float(v), square[i] = pairs > 0 ? float(sq / (2.0 * pairs)) : 0.0f;
+                float l = 0.0f;
+                for (int c = 0; c < 3; ++c) l += std::max(0.0f, output.plane(c)[i]);
+                light[i] = l;
+            }
     });
     blur_taps(mean, W, H, r);
     blur_taps(square, W, H, r);
@@ -324,9 +354,8 @@ Buffer filter_error_share(const Doubles& res, const Image& output, int r, int wi
             for (int x = 0; x < W; ++x) {
                 const size_t i = size_t(y) * W + x;
                 const double w = wx[size_t(x)] * wy[size_t(y)], m = mean[i] / w;
-                const double var = std::max(0.0, square[i] / w - m * m);
                 evidence[i] = float(m * m);
-                square[i] = float(var);  // from here on, the pixel's noise variance
+                square[i] = float(square[i] / w);  // from here on, the pixel's noise variance
                 light[i] = float(light[i] / w);
             }
     });

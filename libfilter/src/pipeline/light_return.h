@@ -23,11 +23,14 @@ struct LightReturn {
 /// but where the filters' error there stands out of the input's noise: first, at radius / 4
 /// and radius / 2, each pixel returns the share of its residual that a Wiener estimate over
 /// its neighbourhood gives the filters' error (the mean residual's square against the
-/// input's noise in it, from the residual's local variance), where the input's noise is at
-/// most half the output's light (a few bright samples are noise that stands out too).
+/// input's noise in it, from the differences of neighbouring pixels' residuals, which a
+/// smooth error hardly reaches), where the input's noise is at most half the output's light
+/// (a few bright samples are noise that stands out too).
 /// The light goes back in proportion to the output's light around it (raised, where the
 /// filters left a lit pixel far darker than its input around it, to 0.2 of the input's 3x3
-/// mean), and no pixel's return at one scale may change another pixel by more than 8/3 times
+/// mean; at the fine scales, which return the filters' error where it was taken, to the
+/// light's mean over the scale, so that a dim pixel beside a bright one gets its own light
+/// back), and no pixel's return at one scale may change another pixel by more than 8/3 times
 /// its light; what a neighbourhood cannot take at the radius goes back at twice and four times
 /// it, and what is left then is held back (and counted), as a broken sample's residual is
 /// whole: a broken sample is not light to give back.
