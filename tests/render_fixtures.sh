@@ -37,6 +37,7 @@ r two_layers.exr --scene box --res 64 --spp 4 --second-layer "Back Layer"
 r stereo.exr --scene box --res 64 --spp 4 --stereo
 r fog_4spp.exr --scene fog --res 64 --spp 4
 r interior_4spp.exr --scene interior --res 64 --spp 4
+r fog128_16spp.exr --scene fog --res 128 --spp 16  # its beam's edge: light a neighbourhood alone cannot take back
 rf() {  # rf PATTERN FIRST LAST ARGS...: render frames FIRST-LAST as PATTERN (#### the frame) unless there
   local pattern=$1 first=$2 last=$3; shift 3
   local last_file=${pattern/\#\#\#\#/$(printf %04d "$last")}

@@ -546,12 +546,28 @@ TEST(Light, EveryFilterKeepsTheMeanOfAVolumeAndAnInterior) {
             const ViewLayerResult r = denoise_view_layer(f, f.layers().at(0), s, false);
             const double in = mean(r.noisy), out = mean(r.denoised);
             ASSERT_GT(in, 0.0) << render;
-            EXPECT_NEAR(out / in, 1.0, 0.005) << render << " " << type;
+            EXPECT_NEAR(out / in, 1.0, 1e-4) << render << " " << type;
             EXPECT_NEAR(r.light.balance, out / in - 1.0, 1e-6) << render << " " << type;  // the report says so
             FilterSettings off = s;
             off.light_radius = 0;
             const double lost = mean(denoise_view_layer(f, f.layers().at(0), off, false).denoised) / in - 1.0;
             EXPECT_LT(lost, -0.005) << render << " " << type << ": the filters alone lose light here";
         }
+    }
+}
+
+// What the filters and the firefly clamp take from a volume at 16 spp all goes back: the
+// report's light returned is the residual's total, to 1e-4 of the image's light. Around the
+// beam's edge a neighbourhood's light cannot take it all at the radius and twice and four
+// times it; at eight times it can (at three scales every filter held back 0.07-0.09%).
+TEST(Light, EveryFilterGivesAVolumesLightAllBack) {
+    ExrFile f = open_exr(fixture("fog128_16spp.exr"));
+    for (const char* type : kTypes) {
+        FilterSettings s;
+        s.type = type;
+        const ViewLayerResult r = denoise_view_layer(f, f.layers().at(0), s, false);
+        EXPECT_LT(std::abs(r.light.held_back), 1e-4 * r.light.input_total) << type;
+        EXPECT_LT(std::abs(r.light.balance), 1e-4) << type;
+        EXPECT_GT(std::abs(r.light.returned), 1e-3 * r.light.input_total) << type << ": the filters moved light here";
     }
 }

@@ -112,7 +112,7 @@ inline constexpr ParamSpec kParams[] = {
     {ParamId::LightRadius, "light_radius", ParamType::Int, kEveryFilter, 3, 0, 64, kNone, ParamRole::Filter,
      "the output keeps the input's light at scales above this many pixels: the low frequencies of "
      "input - output (fireflies clipped, light spread thin) go back where light is, at this radius "
-     "and, what a neighbourhood cannot take, at 2 and 4 times it; 0 turns it off"},
+     "and, what a neighbourhood cannot take, at 2, 4 and 8 times it; 0 turns it off"},
     // A window of frames: every filter.
     {ParamId::Window, "window", ParamType::Int, kEveryFilter, 2, 0, 8, kNone, ParamRole::Filter,
      "k: with neighbour frames given (lfSetFilterNeighbour; the CLI's sequences), each light term is "

@@ -20,10 +20,10 @@ using Doubles = std::vector<double, PageAllocator<double>>;
 
 // The most one pixel's returned light may change any pixel around it over the scales the
 // whole residual goes back at, as a multiple of that pixel's own light: each scale takes a
-// third of it (the fine scales too).
+// quarter of it (the fine scales too).
 constexpr double kMaxGain = 8.0;
-// The scales the whole residual goes back at: the radius, then twice and four times it.
-constexpr int kScales = 3;
+// The scales the whole residual goes back at: the radius, then twice, four and eight times it.
+constexpr int kScales = 4;
 
 // One box of half width r along a row of n values (stride apart), zero outside: out[i] =
 // sum of in[i - r .. i + r] inside, summed in double. in and out may not alias.

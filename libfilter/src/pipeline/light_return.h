@@ -30,10 +30,10 @@ struct LightReturn {
 /// filters left a lit pixel far darker than its input around it, to 0.2 of the input's 3x3
 /// mean; at the fine scales, which return the filters' error where it was taken, to the
 /// light's mean over the scale, so that a dim pixel beside a bright one gets its own light
-/// back), and no pixel's return at one scale may change another pixel by more than 8/3 times
-/// its light; what a neighbourhood cannot take at the radius goes back at twice and four times
-/// it, and what is left then is held back (and counted), as a broken sample's residual is
-/// whole: a broken sample is not light to give back.
+/// back), and no pixel's return at one scale may change another pixel by more than twice its
+/// light; what a neighbourhood cannot take at the radius goes back at twice, four and eight
+/// times it, and what is left then is held back (and counted), as a broken sample's residual
+/// is whole: a broken sample is not light to give back.
 /// Without `fine`, the fine scales are left out: for an input that is a mean over frames, each
 /// of them fetched bilinearly at this frame's pixels, so that its noise is shared between
 /// neighbouring pixels and the fine scales' estimate of it (which takes the pixels to be
