@@ -56,6 +56,8 @@ rf "static_####.exr" 1 5 --scene box --res 64 --spp 4
 rf "static_ref_####.exr" 3 3 --scene box --res 64 --spp 256
 rf "moving_blur_####.exr" 1 3 --scene moving --res 64 --spp 4 --motion-blur
 rf "moving_ortho_####.exr" 1 3 --scene moving --res 64 --spp 4 --camera orthographic --turn 6
+rf "turning_####.exr" 1 5 --scene moving --res 128 --spp 16 --camera orthographic --turn 6  # edges moving across pixels
+rf "turning_ref_####.exr" 1 5 --scene moving --res 128 --spp 256 --camera orthographic --turn 6
 rf "moving_ortho_blur_####.exr" 1 3 --scene moving --res 48 --spp 2 --camera orthographic --turn 6 --motion-blur
 rf "moving_pano_####.exr" 1 3 --scene moving --res 64 --spp 4 --camera panoramic --turn 6
 rf "moving_pano_blur_####.exr" 1 3 --scene moving --res 48 --spp 2 --camera panoramic --turn 6 --motion-blur

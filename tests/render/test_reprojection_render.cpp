@@ -312,6 +312,41 @@ TEST(WindowOnARender, UncoveredPixelsAreNoWorseThanFrameByFrame) {
     EXPECT_NEAR(windowed.light.balance, 0.0, 1e-3);  // the window's light kept
 }
 
+// An orthographic camera that turns 6 degrees a frame: the box's silhouettes against the
+// background move by pixels from frame to frame, and a silhouette pixel's colour is its
+// coverage times the surface's. Frame 3 with frames 1-5 around it: with its samples per pixel
+// known, the window keeps neighbours' colours of another coverage out (SilhouetteColours);
+// with them unknown every colour counts, and the silhouettes take the colour of their
+// neighbours' fuller coverage.
+TEST(WindowOnARender, ASilhouetteTakesNoColourOfAnotherCoverage) {
+    const FilterSettings s;
+    const Frame ref = frame(3, "turning_ref_");
+    auto windowed = [&](bool samples_known) {
+        FrameWindow w;
+        for (int d : {-2, -1, 1, 2}) {
+            LoadedViewLayer n = loaded("turning_000" + std::to_string(3 + d) + ".exr");
+            w.frames[d] = std::make_shared<const TemporalFrame>(temporal_frame(std::move(n), s));
+        }
+        LoadedViewLayer here = loaded("turning_0003.exr");
+        EXPECT_EQ(here.samples, 16);  // Cycles' header says so
+        if (!samples_known) here.samples = 0;
+        const ViewLayerResult r = process_view_layer(std::move(here), s, false, {}, &w);
+        EXPECT_TRUE(r.window.used);
+        return r;
+    };
+    const ViewLayerResult known = windowed(true), unknown = windowed(false);
+    const ViewLayerResult alone = process_view_layer(loaded("turning_0003.exr"), s, false);
+    auto everywhere = [](size_t) { return true; };
+    const double with_test = relmse(known.denoised, ref.combined, everywhere),
+                 without = relmse(unknown.denoised, ref.combined, everywhere),
+                 own = relmse(alone.denoised, ref.combined, everywhere);
+    RecordProperty("relmse_window", std::to_string(with_test));
+    RecordProperty("relmse_window_every_colour", std::to_string(without));
+    RecordProperty("relmse_alone", std::to_string(own));
+    EXPECT_LT(with_test, 0.5 * without);
+    EXPECT_LE(with_test, own);
+}
+
 // Online: frame 1 denoised with a history of its own (none before it), then frame 2 with that
 // history, against frame 2 alone; the same ghosts' place as above.
 ViewLayerResult online_frame_two(const FilterSettings& s) {

@@ -212,20 +212,28 @@ std::vector<unsigned char> counted(const std::vector<unsigned char>& valid, cons
 namespace {
 
 // Pixels [0, n) of a neighbour's C planes summed into the sum's (written instead, `first`)
-// where they count: kept (`valid`), every plane finite, and for a plane of term k's triple
-// (k < L) its light not changed (changed[k], where given); `ok` is scratch of n. Counts them
-// into `count` and, with `changed`, per term into term_count[k].
+// where they count: kept (`valid`), every plane finite, for a plane of term k's triple
+// (k < L) its light not changed (changed[k], where given), and for the planes from colour0 on
+// (the colours) `colour_ok` where given; `ok` and `ok_colour` are scratch of n. Counts what the
+// colours take into `count` and, with `changed`, per term into term_count[k].
 void sum_row(float* const* sum, const float* const* planes, int C, const unsigned char* valid,
              const unsigned char* const* changed, int L, bool first, size_t n, unsigned char* count,
-             unsigned char* const* term_count, std::vector<unsigned char>& ok) {
+             unsigned char* const* term_count, std::vector<unsigned char>& ok, const unsigned char* colour_ok = nullptr,
+             int colour0 = 0, std::vector<unsigned char>* ok_colour = nullptr) {
     ok.assign(valid, valid + n);
     for (int c = 0; c < C; ++c) keep_finite(planes[c], ok.data(), n);
+    if (colour_ok) {
+        ok_colour->resize(n);
+        for (size_t i = 0; i < n; ++i) (*ok_colour)[i] = ok[i] & colour_ok[i];
+    }
+    const unsigned char* counted = colour_ok ? ok_colour->data() : ok.data();
     for (int c = 0; c < C; ++c) {
         const unsigned char* ch = changed && c / 3 < L ? changed[c / 3] : nullptr;
-        if (first) std::copy(planes[c], planes[c] + n, sum[c]), clear_unkept(sum[c], ok.data(), ch, n);
-        else add_kept(sum[c], planes[c], ok.data(), ch, n);
+        const unsigned char* keep = colour_ok && c >= colour0 ? counted : ok.data();
+        if (first) std::copy(planes[c], planes[c] + n, sum[c]), clear_unkept(sum[c], keep, ch, n);
+        else add_kept(sum[c], planes[c], keep, ch, n);
     }
-    for (size_t i = 0; i < n; ++i) count[i] = (first ? 0 : count[i]) + ok[i];
+    for (size_t i = 0; i < n; ++i) count[i] = (first ? 0 : count[i]) + counted[i];
     for (int k = 0; changed && term_count && k < L; ++k)
         for (size_t i = 0; i < n; ++i) term_count[k][i] = (first ? 0 : term_count[k][i]) + (ok[i] && !changed[k][i]);
 }
@@ -252,6 +260,29 @@ void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected
 
 namespace {
 
+// Per pixel of row `row`, whether a neighbour's colour passes (`there`, the fetched rows of
+// its colour planes) may be summed in: everywhere but on a silhouette, and there where the
+// coverage they imply is this frame's, to within the samples' noise (SilhouetteColours).
+void silhouette_colours_row(const SilhouetteColours& sc, const float* const* there, size_t row, int W,
+                            std::vector<unsigned char>& ok) {
+    ok.assign(size_t(W), 1);
+    if (sc.samples <= 0 || sc.normal.channels < 3) return;
+    const unsigned char* sil = sc.silhouette->data() + row;
+    const int C = sc.here.channels;
+    const double n = sc.samples;
+    for (int x = 0; x < W; ++x) {
+        if (!sil[x]) continue;
+        const size_t i = row + size_t(x);
+        double a = 0.0, b = 0.0;
+        for (int c = 0; c < C; ++c) a += std::max(0.0f, sc.here.plane(c)[i]), b += std::max(0.0f, there[c][x]);
+        if (!(a > 0.0)) continue;  // nothing of this frame's colour to scale by
+        const double nx = sc.normal.plane(0)[i], ny = sc.normal.plane(1)[i], nz = sc.normal.plane(2)[i];
+        const double cov = std::min(1.0, std::sqrt(nx * nx + ny * ny + nz * nz)), cov_there = std::min(1.0, cov * b / a);
+        const double var = (cov * (1.0 - cov) + cov_there * (1.0 - cov_there)) / n;
+        ok[size_t(x)] = std::abs(cov_there - cov) <= kCoverageGamma * std::sqrt(var) + 0.5 / n;
+    }
+}
+
 // The rows of one band of a window's neighbour (reproject_rows' sink): a ring of the 2r + 1
 // rows a row's light test reads (r the light bounds' radius), each with its fetched planes,
 // its flags and the values changed_light sums (the kept samples, their luminance and its
@@ -267,12 +298,13 @@ public:
         float gamma;
         WindowSum& sum;
         bool first;  // the window's first neighbour: the sum is written, not added to
+        const SilhouetteColours* silhouettes;  // or null: colours summed wherever the guides keep them
     };
     // What a band's rows are kept in, and pointers to its rows: made once per thread, for
     // each band it runs in turn.
     struct Storage {
         std::vector<float> planes, values;  // per slot of the ring: C planes; 1 + 2L values
-        std::vector<unsigned char> valid, changed, ok;
+        std::vector<unsigned char> valid, changed, ok, colour_ok, ok_colour;
         std::vector<double> col, sums;
         std::vector<float*> plane_rows, value_rows, sum_out;
         std::vector<const double*> sum_rows;
@@ -325,8 +357,12 @@ private:
         }
         for (int c = 0; c < s_.C; ++c) st_.sum_out[size_t(c)] = s_.sum.planes.plane(c) + row;
         for (int k = 0; k < s_.L; ++k) st_.term_out[size_t(k)] = s_.sum.term_count[size_t(k)].data() + row;
+        const SilhouetteColours* sc = s_.silhouettes;
+        const int colour0 = sc ? s_.C - sc->here.channels : s_.C;
+        if (sc) silhouette_colours_row(*sc, planes_of(y) + colour0, row, W, st_.colour_ok);
         sum_row(st_.sum_out.data(), planes_of(y), s_.C, valid, st_.changed_rows.data(), s_.L, s_.first, size_t(W),
-                s_.sum.count.data() + row, st_.term_out.data(), st_.ok);
+                s_.sum.count.data() + row, st_.term_out.data(), st_.ok, sc ? st_.colour_ok.data() : nullptr, colour0,
+                &st_.ok_colour);
     }
 
     const Shared& s_;
@@ -341,7 +377,7 @@ NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& t
                               const std::vector<const Image*>& chain, Towards towards, const Guides& here,
                               const GuideBounds& here_bounds, const Guides& there_guides,
                               const ReprojectionTests& tests, const std::vector<Resample>& resample,
-                              const LightBounds& light, float gamma) {
+                              const LightBounds& light, float gamma, const SilhouetteColours* silhouettes) {
     const int W = there.front()->width, H = there.front()->height, L = light.terms();
     int C = 0;
     for (const Image* im : there) C += im->channels;
@@ -355,7 +391,7 @@ NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& t
         sum.count.resize(size_t(W) * H);  // every row is written below
         sum.term_count.assign(size_t(L), std::vector<unsigned char>(size_t(W) * H));
     }
-    const WindowRows::Shared shared{W, H, C, L, light.radius, light, gamma, sum, first};
+    const WindowRows::Shared shared{W, H, C, L, light.radius, light, gamma, sum, first, silhouettes};
     const int bands = (H + kSlidingBand - 1) / kSlidingBand;
     std::vector<std::vector<long long>> changed(static_cast<size_t>(bands), std::vector<long long>(size_t(L), 0));
     tbb::enumerable_thread_specific<WindowRows::Storage> storage;
@@ -369,6 +405,23 @@ NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& t
     for (const auto& band : changed)
         for (int k = 0; k < L; ++k) out.light_changed[size_t(k)] += band[size_t(k)];
     return out;
+}
+
+long long reject_other_coverage(Reprojected& r, const SilhouetteColours& sc, int colour0) {
+    const int W = r.planes.width, H = r.planes.height, C = sc.here.channels;
+    std::vector<long long> rejected(static_cast<size_t>(H), 0);
+    tbb::parallel_for(0, H, [&](int y) {
+        const size_t row = size_t(y) * W;
+        std::vector<const float*> there(static_cast<size_t>(C));
+        for (int c = 0; c < C; ++c) there[size_t(c)] = r.planes.plane(colour0 + c) + row;
+        std::vector<unsigned char> ok;
+        silhouette_colours_row(sc, there.data(), row, W, ok);
+        for (int x = 0; x < W; ++x)
+            if (r.valid[row + size_t(x)] && !ok[size_t(x)]) r.valid[row + size_t(x)] = 0, ++rejected[size_t(y)];
+    });
+    long long n = 0;
+    for (long long v : rejected) n += v;
+    return n;
 }
 
 void finish_window(WindowMean& w) {

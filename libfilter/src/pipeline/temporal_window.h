@@ -100,6 +100,31 @@ struct NeighbourSummed {
     std::vector<long long> light_changed;  // per stack term, the kept pixels whose light of it changed
 };
 
+/// This frame's colour passes (the last planes a neighbour lends, in the same order), where its
+/// pixels are silhouettes against the background (GuideBounds::silhouette), its normals and
+/// its samples per pixel. A silhouette pixel is part covered: its colour passes are its
+/// coverage times the surface's colour, and its normal's length is its coverage (Cycles
+/// averages both over all its samples, a miss adding 0). A neighbour's pixel there, the same
+/// surface, covers it by the ratio of their colours times this frame's coverage; where the
+/// edge moved that differs from this frame's coverage by more than the few samples' noise, and
+/// the neighbour's colour does not count (its illumination, colour over colour, does not depend
+/// on the coverage, and is summed as everywhere).
+struct SilhouetteColours {
+    const Image& here;
+    const std::vector<unsigned char>* silhouette;
+    const Image& normal;  // this frame's (sanitised) normals: their length is the coverage
+    int samples = 0;      // per pixel; 0: unknown, and every neighbour's colour counts
+};
+/// A neighbour's coverage on a silhouette differs from this frame's by more than this many
+/// standard deviations of the difference of two coverages of `samples` samples each (binomial):
+/// the edge moved.
+constexpr double kCoverageGamma = 2.5;
+
+/// Online, where a history's pixel is fetched whole: rejects (clears `valid`) the silhouette
+/// pixels of `r` whose colour passes (its planes from `colour0` on, in the order of sc.here)
+/// are not within kSilhouetteColour of this frame's. Returns how many it rejected.
+long long reject_other_coverage(Reprojected& r, const SilhouetteColours& sc, int colour0);
+
 /// One neighbour of a window, as reproject() (`there` and the rest, as it takes them),
 /// changed_light() with its noise (`light`, `gamma`) and add_to_sum() with its masks would
 /// make of it in turn (an empty sum as a sum of zeros), with the same sums and counts, in one
@@ -110,7 +135,8 @@ NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& t
                               const std::vector<const Image*>& chain, Towards towards, const Guides& here,
                               const GuideBounds& here_bounds, const Guides& there_guides,
                               const ReprojectionTests& tests, const std::vector<Resample>& resample,
-                              const LightBounds& light, float gamma);
+                              const LightBounds& light, float gamma,
+                              const SilhouetteColours* silhouettes = nullptr);
 
 /// Divides each pixel's sum by its samples: every sample weighs 1.
 void finish_window(WindowMean& w);

@@ -435,7 +435,8 @@ const std::vector<Resample> kWindowResample = {Resample::Bilinear, Resample::Cat
 // Each neighbour in turn, nearest first, the previous before the next, each summed in as it
 // is fetched (sum_neighbour).
 WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Guides& here, const LightBounds& light,
-                             const std::vector<Pass>& terms, const std::vector<Pass>& colours, ViewLayerResult& res) {
+                             const std::vector<Pass>& terms, const std::vector<Pass>& colours, const PassImages& px,
+                             int samples, ViewLayerResult& res) {
     WindowReport& rep = res.window;
     for (const auto& kv : w.frames) rep.bytes += kv.second->bytes();
     WindowHistory h;
@@ -447,6 +448,9 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
     if (rep.motion == "camera") rep.warnings.push_back(kByCamera);
     if (terms.empty()) return h;
     const GuideBounds bounds = guide_bounds(here, w.tests.neighbourhood);
+    const Image here_colours = colour_planes_of(colours, px);
+    const SilhouetteColours silhouettes{here_colours, &bounds.silhouette, here.normal, samples};
+    const bool tell_coverage = !here_colours.empty() && !bounds.silhouette.empty();
     std::vector<int> offsets;
     for (int d = 1; d <= w.radius; ++d) offsets.insert(offsets.end(), {-d, d});
     std::string left_out;
@@ -469,7 +473,8 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
             continue;
         }
         NeighbourSummed n = sum_neighbour(sum, lent_planes(f, false), chain, d < 0 ? Towards::Previous : Towards::Next,
-                                          here, bounds, f.guides, w.tests, kWindowResample, light, w.light_gamma);
+                                          here, bounds, f.guides, w.tests, kWindowResample, light, w.light_gamma,
+                                          tell_coverage ? &silhouettes : nullptr);
         rep.neighbours.push_back(WindowReport::Neighbour{d, n.counts, std::move(n.light_changed)});
     }
     h.sum = std::move(sum.planes), h.count = std::move(sum.count), h.term_count = std::move(sum.term_count);
@@ -514,7 +519,8 @@ void blend_history(Reprojected r, bool has_history, int max_length, WindowHistor
 
 // Online: the previous frame's history (frames[-1]) blended in, one reprojection per frame.
 WindowHistory gather_online(const FrameWindow& w, const Image& vector, const Guides& here, const LightBounds& light,
-                            const std::vector<Pass>& terms, const std::vector<Pass>& colours, ViewLayerResult& res) {
+                            const std::vector<Pass>& terms, const std::vector<Pass>& colours, const PassImages& px,
+                            int samples, ViewLayerResult& res) {
     WindowReport& rep = res.window;
     rep.history = w.history;
     WindowHistory h;
@@ -537,9 +543,14 @@ WindowHistory gather_online(const FrameWindow& w, const Image& vector, const Gui
     // The light (illumination and colours) fetched sharp: it is fetched again every frame.
     const std::vector<Resample> how(light_images(f), Resample::CatmullRom);
     const Image step = rep.motion == "camera" ? camera_step(w, f, -1, here) : Image();
-    Reprojected r = reproject(lent_planes(f, true), {step.empty() ? &vector : &step}, Towards::Previous, here,
-                              guide_bounds(here, w.tests.neighbourhood), f.guides, w.tests, how);
-    const long long changed = reject_changed_light(r, light, w.online_light_gamma);
+    const GuideBounds bounds = guide_bounds(here, w.tests.neighbourhood);
+    Reprojected r = reproject(lent_planes(f, true), {step.empty() ? &vector : &step}, Towards::Previous, here, bounds,
+                              f.guides, w.tests, how);
+    long long changed = reject_changed_light(r, light, w.online_light_gamma);
+    const Image here_colours = colour_planes_of(colours, px);
+    if (!here_colours.empty() && !bounds.silhouette.empty())
+        changed += reject_other_coverage(r, SilhouetteColours{here_colours, &bounds.silhouette, here.normal, samples},
+                                         f.stack.channels);
     r.counts.kept -= changed, r.counts.disagree += changed;
     rep.neighbours.push_back({-1, r.counts, {}});
     blend_history(std::move(r), !f.history.empty(), w.history, h);
@@ -746,8 +757,9 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
         const bool lent = !motion_of(*window, vector, raw).empty() && !window->frames.empty();  // else nothing to test
         const LightBounds light =
             lent ? light_bounds(this_light(in, choice, res), window->light_radius, !online) : LightBounds();
-        history = online ? gather_online(*window, vector, raw, light, stack_terms(choice, res), colours, res)
-                         : gather_history(*window, vector, raw, light, stack_terms(choice, res), colours, res);
+        history = online ? gather_online(*window, vector, raw, light, stack_terms(choice, res), colours, in.px, in.samples, res)
+                         : gather_history(*window, vector, raw, light, stack_terms(choice, res), colours, in.px, in.samples,
+                                          res);
         if (online && history.used()) average_guides(history, 3 * (choice.to_filter.size() + colours.size()), raw);
         if (online) history_guides = raw;
         guides = share_guides(in, raw, s);

@@ -1,6 +1,7 @@
 #include "pipeline/view_layer_loader.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <chrono>
 
 #include "core/error.h"
@@ -59,6 +60,15 @@ void refuse_equal_halves(const ExrFile& file, const LoadedViewLayer& res) {
                                      "sample_offset at half the samples)");
 }
 
+// The render's samples per pixel, as LoadedViewLayer::samples.
+int render_samples(const ExrFile& file, const std::string& layer) {
+    auto of = [&](const ExrFile& f) { return std::max(0, std::atoi(f.attribute("cycles." + layer + ".samples").c_str())); };
+    const int n = of(file);
+    if (!file.second_half) return n;
+    const int m = of(*file.second_half);
+    return n > 0 && m > 0 ? n + m : 0;
+}
+
 }  // namespace
 
 Image load_pass(const ExrFile& file, const ViewLayerPasses& layer, Pass p, int channels) {
@@ -70,6 +80,7 @@ LoadedViewLayer load_view_layer(const ExrFile& file, const ViewLayerPasses& lp, 
     res.passes = lp;
     res.width = file.width;
     res.height = file.height;
+    res.samples = render_samples(file, lp.layer);
     if (!lp.has(Pass::Combined) && !lp.has(Pass::NoisyImage))
         throw Error(Error::Kind::Io, file.path + ": no Combined pass in layer '" +
                                          lp.display_name() + "'");

@@ -27,6 +27,9 @@ struct LoadedViewLayer {
     /// Read from two halves (half_renders.h): (A - B) / 2 of each light pass a term filters,
     /// whose square is the variance of the whole render's value per pixel. Empty otherwise.
     PassImages half_diff;
+    /// The render's samples per pixel, from Cycles' header ("cycles.<layer>.samples"; two
+    /// halves: theirs summed); 0 where it does not say.
+    int samples = 0;
     double load_ms = 0.0;
 };
 
