@@ -48,10 +48,12 @@ def parse_args():
                    help="render frames A to B of the scene's animation, with the Vector pass (motion "
                         "blur off) and each frame's camera in the header; --out is a pattern such as "
                         "DIR/moving_####.exr")
-    p.add_argument("--camera", choices=("perspective", "orthographic", "panoramic", "fisheye"),
+    p.add_argument("--camera", choices=("perspective", "orthographic", "panoramic", "fisheye", "equisolid",
+                                        "mirrorball"),
                    default="perspective",
                    help="the scene camera's projection: orthographic sees as wide as the perspective one "
-                        "does 4 m ahead; panoramic is an equirectangular one; fisheye an equidistant one")
+                        "does 4 m ahead; panoramic is an equirectangular one; fisheye an equidistant one; equisolid an "
+                        "equisolid fisheye; mirrorball a mirror ball")
     p.add_argument("--turn", type=float, default=0.0, metavar="DEG",
                    help="with --frames: the camera also turns DEG degrees up and to the side from the "
                         "first frame to the last (a motion that depends on each surface's depth)")
@@ -63,8 +65,10 @@ def parse_args():
 def set_projection(kind):
     """The scene camera's projection. An orthographic camera sees as wide a view as the
     perspective one does 4 m ahead (the scenes' cameras stand about 4 m from their target); an
-    equirectangular one 35 degrees either side and up and down, about as far as the box, and a
-    fisheye one 90 degrees across."""
+    equirectangular one 35 degrees either side and up and down, about as far as the box, a
+    fisheye one (equidistant or equisolid, a 23 mm lens on the 36 mm sensor: its circle about
+    fills the frame) 90 degrees across,
+    and a mirror ball."""
     cam = bpy.context.scene.camera.data
     if kind == "orthographic":
         cam.type = 'ORTHO'
@@ -74,10 +78,14 @@ def set_projection(kind):
         cam.cycles.panorama_type = 'EQUIRECTANGULAR'
         cam.cycles.longitude_min, cam.cycles.longitude_max = math.radians(-35), math.radians(35)
         cam.cycles.latitude_min, cam.cycles.latitude_max = math.radians(-35), math.radians(35)
-    elif kind == "fisheye":
+    elif kind in ("fisheye", "equisolid"):
         cam.type = 'PANO'
-        cam.cycles.panorama_type = 'FISHEYE_EQUIDISTANT'
+        cam.cycles.panorama_type = 'FISHEYE_EQUIDISTANT' if kind == "fisheye" else 'FISHEYE_EQUISOLID'
         cam.cycles.fisheye_fov = math.radians(90)
+        cam.cycles.fisheye_lens = 23.0
+    elif kind == "mirrorball":
+        cam.type = 'PANO'
+        cam.cycles.panorama_type = 'MIRRORBALL'
 
 
 def turn_camera(scene, first, last, angle):

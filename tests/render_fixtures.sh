@@ -62,4 +62,7 @@ rf "moving_ortho_blur_####.exr" 1 3 --scene moving --res 48 --spp 2 --camera ort
 rf "moving_pano_####.exr" 1 3 --scene moving --res 64 --spp 4 --camera panoramic --turn 6
 rf "moving_pano_blur_####.exr" 1 3 --scene moving --res 48 --spp 2 --camera panoramic --turn 6 --motion-blur
 rf "moving_fisheye_blur_####.exr" 1 3 --scene moving --res 48 --spp 2 --camera fisheye --motion-blur
+rf "moving_fisheye_####.exr" 1 3 --scene moving --res 64 --spp 4 --camera fisheye --turn 6
+rf "moving_equisolid_####.exr" 1 3 --scene moving --res 64 --spp 4 --camera equisolid --turn 6
+rf "moving_mirrorball_blur_####.exr" 1 3 --scene moving --res 48 --spp 2 --camera mirrorball --motion-blur
 echo "fixtures in $out"

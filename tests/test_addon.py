@@ -163,7 +163,7 @@ class Addon(unittest.TestCase):
                       "by the cameras)", out)
         self.assertNotIn("error", out)
 
-    def test_an_equirectangular_camera_under_motion_blur_reprojects_and_a_fisheye_is_said_to_not(self):
+    def test_equirectangular_and_fisheye_cameras_under_motion_blur_reproject_and_a_mirror_ball_is_said_to_not(self):
         # The equirectangular camera's range goes into the note, and the window follows it.
         turn = ("c = s.camera; c.keyframe_insert('rotation_euler', frame=1); c.rotation_euler[2] += 0.05; "
                 "c.keyframe_insert('rotation_euler', frame=3); c.data.type = 'PANO'; ")
@@ -175,10 +175,20 @@ class Addon(unittest.TestCase):
         self.assertIn(f"denoised {w('equirect_0002.exr')} -> {w('equirect_0002.denoised.exr')} (auto, window: frames "
                       "-1, +1, by the cameras)", out)
         self.assertNotIn("error", out)
-        # A fisheye's motion is not in its note: the add-on says so before it renders.
+        # An equisolid fisheye's lens and sensor go into the note, and the window follows them.
+        expr = ("import bpy; s = bpy.context.scene; s.frame_end = 3; s.cycles_filter.window = 1; "
+                "s.render.use_motion_blur = True; " + turn + "c.data.cycles.panorama_type = 'FISHEYE_EQUISOLID'")
+        out = self.animation("equisolid", expr)
+        info = subprocess.run(["iinfo", "-v", w("equisolid_0002.exr")], capture_output=True, text=True).stdout
+        self.assertIn('\\"type\\":\\"FISHEYE_EQUISOLID\\",\\"fov\\":', info)
+        self.assertIn('\\"sensor\\":[', info)
+        self.assertIn(f"denoised {w('equisolid_0002.exr')} -> {w('equisolid_0002.denoised.exr')} (auto, window: "
+                      "frames -1, +1, by the cameras)", out)
+        self.assertNotIn("error", out)
+        # A mirror ball's motion is not in its note: the add-on says so before it renders.
         expr = ("import bpy; s = bpy.context.scene; s.frame_end = 2; s.cycles_filter.window = 1; "
-                "s.render.use_motion_blur = True; " + turn + "c.data.cycles.panorama_type = 'FISHEYE_EQUIDISTANT'")
-        out = self.animation("fisheye", expr)
+                "s.render.use_motion_blur = True; " + turn + "c.data.cycles.panorama_type = 'MIRRORBALL'")
+        out = self.animation("mirrorball", expr)
         self.assertIn("each frame is denoised alone: turn motion blur off", out)
         self.assertNotIn("by the cameras)", out)
         self.assertNotIn("error", out)

@@ -171,8 +171,8 @@ class ByTheCamera(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(reports(r.stdout)[1]["layers"][0]["window"]["motion"], "vector")
 
-    def test_orthographic_and_equirectangular_cameras_reproject_and_a_fisheye_leaves_the_frame_alone(self):
-        for name in ("ortho", "pano"):
+    def test_orthographic_equirectangular_and_fisheye_cameras_reproject_and_a_mirror_ball_leaves_the_frame_alone(self):
+        for name in ("ortho", "pano", "fisheye"):
             r = run(fx(f"moving_{name}_blur_####.exr"), "-o", out(f"blur_{name}/o_####.exr"), "-q", "--json")
             self.assertEqual(r.returncode, 0, r.stderr)
             w = reports(r.stdout)[1]["layers"][0]["window"]
@@ -180,13 +180,24 @@ class ByTheCamera(unittest.TestCase):
             self.assertEqual(w["motion"], "camera")
             for n in w["frames"]:
                 self.assertGreater(n["kept"], 0.6 * (n["kept"] + n["rejected"]["other_surface"]), (name, n))
-        # A fisheye's matrix is a perspective one's, which is not how it sees.
-        r = run(fx("moving_fisheye_blur_####.exr"), "-o", out("blur_fisheye/o_####.exr"), "--json")
+        # A mirror ball's matrix is a perspective one's, which is not how it sees, and its note
+        # gives nothing else.
+        r = run(fx("moving_mirrorball_blur_####.exr"), "-o", out("blur_mirrorball/o_####.exr"), "--json")
         self.assertEqual(r.returncode, 0, r.stderr)
         w = reports(r.stdout)[1]["layers"][0]["window"]
         self.assertFalse(w["used"], w)
         self.assertNotIn("motion", w)
-        self.assertTrue(any("not equirectangular" in m for m in w["warnings"]), w["warnings"])
+        self.assertTrue(any("a mirror ball" in m for m in w["warnings"]), w["warnings"])
+
+    def test_a_fisheyes_vector_pass_is_read_as_its_image_moves(self):
+        # Blender 3.4 writes a fisheye's Vector pass mirrored left to right (camera_motion.h);
+        # read as it is, a tenth of frame 2's samples from each neighbour were another surface.
+        r = run(fx("moving_fisheye_####.exr"), "-o", out("fisheye/o_####.exr"), "-q", "--json")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        w = reports(r.stdout)[1]["layers"][0]["window"]
+        self.assertEqual(w["motion"], "vector")
+        for n in w["frames"]:
+            self.assertLess(n["rejected"]["other_surface"], 0.04 * n["kept"], n)
 
 
 class Online(unittest.TestCase):

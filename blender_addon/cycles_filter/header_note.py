@@ -63,7 +63,8 @@ def _merge(scene, fields):
 def camera_fields(scene, depsgraph):
     """The frame now evaluated's camera: its matrix_world and its projection at the render's
     size, row-major, and its type (PERSP, ORTHO or PANO: a panoramic camera's matrix is a
-    perspective one's, which it does not see by; its panorama type and range go beside it)."""
+    perspective one's, which it does not see by; its panorama type and range, or a fisheye's
+    field of view, lens and sensor, go beside it)."""
     cam = scene.camera.evaluated_get(depsgraph)
     r = scene.render
     width = r.resolution_x * r.resolution_percentage // 100
@@ -77,9 +78,35 @@ def camera_fields(scene, depsgraph):
               "motion_blur": bool(r.use_motion_blur)}
     if cam.data.type == 'PANO':
         c = cam.data.cycles
-        fields["panorama"] = {"type": c.panorama_type, "longitude": [c.longitude_min, c.longitude_max],
-                              "latitude": [c.latitude_min, c.latitude_max]}
+        pano = {"type": c.panorama_type}
+        if c.panorama_type in FISHEYES:
+            pano["fov"] = c.fisheye_fov
+            if c.panorama_type == 'FISHEYE_EQUISOLID':
+                pano["lens"] = c.fisheye_lens
+                pano["sensor"] = list(fisheye_sensor(cam.data, width * r.pixel_aspect_x, height * r.pixel_aspect_y))
+        else:
+            pano["longitude"] = [c.longitude_min, c.longitude_max]
+            pano["latitude"] = [c.latitude_min, c.latitude_max]
+        fields["panorama"] = pano
     return fields
+
+
+# The panoramas whose motion libfilter follows from the note (camera_motion.h), besides an
+# equirectangular one.
+FISHEYES = ('FISHEYE_EQUIDISTANT', 'FISHEYE_EQUISOLID')
+
+
+def fisheye_sensor(data, x, y):
+    """The sensor (width, height in millimetres) an equisolid fisheye spans across an image of
+    aspect x : y, as Cycles fits it to the camera's sensor: the sensor's width across the wider
+    side (AUTO), or the side its fit names, the other side in proportion."""
+    if data.sensor_fit == 'AUTO':
+        horizontal, size = x > y, data.sensor_width
+    elif data.sensor_fit == 'HORIZONTAL':
+        horizontal, size = True, data.sensor_width
+    else:
+        horizontal, size = False, data.sensor_height
+    return (size, size * y / x) if horizontal else (size * x / y, size)
 
 
 def write_camera(scene, depsgraph):

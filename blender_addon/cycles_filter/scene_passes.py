@@ -1,7 +1,7 @@
 """Which passes a scene needs, from its materials, world and lights; turning on those only."""
 import bpy
 
-from . import window
+from . import header_note, window
 
 GLOSSY_NODES = {"ShaderNodeBsdfGlossy", "ShaderNodeBsdfAnisotropic", "ShaderNodeBsdfGlass",
                 "ShaderNodeBsdfHair", "ShaderNodeBsdfHairPrincipled", "ShaderNodeBsdfToon",
@@ -103,10 +103,12 @@ def configure_window(scene, log):
         return []
     changed = []
     cam = scene.camera.data if scene.camera else None
-    if scene.render.use_motion_blur and cam and cam.type == 'PANO' and cam.cycles.panorama_type != 'EQUIRECTANGULAR':
+    followed = ('EQUIRECTANGULAR',) + header_note.FISHEYES
+    if scene.render.use_motion_blur and cam and cam.type == 'PANO' and cam.cycles.panorama_type not in followed:
         log("warning: motion blur is on, and Cycles writes no motion into the Vector pass with it; the camera "
-            "is a panoramic one whose motion its header note cannot give (only an equirectangular one's), so "
-            "each frame is denoised alone: turn motion blur off for a window of frames")
+            "is a panoramic one whose motion its header note cannot give (only an equirectangular or an "
+            "equidistant or equisolid fisheye one's), so each frame is denoised alone: turn motion blur off "
+            "for a window of frames")
     elif scene.render.use_motion_blur:
         log("warning: motion blur is on, and Cycles writes no motion into the Vector pass with it: the "
             "frames are reprojected by their cameras (each frame's camera goes into its header note), "

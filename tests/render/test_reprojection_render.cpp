@@ -152,7 +152,14 @@ struct CameraOnARender {
     const Camera& camera() const { return *cams[1]; }
     // The sorted |camera - Vector pass| of camera c's motion from depth d (what `kind` measures).
     std::vector<double> errors(const Camera& c, const Image& d, DepthKind kind) const {
-        return vector_errors(camera_vectors(c, &*cams[0], &*cams[2], d, kind), here.vector, d);
+        return vector_errors(camera_vectors(c, &*cams[0], &*cams[2], d, kind), as_rendered(here.vector), d);
+    }
+    // The Vector pass as the image's motion (cycles_vector_motion: a fisheye's, Blender 3.4
+    // writes with its x components negated).
+    Image as_rendered(const Image& vector) const {
+        Image v = vector;
+        cycles_vector_motion(v, cams[1]);
+        return v;
     }
     // The median error from the Denoising Depth, recorded as `what`.
     double median(const Camera& c, DepthKind kind, const char* what) const {
@@ -241,6 +248,29 @@ TEST(CameraMotionOnARender, AnEquirectangularCameraMatchesTheVectorPassWhereNoth
     Camera wider = r.camera();
     wider.equirectangular->longitude_min *= 1.2, wider.equirectangular->longitude_max *= 1.2;
     EXPECT_GT(r.median(wider, DepthKind::RayFromNearPlane, "median_px_wider_range"), 10 * median);
+}
+
+// The same through fisheye cameras that turn (render.py --camera fisheye, equisolid --turn 6):
+// each pixel looks along the direction its place in the image circle gives, its Denoising
+// Depth running from the near plane's distance and its Depth (Z) pass from the camera's origin.
+TEST(CameraMotionOnARender, FisheyeCamerasMatchTheVectorPassWhereNothingMoves) {
+    for (const char* name : {"moving_fisheye_", "moving_equisolid_"}) {
+        SCOPED_TRACE(name);
+        const CameraOnARender r(name);
+        ASSERT_TRUE(r.whole()) << "the fixtures carry no camera note, or it does not move";
+        ASSERT_TRUE(r.camera().fisheye_panorama());
+        EXPECT_EQ(r.camera().fisheye->equisolid, std::string(name) == "moving_equisolid_");
+        const double median = expect_matches_the_vector_pass(r, 500, 0.005, 0.015, DepthKind::AlongAxis, 0.01);
+        // Through the perspective matrix Blender gives the camera, and through a wider field of
+        // view than the render's, the points lie elsewhere.
+        Camera as_perspective = r.camera();
+        as_perspective.panoramic = false;
+        EXPECT_GT(r.median(as_perspective, DepthKind::RayFromNearPlane, "median_px_as_perspective"), 10 * median);
+        Camera wider = r.camera();
+        if (wider.fisheye->equisolid) wider.fisheye->lens *= 0.8;
+        else wider.fisheye->fov *= 1.2;
+        EXPECT_GT(r.median(wider, DepthKind::RayFromNearPlane, "median_px_wider_view"), 10 * median);
+    }
 }
 
 TEST(WindowOnARender, ThreeFramesHoldMoreSamplesThanOne) {

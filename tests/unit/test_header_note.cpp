@@ -40,9 +40,26 @@ TEST(HeaderNote, TheCameraReadWhereWholeAndRefusedOtherwise) {
     ASSERT_TRUE(pano);
     EXPECT_TRUE(pano->panoramic);
     EXPECT_FALSE(pano->projects());
+    // A fisheye is followed by its field of view (and an equisolid one's lens and sensor); a
+    // note without them keeps the camera, not followed.
     const auto fisheye = camera_of(file_with(pano_note + R"(, "panorama": {"type": "FISHEYE_EQUIDISTANT"}})"));
     ASSERT_TRUE(fisheye);
     EXPECT_FALSE(fisheye->projects());
+    const auto equidistant = camera_of(file_with(pano_note + R"(, "panorama": {"type": "FISHEYE_EQUIDISTANT", "fov": 1.5}})"));
+    ASSERT_TRUE(equidistant && equidistant->fisheye);
+    EXPECT_TRUE(equidistant->projects());
+    EXPECT_FALSE(equidistant->fisheye->equisolid);
+    EXPECT_EQ(equidistant->fisheye->fov, 1.5);
+    const auto equisolid = camera_of(file_with(
+        pano_note + R"(, "panorama": {"type": "FISHEYE_EQUISOLID", "fov": 3.1, "lens": 10.5, "sensor": [36, 24]}})"));
+    ASSERT_TRUE(equisolid && equisolid->fisheye);
+    EXPECT_TRUE(equisolid->projects());
+    EXPECT_TRUE(equisolid->fisheye->equisolid);
+    EXPECT_EQ(equisolid->fisheye->lens, 10.5);
+    EXPECT_EQ(equisolid->fisheye->sensor_height, 24.0);
+    const auto mirror = camera_of(file_with(pano_note + R"(, "panorama": {"type": "MIRRORBALL"}})"));
+    ASSERT_TRUE(mirror);
+    EXPECT_FALSE(mirror->projects());
     const auto equirect = camera_of(file_with(
         pano_note + R"(, "panorama": {"type": "EQUIRECTANGULAR", "longitude": [-0.5, 0.5], "latitude": [-0.25, 0.3]}})"));
     ASSERT_TRUE(equirect && equirect->equirectangular);
@@ -62,6 +79,9 @@ TEST(HeaderNote, TheCameraReadWhereWholeAndRefusedOtherwise) {
              pano_note + R"(, "panorama": {"type": "EQUIRECTANGULAR", "longitude": [-0.5, 0.5]}})",
              pano_note + R"(, "panorama": {"type": "EQUIRECTANGULAR", "longitude": [-0.5], "latitude": [0, 1]}})",
              pano_note + R"(, "panorama": {"type": "EQUIRECTANGULAR", "longitude": ["a", 1], "latitude": [0, 1]}})",
+             pano_note + R"(, "panorama": {"type": "FISHEYE_EQUIDISTANT", "fov": "wide"}})",
+             pano_note + R"(, "panorama": {"type": "FISHEYE_EQUISOLID", "fov": 3.1, "lens": 10.5}})",
+             pano_note + R"(, "panorama": {"type": "FISHEYE_EQUISOLID", "fov": 3.1, "lens": 10.5, "sensor": [36]}})",
              prefix + R"({"samples": {"seed": 0, "animated_seed": false, "offset": 0, "count": 2}})",  // no camera
          })
         EXPECT_FALSE(camera_of(file_with(bad))) << bad;

@@ -20,10 +20,42 @@ nlohmann::json note_of(const ExrFile& file) {
     return {};
 }
 
-// An equirectangular camera's range from the note's "panorama" (a PANO camera's); false where
-// it is malformed.
+// A number of the note's object `o` at `key` into `out`; false where it is absent or not a
+// finite number.
+bool read_number(const nlohmann::json& o, const char* key, double& out) {
+    const auto it = o.find(key);
+    if (it == o.end() || !it->is_number()) return false;
+    out = it->get<double>();
+    return std::isfinite(out);
+}
+
+// A fisheye camera's field of view and (equisolid) its lens and sensor, from the note's
+// "panorama"; false where they are there but malformed. A note without them (written before
+// they were) leaves the camera a panorama whose motion is not followed.
+bool read_fisheye(const nlohmann::json& pano, bool equisolid, Camera& c) {
+    if (!pano.contains("fov")) return true;
+    Camera::Fisheye f;
+    f.equisolid = equisolid;
+    if (!read_number(pano, "fov", f.fov)) return false;
+    if (equisolid) {
+        const auto sensor = pano.find("sensor");
+        if (!read_number(pano, "lens", f.lens) || sensor == pano.end() || !sensor->is_array() || sensor->size() != 2 ||
+            !(*sensor)[0].is_number() || !(*sensor)[1].is_number())
+            return false;
+        f.sensor_width = (*sensor)[0].get<double>(), f.sensor_height = (*sensor)[1].get<double>();
+        if (!std::isfinite(f.sensor_width) || !std::isfinite(f.sensor_height)) return false;
+    }
+    c.fisheye = f;
+    return true;
+}
+
+// An equirectangular camera's range, or a fisheye's lens, from the note's "panorama" (a PANO
+// camera's); false where it is malformed.
 bool read_panorama(const nlohmann::json& pano, Camera& c) {
-    if (pano.value("type", "") != "EQUIRECTANGULAR") return true;
+    const std::string type = pano.value("type", "");
+    if (type == "FISHEYE_EQUIDISTANT" || type == "FISHEYE_EQUISOLID")
+        return read_fisheye(pano, type == "FISHEYE_EQUISOLID", c);
+    if (type != "EQUIRECTANGULAR") return true;
     double range[4];  // longitude min and max, latitude min and max
     int k = 0;
     for (const char* angle : {"longitude", "latitude"}) {

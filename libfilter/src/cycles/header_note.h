@@ -21,7 +21,9 @@ constexpr const char* kCameraNotePrefix = "cycles_filter.camera ";
 /// numbers each), "motion_blur" (true or false; absent: false), "type", Blender's camera type
 /// (PERSP, ORTHO or PANO; absent: the projection tells), and for a PANO camera "panorama":
 /// Cycles' "type" (EQUIRECTANGULAR, FISHEYE_EQUISOLID, ...) and, for an equirectangular one,
-/// its "longitude" and "latitude" ranges ([min, max] in radians; Camera::Equirectangular).
+/// its "longitude" and "latitude" ranges ([min, max] in radians; Camera::Equirectangular), for
+/// a fisheye its "fov" (radians) and an equisolid one's "lens" (mm) and "sensor" ([width,
+/// height] in mm across the image; Camera::Fisheye; a fisheye without "fov" is not followed).
 /// None where there is no such note, it does not parse, or it holds no camera.
 std::optional<Camera> camera_of(const ExrFile& file);
 

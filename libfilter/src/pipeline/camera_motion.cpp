@@ -45,6 +45,7 @@ bool invert(const Matrix& a, Matrix& inv) {
 struct Viewer {
     Matrix to_camera, projection;
     std::optional<Camera::Equirectangular> panorama;
+    std::optional<Camera::Fisheye> fisheye;
     bool ok = false;
 };
 Viewer viewer_of(const Camera* c) {
@@ -52,8 +53,41 @@ Viewer viewer_of(const Camera* c) {
     if (c && c->projects() && invert(c->world, v.to_camera)) {
         v.projection = c->projection, v.ok = true;
         if (c->equirectangular_panorama()) v.panorama = c->equirectangular;
+        else if (c->fisheye_panorama()) v.fisheye = c->fisheye;
     }
     return v;
+}
+
+// The camera-space direction the pixel at (u, v) of fisheye f sees (u from the left, v from
+// the bottom, as fractions of the image); false outside its field of view.
+bool fisheye_direction(const Camera::Fisheye& f, double u, double v, double out[3]) {
+    const double a = f.equisolid ? (u - 0.5) * f.sensor_width : 2.0 * u - 1.0,
+                 b = f.equisolid ? (v - 0.5) * f.sensor_height : 2.0 * v - 1.0, r = std::hypot(a, b);
+    double theta;
+    if (f.equisolid) {
+        if (r > 2.0 * f.lens) return false;
+        theta = 2.0 * std::asin(r / (2.0 * f.lens));
+    } else {
+        if (r > 1.0) return false;
+        theta = r * f.fov * 0.5;
+    }
+    if (theta > f.fov * 0.5) return false;
+    const double s = r > 0.0 ? std::sin(theta) / r : 0.0;
+    out[0] = a * s, out[1] = b * s, out[2] = -std::cos(theta);
+    return true;
+}
+
+// Where camera-space point c lands in the image of fisheye f, as fractions of its width (u,
+// from the left) and height (v, from the bottom); false at the camera's origin.
+bool fisheye_position(const Camera::Fisheye& f, const double c[3], double& u, double& v) {
+    const double across = std::hypot(c[0], c[1]);
+    if (!(across > 0.0 || c[2] != 0.0)) return false;
+    const double theta = std::atan2(across, -c[2]);
+    const double r = f.equisolid ? 2.0 * f.lens * std::sin(theta * 0.5) : theta / (f.fov * 0.5);
+    const double a = across > 0.0 ? r * c[0] / across : 0.0, b = across > 0.0 ? r * c[1] / across : 0.0;
+    u = f.equisolid ? a / f.sensor_width + 0.5 : 0.5 * (a + 1.0);
+    v = f.equisolid ? b / f.sensor_height + 0.5 : 0.5 * (b + 1.0);
+    return true;
 }
 
 // The camera-space direction of longitude `lon` and latitude `lat` (Camera::Equirectangular).
@@ -77,9 +111,10 @@ bool equirectangular_position(const Camera::Equirectangular& e, const double c[3
 bool project(const Viewer& v, const double p[3], int W, int H, double& x, double& row) {
     double c[4];
     transform(v.to_camera, p, c);
-    if (v.panorama) {
+    if (v.panorama || v.fisheye) {
         double u, up;
-        if (!equirectangular_position(*v.panorama, c, u, up)) return false;
+        if (v.panorama ? !equirectangular_position(*v.panorama, c, u, up) : !fisheye_position(*v.fisheye, c, u, up))
+            return false;
         x = u * W - 0.5, row = (1.0 - up) * H - 0.5;
     } else {
         double clip[4];
@@ -104,6 +139,13 @@ bool Camera::orthographic() const {
            projection[15] == 1.0 && projection[0] != 0.0 && projection[5] != 0.0 && projection[10] != 0.0;
 }
 
+bool Camera::fisheye_panorama() const {
+    const Fisheye* f = fisheye ? &*fisheye : nullptr;
+    return panoramic && !equirectangular && f && f->fov > 0.0 && std::isfinite(f->fov) &&
+           (!f->equisolid || (f->lens > 0.0 && f->sensor_width > 0.0 && f->sensor_height > 0.0)) &&
+           projection[14] == -1.0 && projection[10] != 1.0;  // the near plane from the matrix
+}
+
 bool Camera::equirectangular_panorama() const {
     const Equirectangular* e = equirectangular ? &*equirectangular : nullptr;
     return panoramic && e && e->longitude_max > e->longitude_min && e->latitude_max > e->latitude_min &&
@@ -121,9 +163,10 @@ double near_plane(const Camera& c) {
 }
 
 // How a camera sees, found once per image.
-enum class Projection { Perspective, Orthographic, Equirectangular };
+enum class Projection { Perspective, Orthographic, Equirectangular, Fisheye };
 Projection projection_of(const Camera& c) {
     return c.equirectangular_panorama() ? Projection::Equirectangular
+           : c.fisheye_panorama()       ? Projection::Fisheye
            : c.orthographic()           ? Projection::Orthographic
                                         : Projection::Perspective;
 }
@@ -133,30 +176,36 @@ Projection projection_of(const Camera& c) {
 // Perspective: along the ray through the pixel's centre (ndc = P00 xc / -zc - P02 at z = -1),
 // which starts on the near plane. Orthographic: from the pixel's point on the near plane
 // (ndc = P00 xc + P03) along the camera's axis. Equirectangular: along the direction of the
-// pixel's centre, from the near plane's distance (Denoising Depth) or the origin (Z).
-void surface_point(const Camera& c, Projection projection, int x, int row, int W, int H, double d, DepthKind kind,
+// pixel's centre, from the near plane's distance (Denoising Depth) or the origin (Z); a
+// fisheye likewise along its pixel's direction, false where the pixel sees nothing.
+bool surface_point(const Camera& c, Projection projection, int x, int row, int W, int H, double d, DepthKind kind,
                    double near, double out[3]) {
     const std::array<double, 16>& P = c.projection;
     const double nx = (x + 0.5) / W * 2.0 - 1.0, ny = 1.0 - (row + 0.5) / H * 2.0;
-    if (projection == Projection::Equirectangular) {
-        const Camera::Equirectangular& e = *c.equirectangular;
+    if (projection == Projection::Equirectangular || projection == Projection::Fisheye) {
         const double u = (x + 0.5) / W, v = 1.0 - (row + 0.5) / H;
-        equirectangular_direction(e.longitude_min + u * (e.longitude_max - e.longitude_min),
-                                  e.latitude_min + v * (e.latitude_max - e.latitude_min), out);
+        if (projection == Projection::Fisheye) {
+            if (!fisheye_direction(*c.fisheye, u, v, out)) return false;
+        } else {
+            const Camera::Equirectangular& e = *c.equirectangular;
+            equirectangular_direction(e.longitude_min + u * (e.longitude_max - e.longitude_min),
+                                      e.latitude_min + v * (e.latitude_max - e.latitude_min), out);
+        }
         const double t = kind == DepthKind::RayFromNearPlane ? near + d : d;
         for (int k = 0; k < 3; ++k) out[k] *= t;
-        return;
+        return true;
     }
     if (projection == Projection::Orthographic) {
         out[0] = (nx - P[3]) / P[0], out[1] = (ny - P[7]) / P[5];
         out[2] = -(kind == DepthKind::RayFromNearPlane ? near + d : d);
-        return;
+        return true;
     }
     const double ray[2] = {(nx + P[2]) / P[0], (ny + P[6]) / P[5]};
     // The point at z = -scale: the ray starts at z = -near, and runs d further.
     const double len = std::sqrt(ray[0] * ray[0] + ray[1] * ray[1] + 1.0);
     const double scale = kind == DepthKind::RayFromNearPlane ? near + d / len : d;
     out[0] = ray[0] * scale, out[1] = ray[1] * scale, out[2] = -scale;
+    return true;
 }
 
 }  // namespace
@@ -175,7 +224,7 @@ Image camera_vectors(const Camera& here, const Camera* previous, const Camera* n
             const double d = depth.plane(0)[i];
             if (!(d > 0.0) || !std::isfinite(d)) continue;
             double cam[3];
-            surface_point(here, projection, x, row, W, H, d, kind, near, cam);
+            if (!surface_point(here, projection, x, row, W, H, d, kind, near, cam)) continue;
             double world[4];
             transform(here.world, cam, world);
             double px, prow;
@@ -190,6 +239,14 @@ Image camera_vectors(const Camera& here, const Camera* previous, const Camera* n
         }
     });
     return out;
+}
+
+void cycles_vector_motion(Image& vector, const std::optional<Camera>& camera) {
+    if (!camera || !camera->fisheye_panorama() || vector.channels < 4) return;
+    for (int c : {0, 2}) {
+        float* v = vector.plane(c);
+        for (size_t i = 0; i < vector.pixels(); ++i) v[i] = -v[i];
+    }
 }
 
 }  // namespace lf

@@ -406,8 +406,9 @@ std::string motion_of(const FrameWindow& w, const Image& vector, const Guides& h
 
 const char* kNoVector = "no Vector pass: the frame is denoised alone (render with Passes > Data > Vector on and "
                         "motion blur off, or with the add-on, which writes each frame's camera for motion blur)";
-const char* kPanoramic = "no Vector pass, and the camera is a panoramic one that is not equirectangular (fisheye or "
-                         "mirror ball), whose motion is not followed: the frame is denoised alone (render with "
+const char* kPanoramic = "no Vector pass, and the camera is a panoramic one that is not equirectangular or an "
+                         "equidistant or equisolid fisheye (a mirror ball, or a fisheye whose header note does not "
+                         "give its lens), whose motion is not followed: the frame is denoised alone (render with "
                          "motion blur off for a Vector pass)";
 
 // The warning for a frame that no motion reprojects.

@@ -1,10 +1,12 @@
 #include "pipeline/view_layer_loader.h"
 
 #include <algorithm>
-#include <cstdlib>
 #include <chrono>
+#include <cstdlib>
 
 #include "core/error.h"
+#include "cycles/header_note.h"
+#include "pipeline/camera_motion.h"
 
 namespace lf {
 namespace {
@@ -115,6 +117,7 @@ LoadedViewLayer load_view_layer(const ExrFile& file, const ViewLayerPasses& lp, 
         res.scans[p].assign(scans.begin() + long(at), scans.begin() + long(at + n));
         at += n;
     }
+    if (auto v = px.find(Pass::Vector); v != px.end()) cycles_vector_motion(v->second, camera_of(file));
     res.load_ms = ms_since(t0);
     return res;
 }
