@@ -191,7 +191,7 @@ class ByTheCamera(unittest.TestCase):
 
     def test_a_fisheyes_vector_pass_is_read_as_its_image_moves(self):
         # Blender 3.4 writes a fisheye's Vector pass mirrored left to right (camera_motion.h);
-        # read as it is, a tenth of frame 2's samples from each neighbour were another surface.
+        # read as written, it fetches many of frame 2's samples from another surface.
         r = run(fx("moving_fisheye_####.exr"), "-o", out("fisheye/o_####.exr"), "-q", "--json")
         self.assertEqual(r.returncode, 0, r.stderr)
         w = reports(r.stdout)[1]["layers"][0]["window"]

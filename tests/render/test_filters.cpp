@@ -559,7 +559,7 @@ TEST(Light, EveryFilterKeepsTheMeanOfAVolumeAndAnInterior) {
 // What the filters and the firefly clamp take from a volume at 16 spp all goes back: the
 // report's light returned is the residual's total, to 1e-4 of the image's light. Around the
 // beam's edge a neighbourhood's light cannot take it all at the radius and twice and four
-// times it; at eight times it can (at three scales every filter held back 0.07-0.09%).
+// times it; at eight times it can.
 TEST(Light, EveryFilterGivesAVolumesLightAllBack) {
     ExrFile f = open_exr(fixture("fog128_16spp.exr"));
     for (const char* type : kTypes) {

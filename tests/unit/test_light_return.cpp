@@ -146,8 +146,8 @@ TEST(LightReturn, EveryFilterKeepsTheLightOfSparseSamplesOverBlack) {
 // A filter that took light from a dim strip beside a bright edge (a one-sided kernel over the
 // strip's gradient, on a render of many samples). The fine scales give more than half of it
 // back to the strip it was taken from, though the strip's light is a seventh of the bright
-// side's: spread in proportion to each pixel's own light, 43% went back there and the rest to
-// the bright side. Kernels that straddle the edge still give part of it across.
+// side's: spread in proportion to each pixel's own light, most of it would go to the bright
+// side. Kernels that straddle the edge still give part of it across.
 TEST(LightReturn, ADimStripBesideABrightEdgeGetsMostOfItsLightBack) {
     constexpr int kSize = 64, kEdge = 32, kStrip = 4;
     constexpr float kBright = 1.4f, kDim = 0.2f, kTaken = 0.03f;
@@ -185,9 +185,9 @@ TEST(LightReturn, ADimStripBesideABrightEdgeGetsMostOfItsLightBack) {
 // A band 4 px wide where the filters kept a fifth of a dim render's light (a render of many
 // samples: 2% noise). The band's own edges make most of its residual's local variance, which
 // is not the input's noise: its neighbours' differences tell the noise, and the fine scales
-// take the band for the filters' error and give most of its light back there. Taken as noise,
-// 88% of it stayed missing and the blocks' means over the band were 3.7 times as wrong as the
-// input's.
+// take the band for the filters' error and give most of its light back there. Were the band
+// taken for noise, most of its light would stay missing and its blocks' means would be more
+// wrong than the input's.
 TEST(LightReturn, ABandTheFiltersDarkenedStandsOutOfTheNoise) {
     constexpr int kSize = 64, kBand = 4, kAt = 30;
     constexpr float kDim = 0.05f, kKept = 0.2f;

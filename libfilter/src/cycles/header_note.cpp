@@ -30,8 +30,8 @@ bool read_number(const nlohmann::json& o, const char* key, double& out) {
 }
 
 // A fisheye camera's field of view and (equisolid) its lens and sensor, from the note's
-// "panorama"; false where they are there but malformed. A note without them (written before
-// they were) leaves the camera a panorama whose motion is not followed.
+// "panorama"; false where they are there but malformed. A note without them leaves the camera
+// a panorama whose motion is not followed.
 bool read_fisheye(const nlohmann::json& pano, bool equisolid, Camera& c) {
     if (!pano.contains("fov")) return true;
     Camera::Fisheye f;
