@@ -522,6 +522,49 @@ MovedLight moved_light(int channels) {
     return m;
 }
 
+// A neighbour fetched half a pixel across a silhouette against the background: each pixel of
+// the surface's last column takes half its taps from the background, a miss, whose
+// illumination is 0. Fetched over its hits too (sum_neighbour's `hits`), the column's
+// illumination is the surface's; without them it is half of it, or the light test leaves it out.
+TEST(WindowMean, ASilhouetteIsFetchedOverItsHits) {
+    constexpr int w = 32, h = 24, edge = 16;
+    Guides g;
+    g.depth = Image(w, h, 1);
+    Image here(w, h, 3), stack(w, h, 3), colours(w, h, 3), hits(w, h, 1), v(w, h, 4, 0.0f);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const size_t i = size_t(y) * w + x;
+            const bool hit = x < edge;
+            g.depth.plane(0)[i] = hit ? 3.0f : 0.0f;
+            hits.plane(0)[i] = hit ? 1.0f : 0.0f;
+            // A few percent of noise, as any render has: the light test's spread.
+            const float noise = 0.03f * float(int((i * 2654435761u) % 201) - 100) / 100.0f;
+            for (int c = 0; c < 3; ++c) {
+                here.plane(c)[i] = stack.plane(c)[i] = hit ? 1.0f + noise : 0.0f;
+                colours.plane(c)[i] = hit ? 0.5f : 0.0f;
+            }
+            v.plane(0)[i] = 0.5f;  // each point was half a pixel to the right in the previous frame
+        }
+    const GuideBounds bounds = guide_bounds(g, 1);
+    const LightBounds light = light_bounds(here, 2, true);
+    const std::vector<Resample> how = {Resample::Bilinear, Resample::CatmullRom, Resample::Bilinear};
+    auto summed = [&](bool over_hits) {
+        WindowSum sum;
+        std::vector<const Image*> there = {&stack, &colours};
+        if (over_hits) there.push_back(&hits);
+        sum_neighbour(sum, there, {&v}, Towards::Previous, g, bounds, g, {}, how, light, 2.5f, nullptr, over_hits);
+        EXPECT_EQ(sum.planes.channels, 6);  // the hits are not summed
+        return sum;
+    };
+    const WindowSum with = summed(true), without = summed(false);
+    for (int y = 2; y < h - 2; ++y) {
+        const size_t i = size_t(y) * w + edge - 1;
+        ASSERT_EQ(with.term_count[0][i], 1) << y;
+        EXPECT_NEAR(with.planes.plane(0)[i], 1.0f, 0.05f) << y;  // the surface's two taps, within their noise
+        EXPECT_TRUE(without.term_count[0][i] == 0 || std::abs(without.planes.plane(0)[i] - 1.0f) > 0.25f) << y;
+    }
+}
+
 TEST(WindowMean, ANeighbourWhoseLightChangedIsRejected) {
     // In the neighbour a highlight has moved onto columns 12 and up; elsewhere its light is
     // here's, with one bright sample (3), as a few samples per pixel give. The moved light is

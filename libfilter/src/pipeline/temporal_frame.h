@@ -34,12 +34,17 @@ struct TemporalFrame {
     /// history length); plane 1, the variance of that average in units of one frame's
     /// (EMA with a = 1/n: f' = (1 - a)^2 f + a^2). Empty: the frame's own samples (n = f = 1).
     Image history;
+    /// 1 where the frame's pixel hit a surface (its depth is not a miss), else 0: a window
+    /// fetches it as it fetches the illumination, and over the hits only (sum_neighbour).
+    /// Empty without a depth guide.
+    Image hits;
     /// The frame's camera, from its header (the add-on's note), where it has one.
     std::optional<Camera> camera;
 
     size_t bytes() const {
         return (stack.data.size() + colour_planes.data.size() + guides.albedo.data.size() + guides.normal.data.size() +
-                guides.depth.data.size() + vector.data.size() + history.data.size()) * sizeof(float);
+                guides.depth.data.size() + vector.data.size() + history.data.size() + hits.data.size()) *
+               sizeof(float);
     }
 };
 

@@ -299,6 +299,8 @@ public:
         WindowSum& sum;
         bool first;  // the window's first neighbour: the sum is written, not added to
         const SilhouetteColours* silhouettes;  // or null: colours summed wherever the guides keep them
+        bool hits;  // the last plane is the neighbour's hits (sum_neighbour), not summed
+        int summed() const { return C - (hits ? 1 : 0); }  // the planes summed
     };
     // What a band's rows are kept in, and pointers to its rows: made once per thread, for
     // each band it runs in turn.
@@ -328,6 +330,7 @@ public:
     float* const* planes_of(int y) override { return st_.plane_rows.data() + size_t(y % R_) * s_.C; }
     void fetched(int y, const unsigned char* valid) override {
         const int W = s_.W, slot = y % R_;
+        if (s_.hits) over_the_hits(planes_of(y), W);
         std::copy(valid, valid + W, st_.valid.data() + size_t(slot) * W);
         light_values_row(planes_of(y), s_.C, s_.L, valid, W, st_.value_rows.data() + size_t(slot) * M_);
         if (y - s_.r >= y0_ && y - s_.r < y1_) finish_row(y - s_.r);
@@ -337,6 +340,17 @@ public:
     }
 
 private:
+    // The stack's fetched illumination over the hits' fetched weight where the taps mix hits
+    // and misses (sum_neighbour's `hits`).
+    void over_the_hits(float* const* planes, int W) const {
+        const float* h = planes[s_.C - 1];
+        for (int x = 0; x < W; ++x)
+            if (h[x] > 0.0f && h[x] < kAllHits)
+                for (int c = 0; c < 3 * s_.L; ++c) planes[c][x] /= h[x];
+    }
+    // A weight of the hits this near 1 is every tap a hit (the weights' rounding).
+    static constexpr float kAllHits = 1.0f - 1e-5f;
+
     // Row y's light tested term by term (changed_light's test), then its samples summed in
     // where they count (add_to_sum's).
     void finish_row(int y) {
@@ -355,12 +369,13 @@ private:
             for (int x = 0; x < W; ++x) n += st_.changed_rows[size_t(k)][x];
             light_changed_[size_t(k)] += n;
         }
-        for (int c = 0; c < s_.C; ++c) st_.sum_out[size_t(c)] = s_.sum.planes.plane(c) + row;
+        const int C = s_.summed();
+        for (int c = 0; c < C; ++c) st_.sum_out[size_t(c)] = s_.sum.planes.plane(c) + row;
         for (int k = 0; k < s_.L; ++k) st_.term_out[size_t(k)] = s_.sum.term_count[size_t(k)].data() + row;
         const SilhouetteColours* sc = s_.silhouettes;
-        const int colour0 = sc ? s_.C - sc->here.channels : s_.C;
+        const int colour0 = sc ? C - sc->here.channels : C;
         if (sc) silhouette_colours_row(*sc, planes_of(y) + colour0, row, W, st_.colour_ok);
-        sum_row(st_.sum_out.data(), planes_of(y), s_.C, valid, st_.changed_rows.data(), s_.L, s_.first, size_t(W),
+        sum_row(st_.sum_out.data(), planes_of(y), C, valid, st_.changed_rows.data(), s_.L, s_.first, size_t(W),
                 s_.sum.count.data() + row, st_.term_out.data(), st_.ok, sc ? st_.colour_ok.data() : nullptr, colour0,
                 &st_.ok_colour);
     }
@@ -377,7 +392,7 @@ NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& t
                               const std::vector<const Image*>& chain, Towards towards, const Guides& here,
                               const GuideBounds& here_bounds, const Guides& there_guides,
                               const ReprojectionTests& tests, const std::vector<Resample>& resample,
-                              const LightBounds& light, float gamma, const SilhouetteColours* silhouettes) {
+                              const LightBounds& light, float gamma, const SilhouetteColours* silhouettes, bool hits) {
     const int W = there.front()->width, H = there.front()->height, L = light.terms();
     int C = 0;
     for (const Image* im : there) C += im->channels;
@@ -387,11 +402,11 @@ NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& t
                     "at most " + std::to_string(kDirectTaps) + " pixels across");
     const bool first = sum.empty();
     if (first) {
-        sum.planes = Image::uninitialized(W, H, C);
+        sum.planes = Image::uninitialized(W, H, C - (hits ? 1 : 0));
         sum.count.resize(size_t(W) * H);  // every row is written below
         sum.term_count.assign(size_t(L), std::vector<unsigned char>(size_t(W) * H));
     }
-    const WindowRows::Shared shared{W, H, C, L, light.radius, light, gamma, sum, first, silhouettes};
+    const WindowRows::Shared shared{W, H, C, L, light.radius, light, gamma, sum, first, silhouettes, hits};
     const int bands = (H + kSlidingBand - 1) / kSlidingBand;
     std::vector<std::vector<long long>> changed(static_cast<size_t>(bands), std::vector<long long>(size_t(L), 0));
     tbb::enumerable_thread_specific<WindowRows::Storage> storage;

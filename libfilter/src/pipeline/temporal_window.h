@@ -131,12 +131,17 @@ long long reject_other_coverage(Reprojected& r, const SilhouetteColours& sc, int
 /// pass that keeps no plane of the neighbour: bands of rows, each row fetched, tested against
 /// this frame's light over its neighbourhood of rows and summed in while those rows are at
 /// hand (reproject_rows). A window's neighbours are summed in one by one.
+/// With `hits`, the last of `there`'s images is the neighbour's hits (TemporalFrame::hits),
+/// fetched as the stack is, and not summed: where a pixel's taps mix hits and misses (a
+/// silhouette against the background), the stack's illumination fetched there is divided by
+/// the hits' weight, so that it is the mean of the surface's taps. A miss's illumination is 0
+/// (its colour is), and the surface's is the same at every coverage.
 NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& there,
                               const std::vector<const Image*>& chain, Towards towards, const Guides& here,
                               const GuideBounds& here_bounds, const Guides& there_guides,
                               const ReprojectionTests& tests, const std::vector<Resample>& resample,
                               const LightBounds& light, float gamma,
-                              const SilhouetteColours* silhouettes = nullptr);
+                              const SilhouetteColours* silhouettes = nullptr, bool hits = false);
 
 /// Divides each pixel's sum by its samples: every sample weighs 1.
 void finish_window(WindowMean& w);

@@ -371,12 +371,16 @@ double mean_frames(const WindowHistory& h) {
     return total / double(h.frames.size());
 }
 
-// What a lent frame's reprojection fetches, in order: its stack, its colours, and `online`
-// its guides and its history's two planes. The first light_images(f) are its light.
+// What a lent frame's reprojection fetches, in order: its stack, its colours, and for a window
+// its hits, online its guides and its history's two planes. The first light_images(f) are
+// its light.
 std::vector<const Image*> lent_planes(const TemporalFrame& f, bool online) {
     std::vector<const Image*> planes = {&f.stack};
     if (!f.colour_planes.empty()) planes.push_back(&f.colour_planes);
-    if (!online) return planes;
+    if (!online) {
+        if (!f.hits.empty()) planes.push_back(&f.hits);
+        return planes;
+    }
     for (const Image* g : {&f.guides.albedo, &f.guides.normal, &f.guides.depth})
         if (!g->empty()) planes.push_back(g);
     if (!f.history.empty()) planes.push_back(&f.history);
@@ -428,10 +432,16 @@ Image camera_step(const FrameWindow& w, const TemporalFrame& f, int offset, cons
                           here.depth_along_ray ? DepthKind::RayFromNearPlane : DepthKind::AlongAxis);
 }
 
-// How a window fetches a neighbour's stack and its colours: the illumination bilinearly (its
+// How a window fetches what a neighbour lends (lent_planes): the illumination bilinearly (its
 // noise is what the window averages), the colour passes with Catmull-Rom (they hold the
-// surfaces' texture and edges and little noise, which a bilinear fetch blurs).
-const std::vector<Resample> kWindowResample = {Resample::Bilinear, Resample::CatmullRom};
+// surfaces' texture and edges and little noise, which a bilinear fetch blurs), the hits as
+// the illumination.
+std::vector<Resample> window_resample(const TemporalFrame& f) {
+    std::vector<Resample> how = {Resample::Bilinear};
+    if (!f.colour_planes.empty()) how.push_back(Resample::CatmullRom);
+    if (!f.hits.empty()) how.push_back(Resample::Bilinear);
+    return how;
+}
 
 // Each neighbour in turn, nearest first, the previous before the next, each summed in as it
 // is fetched (sum_neighbour).
@@ -474,8 +484,8 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
             continue;
         }
         NeighbourSummed n = sum_neighbour(sum, lent_planes(f, false), chain, d < 0 ? Towards::Previous : Towards::Next,
-                                          here, bounds, f.guides, w.tests, kWindowResample, light, w.light_gamma,
-                                          tell_coverage ? &silhouettes : nullptr);
+                                          here, bounds, f.guides, w.tests, window_resample(f), light, w.light_gamma,
+                                          tell_coverage ? &silhouettes : nullptr, !f.hits.empty());
         rep.neighbours.push_back(WindowReport::Neighbour{d, n.counts, std::move(n.light_changed)});
     }
     h.sum = std::move(sum.planes), h.count = std::move(sum.count), h.term_count = std::move(sum.term_count);
@@ -803,6 +813,20 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
     return res;
 }
 
+namespace {
+// 1 where `depth` is a hit, else 0 (TemporalFrame::hits); empty without a depth.
+Image hits_of(const Image& depth) {
+    if (depth.empty()) return {};
+    Image h = Image::uninitialized(depth.width, depth.height, 1);
+    const float* d = depth.plane(0);
+    float* out = h.plane(0);
+    parallel_chunks(depth.pixels(), size_t(depth.width), [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) out[i] = d[i] > 0.0f ? 1.0f : 0.0f;
+    });
+    return h;
+}
+}  // namespace
+
 TemporalFrame temporal_frame(LoadedViewLayer in, const FilterSettings& s) {
     ViewLayerResult res;
     res.passes = std::move(in.passes);
@@ -811,6 +835,7 @@ TemporalFrame temporal_frame(LoadedViewLayer in, const FilterSettings& s) {
     f.vector = take_vector(in);
     Guides g = take_guide_passes(in, true);
     f.guides = g;
+    f.hits = hits_of(g.depth);
     SharedGuides guides = share_guides(in, g, s);
     const PassStats stats = repair_passes(in, res);
     check_recombination(in, res);
