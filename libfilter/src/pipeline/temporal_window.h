@@ -100,9 +100,9 @@ struct NeighbourSummed {
     std::vector<long long> light_changed;  // per stack term, the kept pixels whose light of it changed
 };
 
-/// This frame's colour passes (the last planes a neighbour lends, in the same order), where its
-/// pixels are silhouettes against the background (GuideBounds::silhouette), its normals and
-/// its samples per pixel. A silhouette pixel is part covered: its colour passes are its
+/// This frame's colour passes (as a neighbour lends them after its stack, in the same order),
+/// where its pixels are silhouettes against the background (GuideBounds::silhouette), its
+/// normals and its samples per pixel. A silhouette pixel is part covered: its colour passes are its
 /// coverage times the surface's colour, and its normal's length is its coverage (Cycles
 /// averages both over all its samples, a miss adding 0). A neighbour's pixel there, the same
 /// surface, covers it by the ratio of their colours times this frame's coverage; where the
@@ -122,7 +122,7 @@ constexpr double kCoverageGamma = 2.5;
 
 /// Online, where a history's pixel is fetched whole: rejects (clears `valid`) the silhouette
 /// pixels of `r` whose colour passes (its planes from `colour0` on, in the order of sc.here)
-/// are not within kSilhouetteColour of this frame's. Returns how many it rejected.
+/// imply another coverage than this frame's (SilhouetteColours). Returns how many it rejected.
 long long reject_other_coverage(Reprojected& r, const SilhouetteColours& sc, int colour0);
 
 /// One neighbour of a window, as reproject() (`there` and the rest, as it takes them),
@@ -131,6 +131,8 @@ long long reject_other_coverage(Reprojected& r, const SilhouetteColours& sc, int
 /// pass that keeps no plane of the neighbour: bands of rows, each row fetched, tested against
 /// this frame's light over its neighbourhood of rows and summed in while those rows are at
 /// hand (reproject_rows). A window's neighbours are summed in one by one.
+/// With `silhouettes`, a neighbour's colours on a silhouette count only where they imply this
+/// frame's coverage (SilhouetteColours); the count of what the colours take is `count`.
 /// With `hits`, the last of `there`'s images is the neighbour's hits (TemporalFrame::hits),
 /// fetched as the stack is, and not summed: where a pixel's taps mix hits and misses (a
 /// silhouette against the background), the stack's illumination fetched there is divided by

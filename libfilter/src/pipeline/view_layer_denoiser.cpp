@@ -768,9 +768,9 @@ ViewLayerResult process_view_layer(LoadedViewLayer in, const FilterSettings& s, 
         const bool lent = !motion_of(*window, vector, raw).empty() && !window->frames.empty();  // else nothing to test
         const LightBounds light =
             lent ? light_bounds(this_light(in, choice, res), window->light_radius, !online) : LightBounds();
-        history = online ? gather_online(*window, vector, raw, light, stack_terms(choice, res), colours, in.px, in.samples, res)
-                         : gather_history(*window, vector, raw, light, stack_terms(choice, res), colours, in.px, in.samples,
-                                          res);
+        const std::vector<Pass> terms = stack_terms(choice, res);
+        history = online ? gather_online(*window, vector, raw, light, terms, colours, in.px, in.samples, res)
+                         : gather_history(*window, vector, raw, light, terms, colours, in.px, in.samples, res);
         if (online && history.used()) average_guides(history, 3 * (choice.to_filter.size() + colours.size()), raw);
         if (online) history_guides = raw;
         guides = share_guides(in, raw, s);
