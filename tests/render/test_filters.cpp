@@ -27,6 +27,12 @@ namespace {
 const std::vector<const char*> kTypes = lf::test::every_filter();
 
 std::string fixture(const std::string& n) { return std::string(LF_FIXTURES) + "/" + n; }
+// The file's first view layer denoised by filter `type` at its defaults.
+ViewLayerResult denoised_by(ExrFile& f, const char* type) {
+    FilterSettings s;
+    s.type = type;
+    return denoise_view_layer(f, f.layers().at(0), s, false);
+}
 
 Image filter(const std::string& type, const Image& in, const Guides& g) {
     FilterSettings s;
@@ -563,9 +569,7 @@ TEST(Light, EveryFilterKeepsTheMeanOfAVolumeAndAnInterior) {
 TEST(Light, EveryFilterGivesAVolumesLightAllBack) {
     ExrFile f = open_exr(fixture("fog128_16spp.exr"));
     for (const char* type : kTypes) {
-        FilterSettings s;
-        s.type = type;
-        const ViewLayerResult r = denoise_view_layer(f, f.layers().at(0), s, false);
+        const ViewLayerResult r = denoised_by(f, type);
         EXPECT_LT(std::abs(r.light.held_back), 1e-4 * r.light.input_total) << type;
         EXPECT_LT(std::abs(r.light.balance), 1e-4) << type;
         EXPECT_GT(std::abs(r.light.returned), 1e-3 * r.light.input_total) << type << ": the filters moved light here";

@@ -268,13 +268,13 @@ void silhouette_colours_row(const SilhouetteColours& sc, const float* const* the
     ok.assign(size_t(W), 1);
     if (sc.samples <= 0 || sc.normal.channels < 3) return;
     const unsigned char* sil = sc.silhouette->data() + row;
-    const int C = sc.here.channels;
+    const int C = int(sc.here.size());
     const double n = sc.samples;
     for (int x = 0; x < W; ++x) {
         if (!sil[x]) continue;
         const size_t i = row + size_t(x);
         double a = 0.0, b = 0.0;
-        for (int c = 0; c < C; ++c) a += std::max(0.0f, sc.here.plane(c)[i]), b += std::max(0.0f, there[c][x]);
+        for (int c = 0; c < C; ++c) a += std::max(0.0f, sc.here[size_t(c)][i]), b += std::max(0.0f, there[c][x]);
         if (!(a > 0.0)) continue;  // nothing of this frame's colour to scale by
         const double nx = sc.normal.plane(0)[i], ny = sc.normal.plane(1)[i], nz = sc.normal.plane(2)[i];
         const double cov = std::min(1.0, std::sqrt(nx * nx + ny * ny + nz * nz)), cov_there = std::min(1.0, cov * b / a);
@@ -373,7 +373,7 @@ private:
         for (int c = 0; c < C; ++c) st_.sum_out[size_t(c)] = s_.sum.planes.plane(c) + row;
         for (int k = 0; k < s_.L; ++k) st_.term_out[size_t(k)] = s_.sum.term_count[size_t(k)].data() + row;
         const SilhouetteColours* sc = s_.silhouettes;
-        const int colour0 = sc ? C - sc->here.channels : C;
+        const int colour0 = sc ? C - int(sc->here.size()) : C;
         if (sc) silhouette_colours_row(*sc, planes_of(y) + colour0, row, W, st_.colour_ok);
         sum_row(st_.sum_out.data(), planes_of(y), C, valid, st_.changed_rows.data(), s_.L, s_.first, size_t(W),
                 s_.sum.count.data() + row, st_.term_out.data(), st_.ok, sc ? st_.colour_ok.data() : nullptr, colour0,
@@ -423,7 +423,7 @@ NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& t
 }
 
 long long reject_other_coverage(Reprojected& r, const SilhouetteColours& sc, int colour0) {
-    const int W = r.planes.width, H = r.planes.height, C = sc.here.channels;
+    const int W = r.planes.width, H = r.planes.height, C = int(sc.here.size());
     std::vector<long long> rejected(static_cast<size_t>(H), 0);
     tbb::parallel_for(0, H, [&](int y) {
         const size_t row = size_t(y) * W;

@@ -110,7 +110,7 @@ struct NeighbourSummed {
 /// the neighbour's colour does not count (its illumination, colour over colour, does not depend
 /// on the coverage, and is summed as everywhere).
 struct SilhouetteColours {
-    const Image& here;
+    std::vector<const float*> here;  // per channel, in the order lent: this frame's own planes, not a copy
     const std::vector<unsigned char>* silhouette;
     const Image& normal;  // this frame's (sanitised) normals: their length is the coverage
     int samples = 0;      // per pixel; 0: unknown, and every neighbour's colour counts
