@@ -161,6 +161,9 @@ TEST_P(HardCase, TinyAndOddShapesWithHugeRadii) {
 }
 
 TEST_P(HardCase, UnderflowingWeightsFallBackToTheCentre) {
+    // regression's sample weights come from the variance, not from the bandwidths: there the
+    // bandwidths only set the features' units (its ridge), and nothing underflows.
+    if (std::string(GetParam()) == "regression") GTEST_SKIP() << "no weight of regression depends on a bandwidth";
     FilterSettings s;  // bandwidths so small that every weight but the centre's underflows
     s.bilateral.sigmas = {1e-6f, 1e-6f, 1e-6f, 1e-6f};
     s.atrous.sigma_albedo = s.atrous.sigma_normal = s.atrous.sigma_luminance = 1e-6f;

@@ -77,12 +77,22 @@ TEST(NoiseFigure, AVolumesNoiseIsMeasuredWhereItsLightIsNotWhereItsGuidesAreFlat
     const Beam b = beam();
     const double everywhere = relative_noise(b.light);  // every sampled pixel: the true figure, diluted by the dark
     const double lit = relative_noise(b.light, b.flat, 0, true);
-    EXPECT_EQ(relative_noise(b.light, b.flat, 0, false), 0.0);  // a surface's flat pixels hold none: left as is
     EXPECT_NEAR(lit, 0.4, 0.1);
     EXPECT_GT(lit, everywhere);
     EXPECT_TRUE(choose_auto(Pass::VolumeDir, lit).filter);
     const Beam few = beam(kMinNoiseSamples - 1);  // too few flat pixels to give a figure
     EXPECT_NEAR(relative_noise(few.light, few.flat, 0, true), 0.4, 0.1);
+}
+
+// A surface seen through a volume or glass: none of the pixels it lights is flat in the
+// guides. Its noise is measured where it is lit.
+TEST(NoiseFigure, ASurfaceWithNoFlatPixelIsMeasuredWhereItIsLit) {
+    const Beam b = beam();
+    const double lit = relative_noise(b.light, b.flat, 0, false);
+    EXPECT_NEAR(lit, 0.4, 0.1);  // not 0, which left such a surface's light as it was
+    EXPECT_TRUE(choose_auto(Pass::DiffDir, lit).filter);
+    const Beam few = beam(kMinNoiseSamples - 1);  // too few flat pixels to give a figure
+    EXPECT_NEAR(relative_noise(few.light, few.flat, 0, false), lit, 1e-12);
 }
 
 namespace {

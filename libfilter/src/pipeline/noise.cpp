@@ -133,15 +133,45 @@ double sampled_relative_noise(const Image& im, int c0, const Keep& keep) {
 }
 }  // namespace
 
+namespace {
+// The mean luminance of term c0 over the sampled pixels that hold some of its light, summed
+// row by row in row order (thread-count independent); 0 where none does.
+double lit_mean(const Image& im, int c0) {
+    const int W = im.width, H = im.height;
+    if (W < 3 || H < 3 || im.channels < c0 + 3) return 0.0;
+    const float *r = im.plane(c0), *g = im.plane(c0 + 1), *b = im.plane(c0 + 2);
+    const int step = noise_sample_step(W, H), rows = sampled_rows(H, step);
+    std::vector<double> row_sum(size_t(rows), 0.0);
+    std::vector<long long> row_n(size_t(rows), 0);
+    tbb::parallel_for(0, rows, [&](int k) {
+        for (int x = 1, y = 1 + step * k; x < W - 1; x += step) {
+            const size_t i = size_t(y) * W + x;
+            const float l = std::abs(rec709(r[i], g[i], b[i]));
+            if (l > 0.0f && std::isfinite(l)) row_sum[size_t(k)] += l, ++row_n[size_t(k)];
+        }
+    });
+    double sum = 0;
+    long long n = 0;
+    for (int k = 0; k < rows; ++k) sum += row_sum[size_t(k)], n += row_n[size_t(k)];
+    return n ? sum / double(n) : 0.0;
+}
+}  // namespace
+
 double relative_noise(const Image& im, const std::vector<unsigned char>& flat, int c0, bool volume) {
-    auto lit = [](size_t, float l) { return l > 0.0f; };
     if (flat.empty()) return sampled_relative_noise(im, c0, [](size_t, float) { return true; });
     const double on_flat = sampled_relative_noise(im, c0, [&](size_t i, float) { return flat[i] != 0; });
+    if (on_flat != 0.0) return on_flat;
     // A volume's guides are the surfaces behind it, so the pixels flat in them need not hold
     // its light (at 2 spp those of the fog lay outside its beam): where they give no figure,
     // the pixels that hold its light do.
-    if (volume && on_flat == 0.0) return sampled_relative_noise(im, c0, lit);
-    return on_flat;
+    if (volume) return sampled_relative_noise(im, c0, [](size_t, float l) { return l > 0.0f; });
+    // A surface seen through a volume, or through glass, has guides as noisy as its light
+    // (each sample scatters in front of it, or not, and Cycles averages their depths,
+    // normals and albedos), so none of its pixels is flat. Its light is then measured where it
+    // is at least half its mean: the dimmest pixels, lit by a stray sample or two, read as
+    // noisier than the term is; the brightest hold a surface's light.
+    const float bright = float(kLitShare * lit_mean(im, c0));
+    return sampled_relative_noise(im, c0, [bright](size_t, float l) { return l > 0.0f && l >= bright; });
 }
 
 double relative_noise_from_halves(const Buffer& lum_diff, const Image& im, int c0) {

@@ -12,15 +12,20 @@ namespace lf {
 /// luminance residual against the mean of the 8 neighbours (1.4826 * median |r|, scaled by
 /// sqrt(8/9) for an i.i.d. pixel noise), over the mean luminance. Only pixels whose 3x3
 /// neighbourhood is flat in the guides (`features`, pre-scaled planes, and `log_depth`) count,
-/// so geometric and texture edges are not taken for noise; for a volume's light (`volume`: its
-/// guides are the surfaces behind it), where they give no figure (fewer than kMinNoiseSamples,
-/// or none of its light), the sampled pixels that hold its light count instead. 0 for an
-/// empty or constant image. `c0`: the first channel of the term's RGB triple.
+/// so geometric and texture edges are not taken for noise. Where they give no figure (fewer
+/// than kMinNoiseSamples, or none of its light), the sampled pixels that hold its light count
+/// instead: for a volume's light (`volume`: its guides are the surfaces behind it) all of
+/// them, for a surface's those lit at least kLitShare of their mean. 0 for an empty or
+/// constant image. `c0`: the first channel of the term's RGB triple.
 double relative_noise(const Image& illum, const std::vector<unsigned char>& flat = {}, int c0 = 0,
                       bool volume = false);
 
 /// Fewer samples than this give no noise figure (0).
 constexpr size_t kMinNoiseSamples = 16;
+
+/// Where no pixel of a surface's light is flat in the guides, its noise is measured at the
+/// pixels lit at least this share of the mean over those it lights.
+constexpr double kLitShare = 0.5;
 
 /// The same figure measured from two half renders: `lum_diff` is the luminance of the
 /// halves' difference (A - B) / 2 of the term's illumination, a sample of the whole render's
