@@ -141,6 +141,23 @@ class Halves(unittest.TestCase):
             self.assertLess(h["output"]["relmse_lowfreq"], h["input"]["relmse_lowfreq"], flt)
             self.assertLess(abs(h["output"]["bias"]), 0.005, flt)
 
+    def test_a_volume_keeps_the_renders_own_noise_in_the_atrous_family(self):
+        def terms(*inputs, flt="auto"):
+            r = run(*inputs, "-o", out(f"vol_{flt}.exr"), "--json", "--filter", flt)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            return {t["pass"]: t for t in json.loads(r.stdout)["layers"][0]["terms"]}
+        for flt in ("auto", "atrous", "regression"):
+            halves = terms("--halves", fx("fog_4spp_A.exr"), fx("fog_4spp_B.exr"), flt=flt)
+            one = terms(fx("fog_4spp.exr"), flt=flt)
+            # The volume's figure is the render's own (the halves' mean is that render)...
+            self.assertAlmostEqual(halves["VolumeDir"]["noise"], one["VolumeDir"]["noise"],
+                                   delta=1e-4 * one["VolumeDir"]["noise"])
+            self.assertIn("not the halves", halves["VolumeDir"]["note"])
+            # ...a surface's is the halves'.
+            self.assertNotAlmostEqual(halves["DiffInd"]["noise"], one["DiffInd"]["noise"],
+                                      delta=0.01 * one["DiffInd"]["noise"])
+            self.assertNotIn("not the halves", halves["DiffInd"].get("note", ""))
+
     def test_refused_halves(self):
         a, b = fx("fog_4spp_A.exr"), fx("fog_4spp_B.exr")
         twin, plain_twin = out("fog_4spp_A_copy.exr"), out("box_4spp_copy.exr")

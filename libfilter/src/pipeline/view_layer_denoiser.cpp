@@ -212,7 +212,12 @@ void note_albedo_term(const FilterSettings& s, const SharedGuides& guides, const
 // luminance variance per pixel (the atrous family's luminance term, regression's weights, the
 // bilateral family's colour bandwidth), and the halves' difference itself where regression
 // cross-validates its windows with it. What the filter's variance came from goes into
-// res.variance.
+// res.variance. A volume's light keeps the render's own estimates in the atrous family (and
+// in regression, which filters it as auto does): its halves' difference is mostly 0 (at a
+// few samples its in-scatter is sparse: bright samples over black in each half), so its
+// robust spread reads the noise low and the a-trous levels stop short, and a variance from a
+// few such pixels is 0 or far above the mean, where the 3x3 estimate is held to its cap and
+// floor (docs/halves.md).
 void measure_with_halves(const LoadedViewLayer& in, const FilterSettings& s, const std::vector<size_t>& todo,
                          ViewLayerResult& res, Stack& st) {
     st.variances.assign(todo.size(), Buffer());
@@ -224,6 +229,10 @@ void measure_with_halves(const LoadedViewLayer& in, const FilterSettings& s, con
         TermResult& tr = res.terms[todo[j]];
         auto d = in.half_diff.find(tr.term.light);
         if (d == in.half_diff.end()) return;
+        if (s.surface_guided() && is_volume_light(tr.term.light)) {
+            tr.own_estimates = true;
+            return;
+        }
         Buffer lum_diff = half_difference_luminance(tr.term, d->second, in.px);
         tr.noise = relative_noise_from_halves(lum_diff, st.planes, int(3 * j));
         st.variances[j] = half_variance(lum_diff, st.planes.width, st.planes.height,
@@ -720,6 +729,7 @@ void recombine_terms(const LoadedViewLayer& in, const TermChoice& choice, const 
             tr.filtered = filtered.filtered[jj];
             tr.levels = filtered.levels[jj];
             tr.note = filtered.notes[jj];
+            if (tr.own_estimates) tr.note += "; its noise measured from the render, not the halves (a volume's sparse samples)";
             estimates.push_back({filtered.out.plane(c0), filtered.out.plane(c0 + 1), filtered.out.plane(c0 + 2)});
             if (keep_estimates) {
                 tr.estimate = Image::uninitialized(W, H, 3);

@@ -45,6 +45,7 @@ struct TermResult {
     int levels = 0;        // a-trous levels run on it (atrous, auto)
     std::string note;      // why it was skipped, left as is, or filtered the way it was
     double noise = -1.0;   // relative noise measured before filtering
+    bool own_estimates = false;  // with halves: its noise and variance estimated from the render itself
     FireflyStats fireflies;
     Image estimate;        // filtered illumination (kept when asked for)
     Image radius;          // regression with halves: the window chosen at each pixel (kept with the estimate)
