@@ -565,6 +565,56 @@ TEST(WindowMean, ASilhouetteIsFetchedOverItsHits) {
     }
 }
 
+// An edge's colours (EdgeColours) at 16 samples per pixel: between a white surface (left,
+// colour 0.8 a channel) and a dark one (right, 0.1), the pixel of column 15 is covered a
+// quarter by the white one in this frame; beside it, from column 24, a silhouette against
+// the background whose pixel of column 24 all of this frame's samples missed. A neighbour's
+// colours there count where they cover these pixels as this frame's do, to within 16
+// samples' noise, and not where the edges moved.
+TEST(WindowMean, AnEdgesColourCountsOnlyAtThisFramesCoverage) {
+    constexpr int w = 32, h = 8, samples = 16;
+    auto colour_at = [](int x, float white_edge, float surface_edge) {
+        if (x < 15) return 0.8f;
+        if (x == 15) return 0.1f + white_edge * 0.7f;  // white_edge of its samples on the white surface
+        if (x < 24) return 0.1f;
+        if (x == 24) return surface_edge * 0.1f;  // surface_edge of its samples on the dark surface
+        return 0.0f;
+    };
+    Guides g;
+    g.depth = Image(w, h, 1), g.normal = Image(w, h, 3, 0.0f);
+    Image here(w, h, 3);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const size_t i = size_t(y) * w + x;
+            g.depth.plane(0)[i] = x < 24 ? 3.0f : 0.0f;
+            g.normal.plane(2)[i] = x < 24 ? 1.0f : 0.0f;
+            for (int c = 0; c < 3; ++c) here.plane(c)[i] = colour_at(x, 0.25f, 0.0f);
+        }
+    const GuideBounds bounds = guide_bounds(g, 1);
+    ASSERT_TRUE(bounds.silhouette[size_t(3) * w + 24] && !bounds.silhouette[size_t(3) * w + 15]);
+    const EdgeColours ec = edge_colours({here.plane(0), here.plane(1), here.plane(2)}, &bounds.silhouette, g.normal,
+                                        samples, w, h);
+    // The neighbour's colours, fetched at this frame's pixels, and how many of its pixels are rejected.
+    auto rejected = [&](float white_edge, float surface_edge, std::vector<unsigned char>& valid) {
+        Reprojected r;
+        r.planes = Image(w, h, 3);
+        for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x)
+                for (int c = 0; c < 3; ++c) r.planes.plane(c)[size_t(y) * w + x] = colour_at(x, white_edge, surface_edge);
+        r.valid.assign(size_t(w) * h, 1);
+        const long long n = reject_other_coverage(r, ec, 0);
+        valid = r.valid;
+        return n;
+    };
+    std::vector<unsigned char> valid;
+    EXPECT_EQ(rejected(0.25f, 0.0f, valid), 0);  // the same coverage
+    EXPECT_EQ(rejected(0.4f, 0.1f, valid), 0);   // within the noise of 16 samples
+    EXPECT_EQ(rejected(0.75f, 0.0f, valid), h);  // the colour edge moved: column 15 of every row
+    for (int y = 0; y < h; ++y) EXPECT_FALSE(valid[size_t(y) * w + 15]) << y;
+    EXPECT_EQ(rejected(0.25f, 0.6f, valid), h);  // the silhouette moved onto the empty pixel
+    for (int y = 0; y < h; ++y) EXPECT_FALSE(valid[size_t(y) * w + 24]) << y;
+}
+
 TEST(WindowMean, ANeighbourWhoseLightChangedIsRejected) {
     // In the neighbour a highlight has moved onto columns 12 and up; elsewhere its light is
     // here's, with one bright sample (3), as a few samples per pixel give. The moved light is

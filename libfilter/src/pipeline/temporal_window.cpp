@@ -1,6 +1,7 @@
 #include "pipeline/temporal_window.h"
 
 #include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -260,28 +261,77 @@ void add_to_sum(Image& sum, std::vector<unsigned char>& count, const Reprojected
 
 namespace {
 
+// The coverage of the brighter surface that colour c gives on an edge between colours lo
+// and hi (EdgeColours).
+inline double edge_coverage(double c, double lo, double hi) { return std::clamp((c - lo) / (hi - lo), 0.0, 1.0); }
+
+// Whether coverages a and b, each of n samples, agree to within their binomial noise.
+inline bool same_coverage(double a, double b, double n) {
+    const double var = (a * (1.0 - a) + b * (1.0 - b)) / n;
+    return std::abs(a - b) <= kCoverageGamma * std::sqrt(var) + 0.5 / n;
+}
+
 // Per pixel of row `row`, whether a neighbour's colour passes (`there`, the fetched rows of
-// its colour planes) may be summed in: everywhere but on a silhouette, and there where the
-// coverage they imply is this frame's, to within the samples' noise (SilhouetteColours).
-void silhouette_colours_row(const SilhouetteColours& sc, const float* const* there, size_t row, int W,
-                            std::vector<unsigned char>& ok) {
+// its colour planes) may be summed in: everywhere but on an edge, and there where the coverage
+// they imply is this frame's, to within the samples' noise (EdgeColours).
+void edge_colours_row(const EdgeColours& ec, const float* const* there, size_t row, int W,
+                      std::vector<unsigned char>& ok) {
     ok.assign(size_t(W), 1);
-    if (sc.samples <= 0 || sc.normal.channels < 3) return;
-    const unsigned char* sil = sc.silhouette->data() + row;
-    const int C = int(sc.here.size());
-    const double n = sc.samples;
+    if (ec.samples <= 0) return;
+    const unsigned char* sil = ec.silhouette->empty() || ec.normal.channels < 3 ? nullptr : ec.silhouette->data() + row;
+    const int C = int(ec.here.size());
+    const double n = ec.samples;
     for (int x = 0; x < W; ++x) {
-        if (!sil[x]) continue;
         const size_t i = row + size_t(x);
-        double a = 0.0, b = 0.0;
-        for (int c = 0; c < C; ++c) a += std::max(0.0f, sc.here[size_t(c)][i]), b += std::max(0.0f, there[c][x]);
-        if (!(a > 0.0)) continue;  // nothing of this frame's colour to scale by
-        const double nx = sc.normal.plane(0)[i], ny = sc.normal.plane(1)[i], nz = sc.normal.plane(2)[i];
-        const double cov = std::min(1.0, std::sqrt(nx * nx + ny * ny + nz * nz)), cov_there = std::min(1.0, cov * b / a);
-        const double var = (cov * (1.0 - cov) + cov_there * (1.0 - cov_there)) / n;
-        ok[size_t(x)] = std::abs(cov_there - cov) <= kCoverageGamma * std::sqrt(var) + 0.5 / n;
+        const double lo = ec.lo[i], hi = ec.hi[i];
+        const bool silhouette = sil && sil[x];
+        if (!silhouette && !(lo < kColourEdge * hi)) continue;  // one surface's colour
+        const double a = ec.colour[i];
+        double b = 0.0;
+        for (int c = 0; c < C; ++c) b += std::max(0.0f, there[c][x]);
+        if (silhouette) {
+            if (a > 0.0) {
+                const double nx = ec.normal.plane(0)[i], ny = ec.normal.plane(1)[i], nz = ec.normal.plane(2)[i];
+                const double cov = std::min(1.0, std::sqrt(nx * nx + ny * ny + nz * nz));
+                ok[size_t(x)] = same_coverage(cov, std::min(1.0, cov * b / a), n);
+            } else if (hi > 0.0) {  // every sample missed: the surface's colour is the neighbourhood's greatest
+                ok[size_t(x)] = same_coverage(0.0, std::min(1.0, b / hi), n);
+            }
+        } else {
+            ok[size_t(x)] = same_coverage(edge_coverage(a, lo, hi), edge_coverage(b, lo, hi), n);
+        }
     }
 }
+
+}  // namespace
+
+EdgeColours edge_colours(std::vector<const float*> here, const std::vector<unsigned char>* silhouette,
+                         const Image& normal, int samples, int W, int H) {
+    EdgeColours ec{std::move(here), silhouette, normal, samples, {}, {}, {}};
+    const size_t N = size_t(W) * size_t(H);
+    ec.colour.assign(N, 0.0f), ec.lo.resize(N), ec.hi.resize(N);
+    Buffer row_lo(N), row_hi(N);  // over each pixel's 3 of its row
+    tbb::parallel_for(0, H, [&](int y) {
+        const size_t r = size_t(y) * W;
+        float* c = ec.colour.data() + r;
+        for (const float* p : ec.here)
+            for (int x = 0; x < W; ++x) c[x] += std::max(0.0f, p[r + size_t(x)]);
+        for (int x = 0; x < W; ++x) {
+            const float l = c[std::max(0, x - 1)], m = c[x], rr = c[std::min(W - 1, x + 1)];
+            row_lo[r + size_t(x)] = std::min({l, m, rr}), row_hi[r + size_t(x)] = std::max({l, m, rr});
+        }
+    });
+    tbb::parallel_for(0, H, [&](int y) {
+        const size_t u = size_t(std::max(0, y - 1)) * W, m = size_t(y) * W, d = size_t(std::min(H - 1, y + 1)) * W;
+        for (int x = 0; x < W; ++x) {
+            ec.lo[m + size_t(x)] = std::min({row_lo[u + size_t(x)], row_lo[m + size_t(x)], row_lo[d + size_t(x)]});
+            ec.hi[m + size_t(x)] = std::max({row_hi[u + size_t(x)], row_hi[m + size_t(x)], row_hi[d + size_t(x)]});
+        }
+    });
+    return ec;
+}
+
+namespace {
 
 // The rows of one band of a window's neighbour (reproject_rows' sink): a ring of the 2r + 1
 // rows a row's light test reads (r the light bounds' radius), each with its fetched planes,
@@ -298,7 +348,7 @@ public:
         float gamma;
         WindowSum& sum;
         bool first;  // the window's first neighbour: the sum is written, not added to
-        const SilhouetteColours* silhouettes;  // or null: colours summed wherever the guides keep them
+        const EdgeColours* edges;  // or null: colours summed wherever the guides keep them
         bool hits;  // the last plane is the neighbour's hits (sum_neighbour), not summed
         int summed() const { return C - (hits ? 1 : 0); }  // the planes summed
     };
@@ -372,11 +422,11 @@ private:
         const int C = s_.summed();
         for (int c = 0; c < C; ++c) st_.sum_out[size_t(c)] = s_.sum.planes.plane(c) + row;
         for (int k = 0; k < s_.L; ++k) st_.term_out[size_t(k)] = s_.sum.term_count[size_t(k)].data() + row;
-        const SilhouetteColours* sc = s_.silhouettes;
-        const int colour0 = sc ? C - int(sc->here.size()) : C;
-        if (sc) silhouette_colours_row(*sc, planes_of(y) + colour0, row, W, st_.colour_ok);
+        const EdgeColours* ec = s_.edges;
+        const int colour0 = ec ? C - int(ec->here.size()) : C;
+        if (ec) edge_colours_row(*ec, planes_of(y) + colour0, row, W, st_.colour_ok);
         sum_row(st_.sum_out.data(), planes_of(y), C, valid, st_.changed_rows.data(), s_.L, s_.first, size_t(W),
-                s_.sum.count.data() + row, st_.term_out.data(), st_.ok, sc ? st_.colour_ok.data() : nullptr, colour0,
+                s_.sum.count.data() + row, st_.term_out.data(), st_.ok, ec ? st_.colour_ok.data() : nullptr, colour0,
                 &st_.ok_colour);
     }
 
@@ -392,7 +442,7 @@ NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& t
                               const std::vector<const Image*>& chain, Towards towards, const Guides& here,
                               const GuideBounds& here_bounds, const Guides& there_guides,
                               const ReprojectionTests& tests, const std::vector<Resample>& resample,
-                              const LightBounds& light, float gamma, const SilhouetteColours* silhouettes, bool hits) {
+                              const LightBounds& light, float gamma, const EdgeColours* edges, bool hits) {
     const int W = there.front()->width, H = there.front()->height, L = light.terms();
     int C = 0;
     for (const Image* im : there) C += im->channels;
@@ -406,7 +456,7 @@ NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& t
         sum.count.resize(size_t(W) * H);  // every row is written below
         sum.term_count.assign(size_t(L), std::vector<unsigned char>(size_t(W) * H));
     }
-    const WindowRows::Shared shared{W, H, C, L, light.radius, light, gamma, sum, first, silhouettes, hits};
+    const WindowRows::Shared shared{W, H, C, L, light.radius, light, gamma, sum, first, edges, hits};
     const int bands = (H + kSlidingBand - 1) / kSlidingBand;
     std::vector<std::vector<long long>> changed(static_cast<size_t>(bands), std::vector<long long>(size_t(L), 0));
     tbb::enumerable_thread_specific<WindowRows::Storage> storage;
@@ -422,15 +472,15 @@ NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& t
     return out;
 }
 
-long long reject_other_coverage(Reprojected& r, const SilhouetteColours& sc, int colour0) {
-    const int W = r.planes.width, H = r.planes.height, C = int(sc.here.size());
+long long reject_other_coverage(Reprojected& r, const EdgeColours& ec, int colour0) {
+    const int W = r.planes.width, H = r.planes.height, C = int(ec.here.size());
     std::vector<long long> rejected(static_cast<size_t>(H), 0);
     tbb::parallel_for(0, H, [&](int y) {
         const size_t row = size_t(y) * W;
         std::vector<const float*> there(static_cast<size_t>(C));
         for (int c = 0; c < C; ++c) there[size_t(c)] = r.planes.plane(colour0 + c) + row;
         std::vector<unsigned char> ok;
-        silhouette_colours_row(sc, there.data(), row, W, ok);
+        edge_colours_row(ec, there.data(), row, W, ok);
         for (int x = 0; x < W; ++x)
             if (r.valid[row + size_t(x)] && !ok[size_t(x)]) r.valid[row + size_t(x)] = 0, ++rejected[size_t(y)];
     });

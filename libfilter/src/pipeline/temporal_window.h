@@ -100,30 +100,50 @@ struct NeighbourSummed {
     std::vector<long long> light_changed;  // per stack term, the kept pixels whose light of it changed
 };
 
-/// This frame's colour passes (as a neighbour lends them after its stack, in the same order),
-/// where its pixels are silhouettes against the background (GuideBounds::silhouette), its
-/// normals and its samples per pixel. A silhouette pixel is part covered: its colour passes are its
-/// coverage times the surface's colour, and its normal's length is its coverage (Cycles
-/// averages both over all its samples, a miss adding 0). A neighbour's pixel there, the same
-/// surface, covers it by the ratio of their colours times this frame's coverage; where the
-/// edge moved that differs from this frame's coverage by more than the few samples' noise, and
-/// the neighbour's colour does not count (its illumination, colour over colour, does not depend
-/// on the coverage, and is summed as everywhere).
-struct SilhouetteColours {
+/// This frame's colour passes (as a neighbour lends them after its stack, in the same order)
+/// where its pixels are edges, and what tells there whether a neighbour's colours cover a
+/// pixel as this frame's samples do. An edge pixel is part covered by the surfaces either side,
+/// by as many of its samples as hit each, and Cycles averages its colour passes over all of
+/// them. Where the edge moved between the frames, a neighbour's colours at the point
+/// reprojected mix the surfaces in other proportions; times the window's illumination (colour
+/// over colour, the same at every coverage) they would brighten or darken the pixel, a dark
+/// pixel beside a lit one most. Two kinds of edge:
+///  - a silhouette against the background (GuideBounds::silhouette): its colour is its
+///    coverage times the surface's colour, and its normal's length is its coverage (a miss
+///    adds 0 to both). A neighbour covers it by the ratio of their colours times this frame's
+///    coverage; where all this frame's samples missed, by its colour over the greatest of
+///    the neighbourhood's (`hi`);
+///  - an edge between two surfaces' colours, where the least of the neighbourhood's colours
+///    (`lo`) is below kColourEdge of the greatest: a pixel's colour lies between them at its
+///    coverage of the brighter surface, a neighbour's at its own.
+/// A colour here is the sum of a pixel's colour passes' channels (each at least 0). Where the
+/// coverage a neighbour's colours imply differs from this frame's by more than the samples'
+/// noise, its colours do not count; its illumination is summed as everywhere.
+struct EdgeColours {
     std::vector<const float*> here;  // per channel, in the order lent: this frame's own planes, not a copy
     const std::vector<unsigned char>* silhouette;
     const Image& normal;  // this frame's (sanitised) normals: their length is the coverage
     int samples = 0;      // per pixel; 0: unknown, and every neighbour's colour counts
+    Buffer colour;        // per pixel, this frame's colour
+    Buffer lo, hi;        // per pixel, the least and greatest colour over its 3x3 neighbourhood
 };
-/// A neighbour's coverage on a silhouette differs from this frame's by more than this many
-/// standard deviations of the difference of two coverages of `samples` samples each (binomial):
-/// the edge moved.
-constexpr double kCoverageGamma = 2.5;
+/// A neighbour's coverage of an edge pixel differs from this frame's by more than this many
+/// standard deviations of the difference of two coverages of `samples` samples each
+/// (binomial), and half a sample: the edge moved.
+constexpr double kCoverageGamma = 1.5;
+/// A neighbourhood whose least colour is at least this share of its greatest is one surface's
+/// (or a texture's), not an edge between two.
+constexpr double kColourEdge = 0.9;
 
-/// Online, where a history's pixel is fetched whole: rejects (clears `valid`) the silhouette
-/// pixels of `r` whose colour passes (its planes from `colour0` on, in the order of sc.here)
-/// imply another coverage than this frame's (SilhouetteColours). Returns how many it rejected.
-long long reject_other_coverage(Reprojected& r, const SilhouetteColours& sc, int colour0);
+/// This frame's colour passes `here` (W x H planes) as EdgeColours reads them, with the
+/// bounds of their colour over each pixel's 3x3 neighbourhood; rows in parallel.
+EdgeColours edge_colours(std::vector<const float*> here, const std::vector<unsigned char>* silhouette,
+                         const Image& normal, int samples, int W, int H);
+
+/// Online, where a history's pixel is fetched whole: rejects (clears `valid`) the edge pixels
+/// of `r` whose colour passes (its planes from `colour0` on, in the order of ec.here) imply
+/// another coverage than this frame's (EdgeColours). Returns how many it rejected.
+long long reject_other_coverage(Reprojected& r, const EdgeColours& ec, int colour0);
 
 /// One neighbour of a window, as reproject() (`there` and the rest, as it takes them),
 /// changed_light() with its noise (`light`, `gamma`) and add_to_sum() with its masks would
@@ -131,8 +151,8 @@ long long reject_other_coverage(Reprojected& r, const SilhouetteColours& sc, int
 /// pass that keeps no plane of the neighbour: bands of rows, each row fetched, tested against
 /// this frame's light over its neighbourhood of rows and summed in while those rows are at
 /// hand (reproject_rows). A window's neighbours are summed in one by one.
-/// With `silhouettes`, a neighbour's colours on a silhouette count only where they imply this
-/// frame's coverage (SilhouetteColours); the count of what the colours take is `count`.
+/// With `edges`, a neighbour's colours on an edge count only where they imply this frame's
+/// coverage (EdgeColours); the count of what the colours take is `count`.
 /// With `hits`, the last of `there`'s images is the neighbour's hits (TemporalFrame::hits),
 /// fetched as the stack is, and not summed: where a pixel's taps mix hits and misses (a
 /// silhouette against the background), the stack's illumination fetched there is divided by
@@ -143,7 +163,7 @@ NeighbourSummed sum_neighbour(WindowSum& sum, const std::vector<const Image*>& t
                               const GuideBounds& here_bounds, const Guides& there_guides,
                               const ReprojectionTests& tests, const std::vector<Resample>& resample,
                               const LightBounds& light, float gamma,
-                              const SilhouetteColours* silhouettes = nullptr, bool hits = false);
+                              const EdgeColours* edges = nullptr, bool hits = false);
 
 /// Divides each pixel's sum by its samples: every sample weighs 1.
 void finish_window(WindowMean& w);

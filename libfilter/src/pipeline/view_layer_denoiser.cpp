@@ -453,15 +453,16 @@ std::vector<Resample> window_resample(const TemporalFrame& f) {
     return how;
 }
 
-// What tells a neighbour's coverage on this frame's silhouettes (SilhouetteColours): this
-// frame's colour passes, in the order they are lent; none without colours or silhouettes.
-std::optional<SilhouetteColours> silhouette_colours(const std::vector<Pass>& colours, const PassImages& px,
-                                                    const GuideBounds& bounds, const Guides& here, int samples) {
-    if (colours.empty() || bounds.silhouette.empty()) return std::nullopt;
-    SilhouetteColours sc{{}, &bounds.silhouette, here.normal, samples};
+// What tells a neighbour's coverage of this frame's edge pixels (EdgeColours): this frame's
+// colour passes, in the order they are lent; none without colours.
+std::optional<EdgeColours> edge_colours_of(const std::vector<Pass>& colours, const PassImages& px,
+                                           const GuideBounds& bounds, const Guides& here, int samples) {
+    if (colours.empty()) return std::nullopt;
+    std::vector<const float*> planes;
     for (Pass p : colours)
-        for (int c = 0; c < 3; ++c) sc.here.push_back(px.at(p).plane(c));
-    return sc;
+        for (int c = 0; c < 3; ++c) planes.push_back(px.at(p).plane(c));
+    const Image& first = px.at(colours.front());
+    return edge_colours(std::move(planes), &bounds.silhouette, here.normal, samples, first.width, first.height);
 }
 
 // Each neighbour in turn, nearest first, the previous before the next, each summed in as it
@@ -480,7 +481,7 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
     if (rep.motion == "camera") rep.warnings.push_back(kByCamera);
     if (terms.empty()) return h;
     const GuideBounds bounds = guide_bounds(here, w.tests.neighbourhood);
-    const std::optional<SilhouetteColours> silhouettes = silhouette_colours(colours, px, bounds, here, samples);
+    const std::optional<EdgeColours> edges = edge_colours_of(colours, px, bounds, here, samples);
     std::vector<int> offsets;
     for (int d = 1; d <= w.radius; ++d) offsets.insert(offsets.end(), {-d, d});
     std::string left_out;
@@ -504,7 +505,7 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
         }
         NeighbourSummed n = sum_neighbour(sum, lent_planes(f, false), chain, d < 0 ? Towards::Previous : Towards::Next,
                                           here, bounds, f.guides, w.tests, window_resample(f), light, w.light_gamma,
-                                          silhouettes ? &*silhouettes : nullptr, !f.hits.empty());
+                                          edges ? &*edges : nullptr, !f.hits.empty());
         rep.neighbours.push_back(WindowReport::Neighbour{d, n.counts, std::move(n.light_changed)});
     }
     h.sum = std::move(sum.planes), h.count = std::move(sum.count), h.term_count = std::move(sum.term_count);
@@ -577,8 +578,8 @@ WindowHistory gather_online(const FrameWindow& w, const Image& vector, const Gui
     Reprojected r = reproject(lent_planes(f, true), {step.empty() ? &vector : &step}, Towards::Previous, here, bounds,
                               f.guides, w.tests, how);
     long long changed = reject_changed_light(r, light, w.online_light_gamma);
-    if (const auto silhouettes = silhouette_colours(colours, px, bounds, here, samples))
-        changed += reject_other_coverage(r, *silhouettes, f.stack.channels);
+    if (const auto edges = edge_colours_of(colours, px, bounds, here, samples))
+        changed += reject_other_coverage(r, *edges, f.stack.channels);
     r.counts.kept -= changed, r.counts.disagree += changed;
     rep.neighbours.push_back({-1, r.counts, {}});
     blend_history(std::move(r), !f.history.empty(), w.history, h);
