@@ -345,7 +345,7 @@ TEST(WindowOnARender, UncoveredPixelsAreNoWorseThanFrameByFrame) {
 // An orthographic camera that turns 6 degrees a frame: the box's silhouettes against the
 // background move by pixels from frame to frame, and a silhouette pixel's colour is its
 // coverage times the surface's. Frame 3 with frames 1-5 around it: with its samples per pixel
-// known, the window keeps neighbours' colours of another coverage out (SilhouetteColours);
+// known, the window keeps neighbours' colours of another coverage out (EdgeColours);
 // with them unknown every colour counts, and the silhouettes take the colour of their
 // neighbours' fuller coverage.
 TEST(WindowOnARender, ASilhouetteTakesNoColourOfAnotherCoverage) {
