@@ -308,6 +308,7 @@ void edge_colours_row(const EdgeColours& ec, const float* const* there, size_t r
 EdgeColours edge_colours(std::vector<const float*> here, const std::vector<unsigned char>* silhouette,
                          const Image& normal, int samples, int W, int H) {
     EdgeColours ec{std::move(here), silhouette, normal, samples, {}, {}, {}};
+    if (samples <= 0) return ec;  // every neighbour's colour counts: nothing is read
     const size_t N = size_t(W) * size_t(H);
     ec.colour.assign(N, 0.0f), ec.lo.resize(N), ec.hi.resize(N);
     Buffer row_lo(N), row_hi(N);  // over each pixel's 3 of its row
