@@ -565,6 +565,38 @@ TEST(WindowMean, ASilhouetteIsFetchedOverItsHits) {
     }
 }
 
+// A silhouette against the background: hits (depth 3, and 2 in column 13) left of column 16,
+// misses from it. Cycles' Vector pass gives a miss the background's motion, 0, and each hit
+// its surface's. On the silhouette each pixel takes the front-most hit's vector in its 3x3
+// neighbourhood; elsewhere, and without a depth, the pass is as it was.
+TEST(Reprojection, ASilhouettesPixelsFollowTheFrontMostSurfaceBesideThem) {
+    Guides g;
+    g.depth = Image(W, H, 1);
+    Image v(W, H, 4, 0.0f);
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const size_t i = size_t(y) * W + x;
+            g.depth.plane(0)[i] = x < 16 ? (x == 13 ? 2.0f : 3.0f) : 0.0f;
+            const float m = x < 16 ? (x == 13 ? 5.0f : 2.0f) : 0.0f;
+            for (int c = 0; c < 4; ++c) v.plane(c)[i] = m + 0.25f * float(c);
+        }
+    const Image out = silhouette_vectors(v, g.depth, guide_bounds(g, 1).silhouette);
+    auto vec = [&](const Image& im, int x, int c) { return im.plane(c)[size_t(5) * W + size_t(x)]; };
+    for (int c = 0; c < 4; ++c) {
+        EXPECT_EQ(vec(out, 16, c), vec(v, 15, c)) << c;  // a miss beside the hits: their motion
+        EXPECT_EQ(vec(out, 17, c), 0.0f + 0.25f * float(c)) << c;  // misses all round: as it was
+        EXPECT_EQ(vec(out, 15, c), vec(v, 15, c)) << c;  // a hit beside a miss: the front-most hit near it
+        EXPECT_EQ(vec(out, 5, c), vec(v, 5, c)) << c;    // off the silhouette: as it was
+    }
+    EXPECT_EQ(vec(out, 14, 0), vec(v, 14, 0));  // columns 13-15 around it hold no miss: as it was
+    // A hit of a silhouette whose nearer neighbour is column 13's (depth 2) takes its vector.
+    Guides g2 = g;
+    for (int y = 0; y < H; ++y) g2.depth.plane(0)[size_t(y) * W + 14] = 2.0f, v.plane(0)[size_t(y) * W + 14] = 7.0f;
+    const Image out2 = silhouette_vectors(v, g2.depth, guide_bounds(g2, 1).silhouette);
+    EXPECT_EQ(vec(out2, 15, 0), 7.0f);  // columns 14-16: the front-most hit is column 14
+    EXPECT_EQ(silhouette_vectors(v, Image(), {}).data, v.data);  // no depth: as it is
+}
+
 // An edge's colours (EdgeColours) at 16 samples per pixel: between a white surface (left,
 // colour 0.8 a channel) and a dark one (right, 0.1), the pixel of column 15 is covered a
 // quarter by the white one in this frame; beside it, from column 24, a silhouette against

@@ -702,6 +702,29 @@ GuideBounds guide_bounds(const Guides& g, int radius) {
     return b;
 }
 
+Image silhouette_vectors(const Image& vector, const Image& depth, const std::vector<unsigned char>& silhouette) {
+    if (vector.empty() || depth.empty() || silhouette.size() != vector.pixels() || depth.pixels() != vector.pixels())
+        return vector;
+    const int W = vector.width, H = vector.height;
+    Image out = vector;
+    const float* d = depth.plane(0);
+    tbb::parallel_for(0, H, [&](int y) {
+        for (int x = 0; x < W; ++x) {
+            const size_t i = size_t(y) * W + size_t(x);
+            if (!silhouette[i]) continue;
+            float nearest = std::numeric_limits<float>::infinity();
+            size_t front = i;
+            for (int yy = std::max(0, y - 1); yy <= std::min(H - 1, y + 1); ++yy)
+                for (int xx = std::max(0, x - 1); xx <= std::min(W - 1, x + 1); ++xx) {
+                    const size_t j = size_t(yy) * W + size_t(xx);
+                    if (d[j] > 0.0f && d[j] < nearest) nearest = d[j], front = j;
+                }
+            for (int c = 0; c < vector.channels; ++c) out.plane(c)[i] = vector.plane(c)[front];
+        }
+    });
+    return out;
+}
+
 Positions reproject_positions(int W, int H, const std::vector<const Image*>& chain, Towards towards, const Guides& here,
                               const GuideBounds& bounds, const Guides& there_guides, const ReprojectionTests& tests) {
     Positions p;

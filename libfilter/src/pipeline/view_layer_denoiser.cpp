@@ -467,13 +467,13 @@ std::optional<EdgeColours> edge_colours_of(const std::vector<Pass>& colours, con
 
 // Each neighbour in turn, nearest first, the previous before the next, each summed in as it
 // is fetched (sum_neighbour).
-WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Guides& here, const LightBounds& light,
+WindowHistory gather_history(const FrameWindow& w, const Image& vector_in, const Guides& here, const LightBounds& light,
                              const std::vector<Pass>& terms, const std::vector<Pass>& colours, const PassImages& px,
                              int samples, ViewLayerResult& res) {
     WindowReport& rep = res.window;
     for (const auto& kv : w.frames) rep.bytes += kv.second->bytes();
     WindowHistory h;
-    rep.motion = motion_of(w, vector, here);
+    rep.motion = motion_of(w, vector_in, here);
     if (rep.motion.empty()) {
         rep.warnings.push_back(no_motion(w));
         return h;
@@ -481,6 +481,9 @@ WindowHistory gather_history(const FrameWindow& w, const Image& vector, const Gu
     if (rep.motion == "camera") rep.warnings.push_back(kByCamera);
     if (terms.empty()) return h;
     const GuideBounds bounds = guide_bounds(here, w.tests.neighbourhood);
+    // This frame's own pass only: the passes of the frames a chain goes through to a farther
+    // neighbour are read as they are written (docs/temporal.md).
+    const Image vector = silhouette_vectors(vector_in, here.depth, bounds.silhouette);
     const std::optional<EdgeColours> edges = edge_colours_of(colours, px, bounds, here, samples);
     std::vector<int> offsets;
     for (int d = 1; d <= w.radius; ++d) offsets.insert(offsets.end(), {-d, d});
@@ -575,7 +578,8 @@ WindowHistory gather_online(const FrameWindow& w, const Image& vector, const Gui
     const std::vector<Resample> how(light_images(f), Resample::CatmullRom);
     const Image step = rep.motion == "camera" ? camera_step(w, f, -1, here) : Image();
     const GuideBounds bounds = guide_bounds(here, w.tests.neighbourhood);
-    Reprojected r = reproject(lent_planes(f, true), {step.empty() ? &vector : &step}, Towards::Previous, here, bounds,
+    const Image followed = step.empty() ? silhouette_vectors(vector, here.depth, bounds.silhouette) : Image();
+    Reprojected r = reproject(lent_planes(f, true), {step.empty() ? &followed : &step}, Towards::Previous, here, bounds,
                               f.guides, w.tests, how);
     long long changed = reject_changed_light(r, light, w.online_light_gamma);
     if (const auto edges = edge_colours_of(colours, px, bounds, here, samples))
