@@ -71,13 +71,12 @@ GuideBounds guide_bounds(const Guides& g, int radius);
 
 /// A frame's Vector pass as a window follows it: on a silhouette against the background
 /// (`silhouette`, GuideBounds::silhouette of a 3x3 neighbourhood: hits and misses in `depth`,
-/// a sanitised depth guide, misses 0) each pixel takes the vector of the front-most hit of its
-/// 3x3 neighbourhood (the least depth), as temporal
-/// anti-aliasing takes the closest depth's velocity (Karis 2014, "High Quality Temporal
-/// Supersampling"). Cycles writes a pixel's vector over the samples that hit: a pixel none of
-/// whose samples hit holds the background's, 0, though the edge beside it moves with its
-/// surface and covers part of it in the other frames. Elsewhere, and without a depth, the
-/// pass as it is. Rows in parallel.
+/// a sanitised depth guide, misses 0) each pixel takes the vector of the front-most hit of
+/// its 3x3 neighbourhood (the least depth), as temporal anti-aliasing takes the closest
+/// depth's velocity (Karis 2014, "High Quality Temporal Supersampling"). Cycles writes a
+/// pixel's vector over the samples that hit: a pixel none of whose samples hit holds the
+/// background's, 0, though the edge beside it moves with its surface and covers part of it in
+/// the other frames. Elsewhere, and without a depth, the pass as it is. Rows in parallel.
 Image silhouette_vectors(const Image& vector, const Image& depth, const std::vector<unsigned char>& silhouette);
 
 struct Reprojected {
