@@ -29,6 +29,15 @@ bool read_number(const nlohmann::json& o, const char* key, double& out) {
     return std::isfinite(out);
 }
 
+// Two numbers, the note's object `o`'s array at `key`, into out; false where it is absent, not
+// two numbers, or not finite.
+bool read_pair(const nlohmann::json& o, const char* key, double out[2]) {
+    const auto a = o.find(key);
+    if (a == o.end() || !a->is_array() || a->size() != 2 || !(*a)[0].is_number() || !(*a)[1].is_number()) return false;
+    out[0] = (*a)[0].get<double>(), out[1] = (*a)[1].get<double>();
+    return std::isfinite(out[0]) && std::isfinite(out[1]);
+}
+
 // A fisheye camera's field of view and (equisolid) its lens and sensor, from the note's
 // "panorama"; false where they are there but malformed. A note without them leaves the camera
 // a panorama whose motion is not followed.
@@ -38,12 +47,9 @@ bool read_fisheye(const nlohmann::json& pano, bool equisolid, Camera& c) {
     f.equisolid = equisolid;
     if (!read_number(pano, "fov", f.fov)) return false;
     if (equisolid) {
-        const auto sensor = pano.find("sensor");
-        if (!read_number(pano, "lens", f.lens) || sensor == pano.end() || !sensor->is_array() || sensor->size() != 2 ||
-            !(*sensor)[0].is_number() || !(*sensor)[1].is_number())
-            return false;
-        f.sensor_width = (*sensor)[0].get<double>(), f.sensor_height = (*sensor)[1].get<double>();
-        if (!std::isfinite(f.sensor_width) || !std::isfinite(f.sensor_height)) return false;
+        double sensor[2];
+        if (!read_number(pano, "lens", f.lens) || !read_pair(pano, "sensor", sensor)) return false;
+        f.sensor_width = sensor[0], f.sensor_height = sensor[1];
     }
     c.fisheye = f;
     return true;
@@ -57,15 +63,7 @@ bool read_panorama(const nlohmann::json& pano, Camera& c) {
         return read_fisheye(pano, type == "FISHEYE_EQUISOLID", c);
     if (type != "EQUIRECTANGULAR") return true;
     double range[4];  // longitude min and max, latitude min and max
-    int k = 0;
-    for (const char* angle : {"longitude", "latitude"}) {
-        const auto a = pano.find(angle);
-        if (a == pano.end() || !a->is_array() || a->size() != 2 || !(*a)[0].is_number() || !(*a)[1].is_number())
-            return false;
-        for (int end = 0; end < 2; ++end) range[k++] = (*a)[size_t(end)].get<double>();
-    }
-    for (double v : range)
-        if (!std::isfinite(v)) return false;
+    if (!read_pair(pano, "longitude", range) || !read_pair(pano, "latitude", range + 2)) return false;
     c.equirectangular = Camera::Equirectangular{range[0], range[1], range[2], range[3]};
     return true;
 }
